@@ -1,0 +1,178 @@
+//! Joint drives: gearbox, motor armature, friction (2.26) and the DC-motor voltage model
+//! (2.27-2.29).
+//!
+//! Conventions follow the Robotics Toolbox (see `shared/data/README.md`): the motor-side
+//! parameters `J_m`, `B_m`, `Tc` are reflected to the joint through the gear ratio `G`
+//! (only `|G|` and `G^2` matter; the sign encodes the motor direction):
+//!
+//! * armature inertia on the joint side: `G^2 J_m` (added to the diagonal of M(q));
+//! * viscous friction on the joint side: `G^2 B_m qd`;
+//! * Coulomb friction on the joint side: `|G| Tc+` for `qd > 0`, `|G| Tc-` for `qd < 0`
+//!   (`Tc-` is negative), zero at `qd == 0`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, invalid};
+
+/// Gearbox, motor armature and friction of one joint, all given on the **motor side**.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Drive {
+    /// Gear ratio motor:joint `G` (signed; friction and inertia use `|G|`, `G^2`).
+    pub gear_ratio: f64,
+    /// Motor (armature) inertia `J_m`, kg m^2.
+    pub motor_inertia: f64,
+    /// Viscous friction `B_m`, N m s/rad.
+    pub viscous: f64,
+    /// Coulomb friction `[Tc+, Tc-]`, N m: `Tc+ >= 0` acts for `qd > 0`, `Tc- <= 0` for
+    /// `qd < 0`.
+    pub coulomb: [f64; 2],
+}
+
+impl Default for Drive {
+    fn default() -> Self {
+        Self {
+            gear_ratio: 1.0,
+            motor_inertia: 0.0,
+            viscous: 0.0,
+            coulomb: [0.0, 0.0],
+        }
+    }
+}
+
+impl Drive {
+    /// Joint-side reflected armature inertia `G^2 J_m`.
+    #[inline]
+    pub fn armature(&self) -> f64 {
+        self.gear_ratio * self.gear_ratio * self.motor_inertia
+    }
+
+    /// Joint-side viscous coefficient `G^2 B_m`.
+    #[inline]
+    pub fn joint_viscous(&self) -> f64 {
+        self.gear_ratio * self.gear_ratio * self.viscous
+    }
+
+    /// Joint-side Coulomb levels `[|G| Tc+, |G| Tc-]`.
+    #[inline]
+    pub fn joint_coulomb(&self) -> [f64; 2] {
+        let g = self.gear_ratio.abs();
+        [g * self.coulomb[0], g * self.coulomb[1]]
+    }
+
+    /// Torque needed to overcome friction at joint velocity `qd` (2.26):
+    /// `G^2 B_m qd + |G| Tc(sign qd)`. This is the *negative* of the torque the friction
+    /// applies (the Robotics Toolbox's `-Link.friction(qd)`).
+    #[inline]
+    pub fn friction_torque(&self, qd: f64) -> f64 {
+        let [cp, cn] = self.joint_coulomb();
+        let coulomb = if qd > 0.0 {
+            cp
+        } else if qd < 0.0 {
+            cn
+        } else {
+            0.0
+        };
+        self.joint_viscous() * qd + coulomb
+    }
+
+    /// Checks the parameters; `field` names the joint in error messages.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        let f = |name: &str, v: f64, nonneg: bool| -> Result<()> {
+            if !v.is_finite() || (nonneg && v < 0.0) {
+                return Err(invalid(
+                    format!("{field}.{name}"),
+                    format!(
+                        "must be finite{}, got {v}",
+                        if nonneg { " and >= 0" } else { "" }
+                    ),
+                ));
+            }
+            Ok(())
+        };
+        f("gear_ratio", self.gear_ratio, false)?;
+        if self.gear_ratio == 0.0 {
+            return Err(invalid(format!("{field}.gear_ratio"), "must not be zero"));
+        }
+        f("motor_inertia", self.motor_inertia, true)?;
+        f("viscous", self.viscous, true)?;
+        f("coulomb[0]", self.coulomb[0], true)?;
+        if !self.coulomb[1].is_finite() || self.coulomb[1] > 0.0 {
+            return Err(invalid(
+                format!("{field}.coulomb[1]"),
+                format!("(Tc-) must be finite and <= 0, got {}", self.coulomb[1]),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Constants of a permanent-magnet DC motor driving one joint (thesis 2.27).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DcMotor {
+    /// Torque constant `k_m`, N m / A.
+    pub k_m: f64,
+    /// Back-EMF constant `k_b`, V s / rad.
+    pub k_b: f64,
+    /// Armature resistance `r_a`, ohm.
+    pub r_a: f64,
+    /// Voltage limit `v_max`, V (commands saturate at `+-v_max`).
+    pub v_max: f64,
+    /// Encoder lines per motor revolution (quadrature gives 4 counts per line).
+    pub encoder_lines: u32,
+}
+
+impl DcMotor {
+    /// Checks the constants; `field` names the joint in error messages.
+    pub fn validate(&self, field: &str) -> Result<()> {
+        for (name, v) in [
+            ("k_m", self.k_m),
+            ("k_b", self.k_b),
+            ("r_a", self.r_a),
+            ("v_max", self.v_max),
+        ] {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(invalid(
+                    format!("{field}.{name}"),
+                    format!("must be finite and > 0, got {v}"),
+                ));
+            }
+        }
+        if self.encoder_lines == 0 {
+            return Err(invalid(format!("{field}.encoder_lines"), "must be > 0"));
+        }
+        Ok(())
+    }
+
+    /// Joint-side torque per volt `g_r k_m / r_a` (right-hand side of 2.29).
+    #[inline]
+    pub fn torque_per_volt(&self, drive: &Drive) -> f64 {
+        drive.gear_ratio * self.k_m / self.r_a
+    }
+
+    /// Joint-side damping `g_r^2 (B_m + k_b k_m / r_a)` of (2.29), with the back-EMF term
+    /// as derived from (2.27)-(2.28) (the thesis prints `k_b k_m / g_r`, a typo).
+    #[inline]
+    pub fn joint_damping(&self, drive: &Drive) -> f64 {
+        drive.gear_ratio * drive.gear_ratio * (drive.viscous + self.k_b * self.k_m / self.r_a)
+    }
+
+    /// Voltage that produces joint motion `(qd, qdd)` against the load torque `tau_load`
+    /// (rigid-body torque plus Coulomb friction), the inverse of (2.29):
+    /// `v = (r_a / (g_r k_m)) (tau_load + g_r^2 J_m qdd + g_r^2 (B_m + k_b k_m / r_a) qd)`.
+    #[inline]
+    pub fn voltage(&self, drive: &Drive, tau_load: f64, qd: f64, qdd: f64) -> f64 {
+        (tau_load + drive.armature() * qdd + self.joint_damping(drive) * qd)
+            / self.torque_per_volt(drive)
+    }
+
+    /// Joint-side torque the motor delivers at voltage `v` and joint velocity `qd`, after
+    /// its own viscous friction and back-EMF: `g_r (k_m / r_a) v - g_r^2 (B_m + k_b k_m /
+    /// r_a) qd` (2.29). The arm then obeys `(M + diag(g_r^2 J_m)) qdd + C qd + G + tau_c =
+    /// joint_torque`.
+    #[inline]
+    pub fn joint_torque(&self, drive: &Drive, v: f64, qd: f64) -> f64 {
+        self.torque_per_volt(drive) * v - self.joint_damping(drive) * qd
+    }
+}

@@ -1,0 +1,1 @@
+//! Numerical inverse kinematics (thesis Algorithm 1). (Being written.)

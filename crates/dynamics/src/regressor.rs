@@ -1,0 +1,1 @@
+//! Linear-in-parameters regressor (2.24). (Being written.)
