@@ -87,6 +87,24 @@ pub(crate) fn rne_unchecked(
     g_base: &Vector3<f64>,
     tau: &mut [f64],
 ) {
+    forward_pass(model, ws, q, qd, qdd, g_base, true);
+    backward_pass(model, ws, tau);
+}
+
+/// Forward (base to tip) recursion: fills `ws.rot`, `ws.pos` (body transforms), `ws.w`,
+/// `ws.wd`, `ws.vd` (angular velocity, angular acceleration and linear acceleration of the
+/// body origin, body coordinates, gravity included as `vd_0 = -g`) and, when `wrenches`
+/// is set, `ws.f`, `ws.m` (each body's own wrench at its origin).
+#[inline]
+pub(crate) fn forward_pass(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    g_base: &Vector3<f64>,
+    wrenches: bool,
+) {
     let n = model.dof();
     let z = Vector3::z();
     let mut w_prev = Vector3::zeros();
@@ -109,17 +127,27 @@ pub(crate) fn rne_unchecked(
                 (w_in, wd_in)
             }
         };
-        let f = vd * c.mass + wd.cross(&c.h) + w.cross(&w.cross(&c.h));
-        let iw = c.io * w;
-        let m = c.io * wd + w.cross(&iw) + c.h.cross(&vd);
+        if wrenches {
+            ws.f[i] = vd * c.mass + wd.cross(&c.h) + w.cross(&w.cross(&c.h));
+            let iw = c.io * w;
+            ws.m[i] = c.io * wd + w.cross(&iw) + c.h.cross(&vd);
+        }
         ws.rot[i] = r;
         ws.pos[i] = p;
-        ws.f[i] = f;
-        ws.m[i] = m;
+        ws.w[i] = w;
+        ws.wd[i] = wd;
+        ws.vd[i] = vd;
         w_prev = w;
         wd_prev = wd;
         vd_prev = vd;
     }
+}
+
+/// Backward (tip to base) recursion: accumulates the body wrenches `ws.f`, `ws.m` and
+/// projects them on the joint axes.
+#[inline]
+fn backward_pass(model: &Model, ws: &mut Workspace, tau: &mut [f64]) {
+    let n = model.dof();
     let mut f_next = Vector3::zeros();
     let mut m_next = Vector3::zeros();
     for i in (0..n).rev() {
