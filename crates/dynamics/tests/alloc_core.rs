@@ -1,0 +1,120 @@
+//! Proves that the hot paths allocate nothing once the workspace exists: RNE, full
+//! inverse dynamics, M (CRBA), C qd, the Coriolis matrix, G, friction, forward dynamics
+//! (rigid and full), FK, Jacobian, link poses and energies. A counting global allocator
+//! counts the allocations of the current thread only, so the test harness's own threads
+//! cannot disturb the count. One test per binary, as DESIGN.md advises.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use invdyn_dynamics::*;
+use nalgebra::DMatrix;
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations<F: FnMut()>(mut f: F) -> usize {
+    let before = COUNT.with(|c| c.get());
+    f();
+    COUNT.with(|c| c.get()) - before
+}
+
+#[test]
+fn hot_paths_do_not_allocate() {
+    for name in ["puma560", "crs_a460"] {
+        let model = Model::load(name).unwrap();
+        let urdf = urdf::from_urdf_str(robot_file::PUMA560_URDF, None).unwrap();
+        for model in [&model, &urdf] {
+            let n = model.dof();
+            let mut ws = Workspace::new(model);
+            let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64 - 0.2).collect();
+            let qd: Vec<f64> = (0..n).map(|i| 0.3 - 0.1 * i as f64).collect();
+            let qdd: Vec<f64> = (0..n).map(|i| 0.5 * i as f64).collect();
+            let mut tau = vec![0.0; n];
+            let mut out = vec![0.0; n];
+            let mut m = DMatrix::zeros(n, n);
+            let mut jac = DMatrix::zeros(6, n);
+            let mut checks: Vec<(&str, usize)> = Vec::new();
+            let mut run = |label: &'static str, f: &mut dyn FnMut()| {
+                f(); // warm up (lazy statics, first-touch)
+                checks.push((label, allocations(&mut *f)));
+            };
+            run("rne", &mut || {
+                rne(model, &mut ws, &q, &qd, &qdd, &mut tau).unwrap()
+            });
+            run("inverse_dynamics", &mut || {
+                inverse_dynamics(model, &mut ws, &q, &qd, &qdd, &mut tau).unwrap()
+            });
+            run("mass_matrix", &mut || {
+                mass_matrix(model, &mut ws, &q, &mut m).unwrap()
+            });
+            run("mass_matrix_full", &mut || {
+                mass_matrix_full(model, &mut ws, &q, &mut m).unwrap()
+            });
+            run("coriolis_torque", &mut || {
+                coriolis_torque(model, &mut ws, &q, &qd, &mut out).unwrap()
+            });
+            run("coriolis_matrix", &mut || {
+                coriolis_matrix(model, &mut ws, &q, &qd, &mut m).unwrap()
+            });
+            run("gravity_torque", &mut || {
+                gravity_torque(model, &mut ws, &q, &mut out).unwrap()
+            });
+            run("friction_torque", &mut || {
+                friction_torque(model, &qd, &mut out).unwrap()
+            });
+            run("forward_dynamics", &mut || {
+                forward_dynamics(model, &mut ws, &q, &qd, &tau, &mut out).unwrap()
+            });
+            run("forward_dynamics_full", &mut || {
+                forward_dynamics_full(model, &mut ws, &q, &qd, &tau, &mut out).unwrap()
+            });
+            run("forward_kinematics", &mut || {
+                forward_kinematics(model, &mut ws, &q).unwrap();
+            });
+            run("forward_kinematics_matrix", &mut || {
+                kinematics::forward_kinematics_matrix(model, &mut ws, &q).unwrap();
+            });
+            run("jacobian", &mut || {
+                jacobian(model, &mut ws, &q, &mut jac).unwrap()
+            });
+            run("fk_and_jacobian", &mut || {
+                forward_kinematics_and_jacobian(model, &mut ws, &q, &mut jac).unwrap();
+            });
+            run("link_pose", &mut || {
+                link_pose(model, &mut ws, &q, n - 1).unwrap();
+            });
+            run("energies", &mut || {
+                kinetic_energy(model, &mut ws, &q, &qd).unwrap();
+                potential_energy(model, &mut ws, &q).unwrap();
+            });
+            // An error path must not allocate either (no String in the error value).
+            run("rne (error)", &mut || {
+                assert!(rne(model, &mut ws, &q[..n - 1], &qd, &qdd, &mut tau).is_err())
+            });
+            for (label, count) in checks {
+                assert_eq!(count, 0, "{name}: {label} allocated {count} times");
+            }
+        }
+    }
+}
