@@ -30,6 +30,9 @@
 //! ```
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// Index loops mirror the recursions of the thesis (joint i, its parent i-1) and are
+// clearer than zipped iterators over five arrays.
+#![allow(clippy::needless_range_loop)]
 
 pub mod crba;
 pub mod dh;

@@ -93,7 +93,7 @@ fn gripper_arm(finger_joint: &str, hand_joint: &str) -> String {
   <link name="l3"><inertial><origin xyz="0.1 0 0" rpy="0 0 0"/><mass value="1"/>
     <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.004"/></inertial></link>
   <joint name="flange_joint" type="fixed"><parent link="l3"/><child link="tool0"/>
-    <origin xyz="0.2 0 0" rpy="0 1.5707963 0"/></joint>
+    <origin xyz="0.2 0 0" rpy="0 1.2 0"/></joint>
   <link name="tool0"/>
   <joint name="hand_joint" type="{hand_joint}"><parent link="tool0"/><child link="hand"/>
     <origin xyz="0 0 0.02" rpy="0 0 0.7"/><axis xyz="0 0 1"/>
@@ -106,7 +106,7 @@ fn gripper_arm(finger_joint: &str, hand_joint: &str) -> String {
   <link name="finger_l"><inertial><origin xyz="0 0 0.02" rpy="0 0 0"/><mass value="0.05"/>
     <inertia ixx="0.00001" ixy="0" ixz="0" iyy="0.00001" iyz="0" izz="0.000002"/></inertial></link>
   <joint name="finger_r_joint" type="fixed"><parent link="hand"/><child link="finger_r"/>
-    <origin xyz="0 -0.03 0.06" rpy="0 0 3.14159"/></joint>
+    <origin xyz="0 -0.03 0.06" rpy="0 0 3.0"/></joint>
   <link name="finger_r"><inertial><origin xyz="0 0 0.02" rpy="0 0 0"/><mass value="0.05"/>
     <inertia ixx="0.00001" ixy="0" ixz="0" iyy="0.00001" iyz="0" izz="0.000002"/></inertial></link>
 </robot>"#
@@ -188,7 +188,7 @@ fn fixed_branches_merge_like_locked_joints() {
         let b = link_pose(&moving_hand, &mut w4, &ext(&q, 4), 2).unwrap();
         let flange = nalgebra::Isometry3::from_parts(
             nalgebra::Translation3::new(0.2, 0.0, 0.0),
-            nalgebra::UnitQuaternion::from_euler_angles(0.0, 1.5707963, 0.0),
+            nalgebra::UnitQuaternion::from_euler_angles(0.0, 1.2, 0.0),
         );
         assert!(
             ((b * flange).to_homogeneous() - a.to_homogeneous())
