@@ -49,6 +49,7 @@ pub mod rne;
 pub mod robot_file;
 pub mod terms;
 pub mod urdf;
+pub mod voltage;
 pub mod workspace;
 
 pub use crba::{mass_matrix, mass_matrix_full};
@@ -64,6 +65,7 @@ pub use terms::{
     coriolis_matrix, coriolis_torque, friction_torque, gravity_torque, inverse_dynamics,
     kinetic_energy, potential_energy,
 };
+pub use voltage::{forward_dynamics_voltage, motor_voltages};
 pub use workspace::Workspace;
 
 impl Model {

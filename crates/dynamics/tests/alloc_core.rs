@@ -1,6 +1,6 @@
 //! Proves that the hot paths allocate nothing once the workspace exists: RNE, full
 //! inverse dynamics, M (CRBA), C qd, the Coriolis matrix, G, friction, forward dynamics
-//! (rigid and full), FK, Jacobian, link poses and energies. A counting global allocator
+//! (rigid, full and from motor voltages), motor voltages, FK, Jacobian, link poses and energies. A counting global allocator
 //! counts the allocations of the current thread only, so the test harness's own threads
 //! cannot disturb the count. One test per binary, as DESIGN.md advises.
 
@@ -108,6 +108,14 @@ fn hot_paths_do_not_allocate() {
                 kinetic_energy(model, &mut ws, &q, &qd).unwrap();
                 potential_energy(model, &mut ws, &q).unwrap();
             });
+            if model.has_motors() {
+                run("motor_voltages", &mut || {
+                    motor_voltages(model, &mut ws, &q, &qd, &qdd, &mut out).unwrap()
+                });
+                run("forward_dynamics_voltage", &mut || {
+                    forward_dynamics_voltage(model, &mut ws, &q, &qd, &tau, &mut out).unwrap()
+                });
+            }
             // An error path must not allocate either (no String in the error value).
             run("rne (error)", &mut || {
                 assert!(rne(model, &mut ws, &q[..n - 1], &qd, &qdd, &mut tau).is_err())

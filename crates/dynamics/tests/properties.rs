@@ -311,6 +311,11 @@ fn bad_inputs_are_errors_not_panics() {
     );
     let mut j = DMatrix::zeros(6, 5);
     assert!(jacobian(&model, &mut ws, &ok, &mut j).is_err());
+    let e = motor_voltages(&model, &mut ws, &ok, &ok, &ok, &mut tau).unwrap_err();
+    assert!(
+        matches!(e, DynamicsError::Missing { .. }),
+        "the Puma has no motor constants: {e}"
+    );
     let crs = Model::load("crs_a460").unwrap();
     let mut crs_ws = Workspace::new(&crs);
     let wrong = rne(&model, &mut crs_ws, &ok, &ok, &ok, &mut tau);

@@ -152,6 +152,14 @@ fn check_robot(name: &str, file: &str) {
         }
 
         if let Some(v) = refd.get("v_m") {
+            // Whole-arm functions: voltages for the motion, and the motion from voltages.
+            let mut volts = vec![0.0; n];
+            motor_voltages(&full, &mut ws, &q, &qd, &qdd, &mut volts).unwrap();
+            assert_close(&at("v_m (motor_voltages)"), &volts, &vecf(&v[k]), ABS, REL);
+            let mut acc = vec![0.0; n];
+            forward_dynamics_voltage(&full, &mut ws, &q, &qd, &volts, &mut acc).unwrap();
+            assert_close(&at("qdd from v_m"), &acc, &qdd, 1e-9, 1e-9);
+
             // v = r_a/(g_r k_m) (tau_rigid + tau_coulomb + g_r^2 J_m qdd + g_r^2 (B_m + k_b k_m/r_a) qd)
             rne(&full, &mut ws, &q, &qd, &qdd, &mut tau).unwrap();
             let want = vecf(&v[k]);
