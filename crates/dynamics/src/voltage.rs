@@ -52,9 +52,13 @@ pub fn motor_voltages(
 }
 
 /// Joint accelerations produced by motor voltages `v` (2.29 coupled through the arm):
-/// `(M(q) + diag(g_r^2 J_m)) qdd = g_r (k_m/r_a) v - g_r^2 (B_m + k_b k_m/r_a) qd
-/// - C(q, qd) qd - G(q) - tau_coulomb(qd)`. Voltages are used as given (saturate them
-/// before calling). Never allocates.
+///
+/// ```text
+/// (M(q) + diag(g_r^2 J_m)) qdd = g_r (k_m/r_a) v - g_r^2 (B_m + k_b k_m/r_a) qd
+///                                - C(q, qd) qd - G(q) - tau_coulomb(qd)
+/// ```
+///
+/// Voltages are used as given (saturate them before calling). Never allocates.
 pub fn forward_dynamics_voltage(
     model: &Model,
     ws: &mut Workspace,
