@@ -106,3 +106,80 @@ impl Model {
         Model::from_spec(spec)
     }
 }
+
+/// Where the tool of a [`Model::reduced`] model sits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReducedTool {
+    /// The original tool frame, carried by the locked joints.
+    Original,
+    /// The link frame of link `i` (0-based, as [`crate::kinematics::link_pose`]), e.g. the
+    /// DH frame `{4}` of the CRS A460 (link 3) whose origin is the wrist centre.
+    LinkFrame(usize),
+}
+
+/// Pose of body `k` relative to body `from` with the joints in between at `q`.
+fn relative_pose(
+    model: &Model,
+    from: usize,
+    k: usize,
+    q_of: impl Fn(usize) -> f64,
+) -> Isometry3<f64> {
+    let mut t = Isometry3::identity();
+    for j in from + 1..=k {
+        let spec = &model.joints()[j];
+        let motion = match spec.kind {
+            crate::model::JointKind::Revolute => Isometry3::rotation(Vector3::z() * q_of(j)),
+            crate::model::JointKind::Prismatic => Isometry3::translation(0.0, 0.0, q_of(j)),
+        };
+        t = t * spec.placement * motion;
+    }
+    t
+}
+
+impl Model {
+    /// Keeps the first `keep` joints and locks the others at `q_locked` (one value per
+    /// locked joint): their bodies are merged into the last kept body (parallel-axis
+    /// theorem), their drives dropped. Chapter 6 controls only joints 1-3 of the CRS A460,
+    /// with the wrist locked and the controlled point at the wrist centre:
+    /// `crs.reduced(3, &[0.0; 3], ReducedTool::LinkFrame(3))`.
+    pub fn reduced(&self, keep: usize, q_locked: &[f64], tool: ReducedTool) -> Result<Model> {
+        let n = self.dof();
+        if keep == 0 || keep > n {
+            return Err(invalid("keep", format!("must be in 1..={n}, got {keep}")));
+        }
+        crate::error::check_vec("q_locked", q_locked, n - keep)?;
+        let last = keep - 1;
+        let q_of = |j: usize| q_locked[j - keep];
+        let mut spec = self.spec().clone();
+        let mut body = spec.joints[last].inertial;
+        for k in keep..n {
+            let t = relative_pose(self, last, k, q_of);
+            body = body.merged(&self.joints()[k].inertial.transformed(&t));
+        }
+        let tool_pose = match tool {
+            ReducedTool::Original => relative_pose(self, last, n - 1, q_of) * self.tool(),
+            ReducedTool::LinkFrame(i) => {
+                if i < last || i >= n {
+                    return Err(invalid(
+                        "tool",
+                        format!("link frame {i} is not in {last}..{n}"),
+                    ));
+                }
+                relative_pose(self, last, i, q_of) * self.joints()[i].link_frame
+            }
+        };
+        spec.joints.truncate(keep);
+        spec.joints[last].inertial = body;
+        spec.tool = tool_pose;
+        let poses = std::mem::take(&mut spec.poses);
+        spec.poses = poses
+            .into_iter()
+            .map(|(k, mut v)| {
+                v.truncate(keep);
+                (k, v)
+            })
+            .collect();
+        Model::from_spec(spec)
+    }
+}

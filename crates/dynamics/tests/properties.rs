@@ -382,3 +382,64 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn reduced_model_locks_joints_exactly() {
+    use invdyn_dynamics::edit::ReducedTool;
+    let crs = Model::load("crs_a460").unwrap();
+    let locked = [0.3, -0.5, 0.2];
+    let red = crs.reduced(3, &locked, ReducedTool::Original).unwrap();
+    assert_eq!(red.dof(), 3);
+    assert!(red.has_motors());
+    let mut wf = Workspace::new(&crs);
+    let mut wr = Workspace::new(&red);
+    let q = [0.4, 0.2, -0.7];
+    let qd = [0.5, -1.0, 0.3];
+    let qdd = [1.0, 2.0, -3.0];
+    let full_state = |v: &[f64; 3], rest: [f64; 3]| [v[0], v[1], v[2], rest[0], rest[1], rest[2]];
+    let (mut tf, mut tr) = ([0.0; 6], [0.0; 3]);
+    // Locked joints held still: the first three torques are the same, and so is the tool.
+    inverse_dynamics(
+        &crs,
+        &mut wf,
+        &full_state(&q, locked),
+        &full_state(&qd, [0.0; 3]),
+        &full_state(&qdd, [0.0; 3]),
+        &mut tf,
+    )
+    .unwrap();
+    inverse_dynamics(&red, &mut wr, &q, &qd, &qdd, &mut tr).unwrap();
+    for i in 0..3 {
+        assert!(
+            (tf[i] - tr[i]).abs() < 1e-10 * (1.0 + tf[i].abs()),
+            "joint {i}: {} vs {}",
+            tf[i],
+            tr[i]
+        );
+    }
+    let a = forward_kinematics(&crs, &mut wf, &full_state(&q, locked)).unwrap();
+    let b = forward_kinematics(&red, &mut wr, &q).unwrap();
+    assert!((a.to_homogeneous() - b.to_homogeneous()).abs().max() < 1e-12);
+    // The wrist centre (origin of DH frame {4}) does not move with joints 4-6.
+    let wrist = crs
+        .reduced(3, &[0.0; 3], ReducedTool::LinkFrame(3))
+        .unwrap();
+    let mut ww = Workspace::new(&wrist);
+    let c = forward_kinematics(&wrist, &mut ww, &q)
+        .unwrap()
+        .translation
+        .vector;
+    for rest in [[0.0; 3], [1.0, -0.7, 2.0]] {
+        let p = link_pose(&crs, &mut wf, &full_state(&q, rest), 3)
+            .unwrap()
+            .translation
+            .vector;
+        assert!((p - c).norm() < 1e-12);
+    }
+    assert!(crs.reduced(0, &[], ReducedTool::Original).is_err());
+    assert!(crs.reduced(3, &[0.0; 2], ReducedTool::Original).is_err());
+    assert!(
+        crs.reduced(3, &[0.0; 3], ReducedTool::LinkFrame(1))
+            .is_err()
+    );
+}
