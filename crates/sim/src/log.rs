@@ -22,6 +22,7 @@ use crate::error::{Result, SimError, invalid};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Channel {
     id: u16,
+    index: usize,
     fields: usize,
 }
 
@@ -107,6 +108,7 @@ impl<W: Write + Seek> McapLog<W> {
             .push(fields.iter().map(|s| s.to_string()).collect());
         Ok(Channel {
             id,
+            index: self.field_names.len() - 1,
             fields: fields.len(),
         })
     }
@@ -125,7 +127,8 @@ impl<W: Write + Seek> McapLog<W> {
         }
         let names = self
             .field_names
-            .get(channel.id as usize)
+            .get(channel.index)
+            .filter(|names| names.len() == channel.fields)
             .ok_or_else(|| invalid("channel", "not from this log"))?;
         self.buf.clear();
         encode(&mut self.buf, t, names, values);
@@ -157,8 +160,9 @@ impl<W: Write + Seek> McapLog<W> {
     }
 }
 
-/// Encodes one JSON message into `buf` (no allocation once `buf` has grown).
-pub(crate) fn encode(buf: &mut Vec<u8>, t: f64, names: &[String], values: &[&[f64]]) {
+/// Encodes one JSON message `{"t": t, names[i]: values[i], ...}` into `buf` (appending;
+/// no allocation once `buf` has grown). This is the payload [`McapLog::write`] stores.
+pub fn encode(buf: &mut Vec<u8>, t: f64, names: &[String], values: &[&[f64]]) {
     buf.extend_from_slice(b"{\"t\":");
     number(buf, t);
     for (name, vals) in names.iter().zip(values) {

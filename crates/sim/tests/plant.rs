@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! The plant: energy conservation, an analytic pendulum, friction at zero velocity,
 //! voltage drive, payloads, determinism and bad input.
 

@@ -2,8 +2,9 @@
 //! minimum-jerk moves, about each of which the joints execute small sinusoids.
 //!
 //! Per visited point `p`, during the dwell the joints follow
-//! `q_i = p_i + A_i sin(2 pi f_i tau + phi_i) sin^2(pi tau / T_dwell)`, the envelope
-//! starting and ending at zero value and slope so the motion stays smooth. Frequencies and
+//! `q_i = p_i + A_i sin(2 pi f_i tau + phi_i) sin^4(pi tau / T_dwell)`, the envelope
+//! starting and ending with zero value, slope and curvature, so position, velocity and
+//! acceleration stay continuous across moves and dwells. Frequencies and
 //! phases are spread over the joints (`f_i = f (1 + 0.37 i)`, random phases) so the
 //! joints do not move in lock step. Everything is drawn from a seeded generator.
 
@@ -116,11 +117,12 @@ impl Babbling {
                 let tau = (tau - self.move_time).min(self.dwell_time);
                 let td = self.dwell_time;
                 let pi = std::f64::consts::PI;
-                // envelope e = sin^2(pi tau / td)
+                // envelope e = sin^4(pi tau / td) and its derivatives
                 let (se, ce) = (pi * tau / td).sin_cos();
-                let e = se * se;
-                let ed = 2.0 * se * ce * pi / td;
-                let edd = 2.0 * (ce * ce - se * se) * (pi / td).powi(2);
+                let (s2, c2) = (se * se, ce * ce);
+                let e = s2 * s2;
+                let ed = 4.0 * s2 * se * ce * pi / td;
+                let edd = (12.0 * s2 * c2 - 4.0 * s2 * s2) * (pi / td).powi(2);
                 for i in 0..n {
                     let w = std::f64::consts::TAU * self.frequency * (1.0 + 0.37 * i as f64);
                     let (s, c) = (w * tau + phases[k][i]).sin_cos();

@@ -10,13 +10,13 @@
 mod asterisk;
 mod babbling;
 mod figure8;
-mod pe;
+pub mod pe;
 mod task;
 
 pub use asterisk::Asterisk;
 pub use babbling::Babbling;
 pub use figure8::{Figure8, WristOscillation};
-pub use pe::PersistentExcitation;
+pub use pe::{PeForm, PersistentExcitation};
 pub use task::{Derivatives, IkConversion, TaskPath, to_joint_space};
 
 use invdyn_dynamics::Model;
