@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Sensors: encoder quantisation, the Butterworth filter's cut-off, noise determinism and
 //! differentiated velocity.
 
