@@ -1,4 +1,9 @@
 //! # invdyn
 //!
-//! Umbrella crate: re-exports the workspace crates. Experiments join with later issues.
+//! Umbrella crate of the invdyn workspace: re-exports the crates so that one dependency
+//! gives the whole toolkit. Experiments (thesis chapters 4-6) join with later issues.
+//!
+//! * [`dynamics`]: robot models, kinematics, RNE, CRBA, forward dynamics, regressor.
+//! * [`sim`]: fixed-step plant, sensors, trajectories, MCAP logs.
 pub use invdyn_dynamics as dynamics;
+pub use invdyn_sim as sim;
