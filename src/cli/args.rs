@@ -1,0 +1,69 @@
+//! Command-line definitions (clap derive).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use super::quantity::Quantity;
+
+/// Learning robot inverse dynamics: rigid-body dynamics of the shipped robots and of
+/// URDF arms, evaluated on a CSV of joint states.
+#[derive(Debug, Parser)]
+#[command(name = "invdyn", version, about, long_about = None)]
+pub struct Cli {
+    /// The subcommand to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands. (`run`, for the thesis experiments, joins with a later issue.)
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Evaluate a dynamics quantity (torques, M, G, FK, forward dynamics) for every row
+    /// of a CSV of joint states.
+    #[command(after_long_help = AFTER_DYNAMICS_HELP)]
+    Dynamics(DynamicsArgs),
+    /// List the robots shipped with invdyn and their degrees of freedom.
+    Robots,
+}
+
+/// Arguments of `invdyn dynamics`.
+#[derive(Debug, Args)]
+pub struct DynamicsArgs {
+    /// Shipped robot name (see `invdyn robots`) or path to a .toml/.json robot file or a
+    /// .urdf file.
+    #[arg(long, value_name = "NAME|PATH")]
+    pub robot: String,
+    /// End-effector link of a URDF robot (default: the child of the last moving joint,
+    /// when the moving joints form one chain). Only valid for URDF robots.
+    #[arg(long, value_name = "LINK")]
+    pub tip: Option<String>,
+    /// Input CSV of joint states, one per row, with a header (`-` reads stdin).
+    #[arg(long, value_name = "FILE")]
+    pub input: PathBuf,
+    /// The quantity to compute for every row.
+    #[arg(long, value_enum)]
+    pub quantity: Quantity,
+    /// Output CSV (default: stdout). Written only once every row has been computed.
+    #[arg(long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+}
+
+const AFTER_DYNAMICS_HELP: &str = "\
+Input columns (n = the robot's degrees of freedom; the header must name them in order):
+  tau, tau-full          q1..qn,qd1..qdn,qdd1..qddn
+  fd, fd-full            q1..qn,qd1..qdn,tau1..taun
+  gravity, mass, fk      q1..qn  (qd1..qdn and qdd1..qddn may follow; they are ignored)
+
+Output columns:
+  tau, tau-full          tau1..taun
+  gravity                g1..gn
+  mass                   m11,m12,...,mnn (row-major; m1_1,...,mn_n when n >= 10)
+  fk                     x,y,z,r11,r12,r13,r21,r22,r23,r31,r32,r33 (tool frame in the world)
+  fd, fd-full            qdd1..qddn
+
+Units: SI and radians. Numbers are written with the shortest representation that reads
+back to the same double.
+
+Example:
+  invdyn dynamics --robot puma560 --input states.csv --quantity tau --output tau.csv";

@@ -1,0 +1,38 @@
+//! `invdyn dynamics`: evaluate a quantity for every row of a CSV of joint states.
+
+use super::args::DynamicsArgs;
+use super::error::CliError;
+use super::quantity::Evaluator;
+use super::states::{self, Expectation};
+use super::{output, robot};
+
+/// Loads the robot, reads and checks the input, computes every row, then writes the
+/// output (nothing is written if any row fails).
+pub fn run(args: &DynamicsArgs) -> Result<(), CliError> {
+    let model = robot::load(&args.robot, args.tip.as_deref())?;
+    let n = model.dof();
+    let exp = Expectation {
+        layout: args.quantity.input_layout(),
+        dof: n,
+        robot: model.name(),
+        quantity: args.quantity.name(),
+    };
+    let states = states::read(&args.input, &exp)?;
+    let columns = args.quantity.output_columns(n);
+    let mut eval = Evaluator::new(&model, args.quantity);
+    let width = eval.output_len();
+    let mut values = vec![0.0; states.rows() * width];
+    for (r, out) in values.chunks_mut(width).enumerate() {
+        let row = states.row(r);
+        let (q, rest) = row.split_at(n);
+        let (qd, third) = rest.split_at(rest.len().min(n));
+        eval.eval(q, qd, third, out)
+            .map_err(|source| CliError::Compute {
+                path: args.input.display().to_string(),
+                row: r + 1,
+                line: states.lines[r],
+                source,
+            })?;
+    }
+    output::write(args.output.as_deref(), &columns, &values)
+}
