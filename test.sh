@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # Runs every check and test of invdyn: formatting, clippy (warnings are errors), then all
-# unit, integration, property, allocation, CLI, bench-smoke and doc tests.
+# unit, integration, property, allocation, CLI, bench-smoke and doc tests, and prints the
+# total as its last line ("tests: N passed, M failed").
 # Needs only the Rust toolchain (and, once py/ exists, python3 for its venv).
 set -euo pipefail
 cd "$(dirname "$0")"
+
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
 
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
@@ -12,7 +16,11 @@ echo "== cargo clippy"
 cargo clippy --workspace --all-targets -- -D warnings
 
 echo "== cargo test (all targets)"
-cargo test --workspace --all-targets
+cargo test --workspace --all-targets 2>&1 | tee -a "$log"
 
 echo "== cargo test (doc tests)"
-cargo test --workspace --doc
+cargo test --workspace --doc 2>&1 | tee -a "$log"
+
+# Sum cargo's per-binary "test result: ok. N passed; M failed; ..." lines.
+awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } }
+     END { printf "tests: %d passed, %d failed\n", p, f; if (p == 0) exit 1 }' "$log"
