@@ -52,11 +52,8 @@ fn fd(
     check_vec("qd", qd, n)?;
     check_vec("tau", tau, n)?;
     check_len("qdd", qdd.len(), n)?;
-    // Bias b = C qd + G (+ friction); right-hand side tau - b into qdd.
-    let zeros = std::mem::take(&mut ws.zeros);
-    let g = model.gravity_base;
-    rne_unchecked(model, ws, q, qd, zeros.as_slice(), &g, qdd);
-    ws.zeros = zeros;
+    // Right-hand side tau - (C qd + G) (- friction) into qdd, then solve M qdd = rhs.
+    bias_unchecked(model, ws, q, qd, qdd);
     for i in 0..n {
         let fr = if full {
             model.joints()[i].drive.friction_torque(qd[i])
@@ -65,12 +62,39 @@ fn fd(
         };
         qdd[i] = tau[i] - qdd[i] - fr;
     }
+    solve_mass_unchecked(model, ws, q, qdd, full)
+}
+
+/// `C(q, qd) qd + G(q)` into `out`; inputs already checked.
+#[inline]
+pub(crate) fn bias_unchecked(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    out: &mut [f64],
+) {
+    let zeros = std::mem::take(&mut ws.zeros);
+    let g = model.gravity_base;
+    rne_unchecked(model, ws, q, qd, zeros.as_slice(), &g, out);
+    ws.zeros = zeros;
+}
+
+/// Solves `M(q) x = rhs` in place (with the armature on the diagonal when `armature`),
+/// by CRBA and Cholesky in the workspace's matrix buffer; inputs already checked.
+pub(crate) fn solve_mass_unchecked(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    rhs: &mut [f64],
+    armature: bool,
+) -> Result<()> {
     let mut m = std::mem::take(&mut ws.mass);
     crba_unchecked(model, ws, q, &mut m);
-    if full {
+    if armature {
         add_armature(model, &mut m);
     }
-    let res = cholesky_in_place(&mut m).map(|()| cholesky_solve_in_place(&m, qdd));
+    let res = cholesky_in_place(&mut m).map(|()| cholesky_solve_in_place(&m, rhs));
     ws.mass = m;
     res
 }

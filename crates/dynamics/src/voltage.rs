@@ -6,9 +6,8 @@
 //! where the load `tau_m = tau_RBD(q, qd, qdd) + tau_coulomb(qd)` is the rigid-body torque
 //! plus the joint-side Coulomb friction.
 
-use crate::crba::{add_armature, crba_unchecked};
 use crate::error::{DynamicsError, Result, check_len, check_vec};
-use crate::forward::{cholesky_in_place, cholesky_solve_in_place};
+use crate::forward::{bias_unchecked, solve_mass_unchecked};
 use crate::model::Model;
 use crate::rne::rne_unchecked;
 use crate::terms::refuse_gravity_only;
@@ -79,19 +78,11 @@ pub fn forward_dynamics_voltage(
             what: "DC-motor constants on every joint",
         });
     }
-    let zeros = std::mem::take(&mut ws.zeros);
-    let g = model.gravity_base;
-    rne_unchecked(model, ws, q, qd, zeros.as_slice(), &g, qdd);
-    ws.zeros = zeros;
+    bias_unchecked(model, ws, q, qd, qdd);
     for (i, j) in model.joints().iter().enumerate() {
         if let Some(m) = &j.motor {
             qdd[i] = m.joint_torque(&j.drive, v[i], qd[i]) - qdd[i] - coulomb(&j.drive, qd[i]);
         }
     }
-    let mut mm = std::mem::take(&mut ws.mass);
-    crba_unchecked(model, ws, q, &mut mm);
-    add_armature(model, &mut mm);
-    let res = cholesky_in_place(&mut mm).map(|()| cholesky_solve_in_place(&mm, qdd));
-    ws.mass = mm;
-    res
+    solve_mass_unchecked(model, ws, q, qdd, true)
 }

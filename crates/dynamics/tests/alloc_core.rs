@@ -4,43 +4,25 @@
 //! counts the allocations of the current thread only, so the test harness's own threads
 //! cannot disturb the count. One test per binary, as DESIGN.md advises.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use invdyn_dynamics::*;
 use nalgebra::DMatrix;
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+#[path = "common/counting_alloc.rs"]
+mod counting_alloc;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting_alloc::CountingAlloc = counting_alloc::CountingAlloc;
 
-fn allocations<F: FnMut()>(mut f: F) -> usize {
-    let before = COUNT.with(|c| c.get());
-    f();
-    COUNT.with(|c| c.get()) - before
+fn allocations<F: FnMut()>(f: F) -> usize {
+    counting_alloc::allocations(f).0
 }
 
 #[test]
 fn hot_paths_do_not_allocate() {
+    let probe = allocations(|| {
+        std::hint::black_box(vec![1u8; 3]);
+    });
+    assert_eq!(probe, 1, "the counter must see a Vec");
     for name in ["puma560", "crs_a460"] {
         let model = Model::load(name).unwrap();
         let urdf = urdf::from_urdf_str(robot_file::PUMA560_URDF, None).unwrap();
