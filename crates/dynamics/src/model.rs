@@ -341,3 +341,23 @@ impl Cached {
         }
     }
 }
+
+impl Model {
+    /// Replaces the inertial parameters and drive of joint `i` in place and refreshes the
+    /// cached quantities (no allocation). The caller has validated both.
+    pub(crate) fn set_joint_dynamics_unchecked(
+        &mut self,
+        i: usize,
+        inertial: Inertial,
+        drive: Drive,
+    ) {
+        let j = &mut self.spec.joints[i];
+        j.inertial = inertial;
+        j.drive = drive;
+        let c = &mut self.cached[i];
+        c.mass = inertial.mass;
+        c.h = inertial.first_moment();
+        c.io = inertial.inertia_about_origin();
+        c.armature = drive.armature();
+    }
+}

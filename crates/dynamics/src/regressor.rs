@@ -321,3 +321,48 @@ impl Model {
         Model::from_spec(spec)
     }
 }
+
+impl Model {
+    /// Sets the parameters `theta` (the layout of [`parameters`]) in place, for an
+    /// adaptive controller's estimated model, without allocating when `theta` is valid.
+    ///
+    /// Returns `false` and leaves the model unchanged when `theta` has the wrong length, a
+    /// non-finite value, or is not physically valid (negative mass, inertia not positive
+    /// semi-definite about the origin or the centre of mass, negative armature, viscous or
+    /// `Tc+`, positive `Tc-`); [`Model::with_parameters`] reports which entry is wrong.
+    pub fn try_set_parameters(&mut self, theta: &[f64]) -> bool {
+        let n = self.dof();
+        if theta.len() != n_parameters(self) || theta.iter().any(|v| !v.is_finite()) {
+            return false;
+        }
+        let decode = |model: &Model, i: usize| -> Option<(Inertial, crate::drive::Drive)> {
+            let mut p = [0.0; PARAMS_PER_LINK];
+            p.copy_from_slice(&theta[PARAMS_PER_LINK * i..PARAMS_PER_LINK * (i + 1)]);
+            let io = Matrix3::new(p[4], p[5], p[7], p[5], p[6], p[8], p[7], p[8], p[9]);
+            if p[0] < 0.0 || io.symmetric_eigenvalues().min() < -1e-12 * io.abs().max().max(1.0) {
+                return None;
+            }
+            let inertial = Inertial::from_parameters(&p).ok()?;
+            let d = &theta[PARAMS_PER_LINK * n + DRIVE_PARAMS_PER_JOINT * i..]
+                [..DRIVE_PARAMS_PER_JOINT];
+            if d[0] < 0.0 || d[1] < 0.0 || d[2] < 0.0 || d[3] > 0.0 {
+                return None;
+            }
+            let mut drive = model.joints()[i].drive;
+            let g = drive.gear_ratio;
+            drive.motor_inertia = d[0] / (g * g);
+            drive.viscous = d[1] / (g * g);
+            drive.coulomb = [d[2] / g.abs(), d[3] / g.abs()];
+            Some((inertial, drive))
+        };
+        if (0..n).any(|i| decode(self, i).is_none()) {
+            return false;
+        }
+        for i in 0..n {
+            if let Some((inertial, drive)) = decode(self, i) {
+                self.set_joint_dynamics_unchecked(i, inertial, drive);
+            }
+        }
+        true
+    }
+}

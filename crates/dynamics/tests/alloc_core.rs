@@ -98,6 +98,12 @@ fn hot_paths_do_not_allocate() {
                     forward_dynamics_voltage(model, &mut ws, &q, &qd, &tau, &mut out).unwrap()
                 });
             }
+            let mut theta = vec![0.0; regressor::n_parameters(model)];
+            regressor::parameters(model, &mut theta).unwrap();
+            let mut estimate = (*model).clone();
+            run("try_set_parameters", &mut || {
+                assert!(estimate.try_set_parameters(&theta))
+            });
             // An error path must not allocate either (no String in the error value).
             run("rne (error)", &mut || {
                 assert!(rne(model, &mut ws, &q[..n - 1], &qd, &qdd, &mut tau).is_err())

@@ -567,3 +567,42 @@ fn exotic_chain_coulomb_direction() {
     assert!(pos.iter().zip(&neg).all(|(a, b)| (a - b).abs() > 1e-6));
     assert!(zero.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn try_set_parameters_updates_in_place_or_refuses() {
+    use invdyn_dynamics::regressor::{n_parameters, parameters};
+    let model = Model::load("puma560").unwrap();
+    let target = model.with_inertial_scale(1.2).unwrap().without_coulomb();
+    let mut theta = vec![0.0; n_parameters(&target)];
+    parameters(&target, &mut theta).unwrap();
+    let mut est = model.clone();
+    assert!(est.try_set_parameters(&theta));
+    let mut ws = Workspace::new(&model);
+    let (q, qd, qdd) = (
+        [0.3, -0.5, 0.8, 0.1, 0.4, -0.2],
+        [0.5, 0.3, -0.7, 1.0, 0.2, 0.1],
+        [1.0, -1.0, 0.5, 2.0, -0.3, 0.7],
+    );
+    let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+    inverse_dynamics(&est, &mut ws, &q, &qd, &qdd, &mut a).unwrap();
+    inverse_dynamics(&target, &mut ws, &q, &qd, &qdd, &mut b).unwrap();
+    for i in 0..6 {
+        assert!(
+            (a[i] - b[i]).abs() < 1e-10 * (1.0 + b[i].abs()),
+            "joint {i}"
+        );
+    }
+    // Invalid: negative mass of link 2, or a positive Tc-: refused, model unchanged.
+    let before = est.clone();
+    let mut bad = theta.clone();
+    bad[20] = -1.0;
+    assert!(!est.try_set_parameters(&bad));
+    let mut bad = theta.clone();
+    bad[60 + 3] = 0.5;
+    assert!(!est.try_set_parameters(&bad));
+    assert!(!est.try_set_parameters(&theta[..10]));
+    let mut nan = theta.clone();
+    nan[5] = f64::NAN;
+    assert!(!est.try_set_parameters(&nan));
+    assert_eq!(est, before);
+}
