@@ -142,3 +142,20 @@ pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
         b[i] = s / l[(i, i)];
     }
 }
+
+/// Solves `M(q) x = rhs` in place: `rhs` becomes `M(q)^-1 rhs`, with the armature
+/// `G^2 J_m` on the diagonal when `with_armature` (the full model's inertia). Used by the
+/// adaptive law (3.2), which needs `M^-1 e`. Never allocates.
+pub fn solve_mass(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    rhs: &mut [f64],
+    with_armature: bool,
+) -> Result<()> {
+    ws.check(model)?;
+    let n = model.dof();
+    check_vec("q", q, n)?;
+    check_vec("rhs", rhs, n)?;
+    solve_mass_unchecked(model, ws, q, rhs, with_armature)
+}

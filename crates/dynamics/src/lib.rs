@@ -56,7 +56,7 @@ pub use crba::{mass_matrix, mass_matrix_full};
 pub use dh::{DhLink, DhRobot};
 pub use drive::{DcMotor, Drive};
 pub use error::{DynamicsError, Result};
-pub use forward::{forward_dynamics, forward_dynamics_full};
+pub use forward::{forward_dynamics, forward_dynamics_full, solve_mass};
 pub use ik::{IkOptions, IkSolution, IkTarget, inverse_kinematics};
 pub use inertial::Inertial;
 pub use kinematics::{forward_kinematics, forward_kinematics_and_jacobian, jacobian, link_pose};

@@ -71,6 +71,9 @@ fn hot_paths_do_not_allocate() {
             run("forward_dynamics_full", &mut || {
                 forward_dynamics_full(model, &mut ws, &q, &qd, &tau, &mut out).unwrap()
             });
+            run("solve_mass", &mut || {
+                solve_mass(model, &mut ws, &q, &mut out, true).unwrap()
+            });
             run("forward_kinematics", &mut || {
                 forward_kinematics(model, &mut ws, &q).unwrap();
             });

@@ -138,6 +138,17 @@ fn check_crba_vs_rne(model: &Model, q: &[f64]) {
         }
     }
     assert!((&m - m.transpose()).abs().max() <= 1e-14 * scale);
+    // solve_mass inverts M: M (M^-1 b) = b.
+    let b: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+    let mut x = b.clone();
+    solve_mass(model, &mut ws, q, &mut x, false).unwrap();
+    let mx = &m * nalgebra::DVector::from_column_slice(&x);
+    for i in 0..n {
+        assert!(
+            (mx[i] - b[i]).abs() < 1e-9 * (1.0 + b[i].abs()),
+            "M M^-1 b [{i}]"
+        );
+    }
     let eig = m.clone().symmetric_eigenvalues();
     assert!(eig.min() > 0.0, "M not positive definite: {eig}");
 }
