@@ -336,18 +336,13 @@ impl Model {
             return false;
         }
         let decode = |model: &Model, i: usize| -> Option<(Inertial, crate::drive::Drive)> {
-            let mut p = [0.0; PARAMS_PER_LINK];
-            p.copy_from_slice(&theta[PARAMS_PER_LINK * i..PARAMS_PER_LINK * (i + 1)]);
-            let io = Matrix3::new(p[4], p[5], p[7], p[5], p[6], p[8], p[7], p[8], p[9]);
-            if p[0] < 0.0 || io.symmetric_eigenvalues().min() < -1e-12 * io.abs().max().max(1.0) {
-                return None;
-            }
-            let inertial = Inertial::from_parameters(&p).ok()?;
+            let p = &theta[PARAMS_PER_LINK * i..PARAMS_PER_LINK * (i + 1)];
             let d = &theta[PARAMS_PER_LINK * n + DRIVE_PARAMS_PER_JOINT * i..]
                 [..DRIVE_PARAMS_PER_JOINT];
-            if d[0] < 0.0 || d[1] < 0.0 || d[2] < 0.0 || d[3] > 0.0 {
+            if !drive_parameters_valid(d) {
                 return None;
             }
+            let inertial = link_from_parameters(p)?;
             let mut drive = model.joints()[i].drive;
             let g = drive.gear_ratio;
             drive.motor_inertia = d[0] / (g * g);
@@ -365,4 +360,55 @@ impl Model {
         }
         true
     }
+}
+
+/// The body described by 10 inertial parameters (layout of [`Inertial::parameters`]),
+/// or `None` if they are not physically valid (negative mass, a first moment without
+/// mass, inertia not positive semi-definite about the origin or the centre of mass).
+/// Allocates nothing when they are valid.
+fn link_from_parameters(p: &[f64]) -> Option<Inertial> {
+    if p.len() != PARAMS_PER_LINK || p.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let io = Matrix3::new(p[4], p[5], p[7], p[5], p[6], p[8], p[7], p[8], p[9]);
+    let tol = 1e-12 * io.abs().max().max(1.0);
+    let m = p[0];
+    let h = Vector3::new(p[1], p[2], p[3]);
+    if m < 0.0 || io.symmetric_eigenvalues().min() < -tol {
+        return None;
+    }
+    let com = if m > 0.0 {
+        h / m
+    } else if h == Vector3::zeros() {
+        Vector3::zeros()
+    } else {
+        return None;
+    };
+    // Inertia about the centre of mass (parallel-axis theorem backwards).
+    let ic = io - (Matrix3::identity() * com.dot(&com) - com * com.transpose()) * m;
+    if ic.symmetric_eigenvalues().min() < -tol {
+        return None;
+    }
+    Some(Inertial {
+        mass: m,
+        com,
+        inertia: ic,
+    })
+}
+
+/// Whether 10 inertial parameters describe a physically valid body (see
+/// [`Model::try_set_parameters`]); for adaptive laws that project link by link.
+pub fn link_parameters_valid(p: &[f64]) -> bool {
+    link_from_parameters(p).is_some()
+}
+
+/// Whether 4 drive parameters `[armature, viscous, Tc+, Tc-]` are valid: finite,
+/// the first three `>= 0`, `Tc- <= 0`.
+pub fn drive_parameters_valid(d: &[f64]) -> bool {
+    d.len() == DRIVE_PARAMS_PER_JOINT
+        && d.iter().all(|v| v.is_finite())
+        && d[0] >= 0.0
+        && d[1] >= 0.0
+        && d[2] >= 0.0
+        && d[3] <= 0.0
 }

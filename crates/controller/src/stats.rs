@@ -1,0 +1,163 @@
+//! Per-tick latency statistics and scheduling counters, recorded without allocation.
+
+use serde::{Deserialize, Serialize};
+
+/// Resolution of the latency histogram, ns.
+const BIN_NS: u64 = 100;
+/// Histogram range: latencies up to 20 ms are binned at 0.1 us; longer ones count in the
+/// last bin (the maximum is kept exactly).
+const BINS: usize = 200_000;
+
+/// A latency histogram with fixed bins (allocated once).
+#[derive(Debug, Clone)]
+pub struct Latency {
+    bins: Vec<u32>,
+    count: u64,
+    max_ns: u64,
+    sum_ns: u128,
+}
+
+impl Default for Latency {
+    fn default() -> Self {
+        Self {
+            bins: vec![0; BINS],
+            count: 0,
+            max_ns: 0,
+            sum_ns: 0,
+        }
+    }
+}
+
+impl Latency {
+    /// Records one latency.
+    #[inline]
+    pub fn record(&mut self, ns: u64) {
+        let b = ((ns / BIN_NS) as usize).min(BINS - 1);
+        self.bins[b] = self.bins[b].saturating_add(1);
+        self.count += 1;
+        self.max_ns = self.max_ns.max(ns);
+        self.sum_ns += ns as u128;
+    }
+
+    /// Number of samples.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The `p`-quantile (0..=1) in ns, at the bin resolution (upper bin edge, capped by
+    /// the exact maximum).
+    pub fn quantile_ns(&self, p: f64) -> u64 {
+        if self.count == 0 {
+            return 0;
+        }
+        let rank = ((p.clamp(0.0, 1.0) * self.count as f64).ceil() as u64).max(1);
+        let mut seen = 0u64;
+        for (i, &c) in self.bins.iter().enumerate() {
+            seen += c as u64;
+            if seen >= rank {
+                return ((i as u64 + 1) * BIN_NS).min(self.max_ns);
+            }
+        }
+        self.max_ns
+    }
+
+    /// Largest latency, ns.
+    pub fn max_ns(&self) -> u64 {
+        self.max_ns
+    }
+
+    /// Mean latency, ns.
+    pub fn mean_ns(&self) -> f64 {
+        if self.count == 0 {
+            0.0
+        } else {
+            self.sum_ns as f64 / self.count as f64
+        }
+    }
+
+    /// Forgets everything.
+    pub fn clear(&mut self) {
+        self.bins.fill(0);
+        self.count = 0;
+        self.max_ns = 0;
+        self.sum_ns = 0;
+    }
+}
+
+/// Counters of what the scheduler did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counters {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks whose total work exceeded the period (by the clock in use).
+    pub overruns: u64,
+    /// Learner updates performed.
+    pub updates: u64,
+    /// Background steps performed.
+    pub background_steps: u64,
+    /// Times due work was postponed because it did not fit the tick's budget.
+    pub deferred: u64,
+    /// Training samples discarded (queue full, or the drop policy).
+    pub dropped: u64,
+    /// Ticks where the learned output was unusable (non-finite or out of range) and the
+    /// fallback was used.
+    pub fallbacks: u64,
+    /// Ticks where the command was saturated at a limit.
+    pub saturated: u64,
+    /// Adaptive-law updates whose parameter estimate was physically invalid and refused.
+    pub rejected_estimates: u64,
+}
+
+/// The summary of a run's ticks, as written into an experiment's JSON summary under
+/// `ticks` (times by the clock in use).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TickReport {
+    /// Median tick latency, us.
+    pub p50_us: f64,
+    /// 99th percentile, us.
+    pub p99_us: f64,
+    /// Maximum, us.
+    pub max_us: f64,
+    /// Mean, us.
+    pub mean_us: f64,
+    /// Ticks over the period.
+    pub overruns: u64,
+    /// Deferred work.
+    pub deferred: u64,
+    /// Dropped samples.
+    pub dropped: u64,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Learner updates per simulated second.
+    pub updates_per_s: f64,
+    /// Fallbacks to the prior or to feedback only.
+    pub fallbacks: u64,
+    /// Whether the times come from the deterministic cost model.
+    pub deterministic_clock: bool,
+}
+
+impl TickReport {
+    /// Builds the report from the histogram and counters; `period_s` converts counts to
+    /// rates.
+    pub fn new(latency: &Latency, c: &Counters, period_s: f64, deterministic_clock: bool) -> Self {
+        let us = |ns: u64| ns as f64 / 1e3;
+        let seconds = c.ticks as f64 * period_s;
+        Self {
+            p50_us: us(latency.quantile_ns(0.5)),
+            p99_us: us(latency.quantile_ns(0.99)),
+            max_us: us(latency.max_ns()),
+            mean_us: latency.mean_ns() / 1e3,
+            overruns: c.overruns,
+            deferred: c.deferred,
+            dropped: c.dropped,
+            ticks: c.ticks,
+            updates_per_s: if seconds > 0.0 {
+                c.updates as f64 / seconds
+            } else {
+                0.0
+            },
+            fallbacks: c.fallbacks,
+            deterministic_clock,
+        }
+    }
+}

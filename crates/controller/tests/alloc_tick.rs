@@ -1,0 +1,111 @@
+//! A complete controller tick allocates nothing: PD, feedforward and computed torque with
+//! the rigid-body model, and adaptive computed torque with its parameter update. One
+//! test per binary; only the current thread is counted.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use invdyn_controller::*;
+use invdyn_dynamics::Model;
+
+struct Counting;
+thread_local! {
+    static ON: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if ON.try_with(|c| c.get()).unwrap_or(false) {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if ON.try_with(|c| c.get()).unwrap_or(false) {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count(f: impl FnOnce()) -> usize {
+    COUNT.with(|c| c.set(0));
+    ON.with(|c| c.set(true));
+    f();
+    ON.with(|c| c.set(false));
+    COUNT.with(|c| c.get())
+}
+
+#[test]
+fn ticks_do_not_allocate() {
+    assert_eq!(
+        count(|| drop(std::hint::black_box(vec![1u8]))),
+        1,
+        "the counter counts"
+    );
+    let model = Model::load("puma560").unwrap();
+    let rbd = || Box::new(RbdModel::new(model.clone(), Output::Torque).unwrap());
+    let laws: Vec<(&str, Law)> = vec![
+        ("pd", Law::Pd),
+        ("feedforward", Law::Feedforward(rbd())),
+        ("computed torque", Law::ComputedTorque(rbd())),
+        (
+            "adaptive",
+            Law::Adaptive(Box::new(
+                Adaptive::new(
+                    model.with_inertial_scale(1.1).unwrap(),
+                    AdaptiveConfig {
+                        update_every: 1,
+                        ..Default::default()
+                    },
+                )
+                .unwrap(),
+            )),
+        ),
+    ];
+    for (name, law) in laws {
+        let cfg = ControllerConfig {
+            period_s: 1e-3,
+            gains: Gains::from_natural_frequency(6, 20.0, 1.0),
+            fallback_gains: None,
+            limits: vec![300.0; 6],
+            max_model_output: None,
+            schedule: Schedule::default(),
+        };
+        let mut ctl =
+            Controller::new(cfg, law, Some(rbd()), Box::new(WallClock::default())).unwrap();
+        let q = [0.1, 0.7, -1.9, 0.2, 0.4, -0.3];
+        let qd = [0.2; 6];
+        let qdd = [0.5; 6];
+        let mq = [0.11, 0.69, -1.91, 0.2, 0.41, -0.3];
+        let mut u = [0.0; 6];
+        let mut tick = || {
+            ctl.tick(
+                Reference {
+                    q: &q,
+                    qd: &qd,
+                    qdd: &qdd,
+                },
+                Measured {
+                    q: &mq,
+                    qd: &qd,
+                    qdd: &qdd,
+                },
+                &mut u,
+            )
+            .unwrap()
+        };
+        tick();
+        let n = count(|| {
+            for _ in 0..10 {
+                tick();
+            }
+        });
+        assert_eq!(n, 0, "{name}: a tick allocated {n} times");
+    }
+}

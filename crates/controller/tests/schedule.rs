@@ -1,0 +1,330 @@
+//! The scheduler and the safety net: budgets on the deterministic clock, deferred and
+//! dropped work, and learners that misbehave.
+
+use invdyn_controller::*;
+use invdyn_dynamics::Model;
+
+/// A learner stand-in: predicts a constant (or NaN), counts updates and background steps.
+struct Mock {
+    n: usize,
+    value: f64,
+    updates: usize,
+    steps: usize,
+    background: bool,
+}
+
+impl InverseModel for Mock {
+    fn name(&self) -> &'static str {
+        "mock"
+    }
+    fn input_dim(&self) -> usize {
+        3 * self.n
+    }
+    fn output_dim(&self) -> usize {
+        self.n
+    }
+    fn predict(&mut self, _x: &[f64], y: &mut [f64]) -> Result<()> {
+        y.fill(self.value);
+        Ok(())
+    }
+    fn learns(&self) -> bool {
+        true
+    }
+    fn update(&mut self, _x: &[f64], _y: &[f64]) -> Result<()> {
+        self.updates += 1;
+        Ok(())
+    }
+    fn background_step(&mut self) -> Result<bool> {
+        self.steps += 1;
+        Ok(true)
+    }
+    fn has_background_work(&self) -> bool {
+        self.background
+    }
+}
+
+fn config(schedule: Schedule) -> ControllerConfig {
+    ControllerConfig {
+        period_s: 1e-3,
+        gains: Gains {
+            kp: vec![100.0; 2],
+            kd: vec![10.0; 2],
+        },
+        fallback_gains: None,
+        limits: vec![50.0; 2],
+        max_model_output: None,
+        schedule,
+    }
+}
+
+fn run(ctl: &mut Controller, ticks: usize) -> Vec<f64> {
+    let (q, qd, qdd) = ([0.1, -0.2], [0.0, 0.5], [1.0, 0.0]);
+    let m = ([0.0, 0.0], [0.1, 0.1], [0.0, 0.0]);
+    let mut u = vec![0.0; 2];
+    let mut all = Vec::new();
+    for _ in 0..ticks {
+        ctl.tick(
+            Reference {
+                q: &q,
+                qd: &qd,
+                qdd: &qdd,
+            },
+            Measured {
+                q: &m.0,
+                qd: &m.1,
+                qdd: &m.2,
+            },
+            &mut u,
+        )
+        .unwrap();
+        all.extend_from_slice(&u);
+    }
+    all
+}
+
+fn mock(value: f64, background: bool) -> Box<Mock> {
+    Box::new(Mock {
+        n: 2,
+        value,
+        updates: 0,
+        steps: 0,
+        background,
+    })
+}
+
+#[test]
+fn slow_learner_never_makes_a_tick_late_on_the_cost_clock() {
+    // Updates cost 2 ms: more than the whole budget (0.8 ms). Every due update is
+    // deferred, none runs, and no tick overruns.
+    let costs = Costs {
+        control_ns: 30_000,
+        update_ns: 2_000_000,
+        background_ns: 100_000,
+    };
+    let schedule = Schedule {
+        update_hz: Some(400.0),
+        ..Schedule::default()
+    };
+    let mut ctl = Controller::new(
+        config(schedule),
+        Law::Feedforward(mock(1.0, false)),
+        None,
+        Box::new(CostClock::new(costs)),
+    )
+    .unwrap();
+    run(&mut ctl, 1000);
+    let c = *ctl.counters();
+    assert_eq!(c.updates, 0);
+    assert_eq!(c.overruns, 0);
+    assert!(c.deferred >= 399, "deferred {}", c.deferred);
+    assert!(
+        c.dropped > 0,
+        "the bounded queue overflowed and dropped samples"
+    );
+    let r = ctl.report();
+    assert!(r.deterministic_clock && r.max_us <= 800.0, "{r:?}");
+
+    // Updates cost 300 us: two fit in a tick after the control law; at 400 Hz the rate
+    // is met exactly and nothing is deferred.
+    let costs = Costs {
+        control_ns: 30_000,
+        update_ns: 300_000,
+        background_ns: 100_000,
+    };
+    let schedule = Schedule {
+        update_hz: Some(400.0),
+        ..Schedule::default()
+    };
+    let mut ctl = Controller::new(
+        config(schedule),
+        Law::Feedforward(mock(1.0, false)),
+        None,
+        Box::new(CostClock::new(costs)),
+    )
+    .unwrap();
+    run(&mut ctl, 1000);
+    let c = *ctl.counters();
+    assert_eq!(c.updates, 400);
+    assert_eq!((c.overruns, c.deferred), (0, 0));
+    assert!((ctl.report().updates_per_s - 400.0).abs() < 1e-9);
+
+    // As-budget-allows: 800 us budget - 30 us control = 2 updates of 300 us per tick,
+    // but only one new sample arrives per tick.
+    let schedule = Schedule {
+        update_hz: None,
+        ..Schedule::default()
+    };
+    let mut ctl = Controller::new(
+        config(schedule),
+        Law::Feedforward(mock(1.0, true)),
+        None,
+        Box::new(CostClock::new(costs)),
+    )
+    .unwrap();
+    run(&mut ctl, 100);
+    let c = *ctl.counters();
+    assert_eq!(c.updates, 100);
+    // background: 30 + 300 + 100 us fits: one step per tick.
+    assert_eq!(c.background_steps, 100);
+    assert_eq!(c.overruns, 0);
+}
+
+#[test]
+fn the_same_run_is_bit_identical_on_the_cost_clock() {
+    let costs = Costs::default();
+    let make = || {
+        let schedule = Schedule {
+            update_hz: Some(400.0),
+            background_hz: Some(1.0),
+            ..Schedule::default()
+        };
+        Controller::new(
+            config(schedule),
+            Law::Feedforward(mock(0.5, true)),
+            None,
+            Box::new(CostClock::new(costs)),
+        )
+        .unwrap()
+    };
+    let (mut a, mut b) = (make(), make());
+    assert_eq!(run(&mut a, 500), run(&mut b, 500));
+    assert_eq!(a.counters(), b.counters());
+    assert_eq!(a.report(), b.report());
+}
+
+#[test]
+fn a_learner_returning_nan_never_reaches_the_output() {
+    let model = Model::load("puma560")
+        .unwrap()
+        .reduced(2, &[0.0; 4], invdyn_dynamics::edit::ReducedTool::Original)
+        .unwrap();
+    // With a prior: the prior's prediction is used.
+    let prior = Box::new(RbdModel::new(model.gravity_only(), Output::Torque).unwrap());
+    let mut ctl = Controller::new(
+        config(Schedule::default()),
+        Law::Feedforward(mock(f64::NAN, false)),
+        Some(prior),
+        Box::new(WallClock::default()),
+    )
+    .unwrap();
+    let out = run(&mut ctl, 50);
+    assert!(out.iter().all(|v| v.is_finite()));
+    assert_eq!(ctl.counters().fallbacks, 50);
+    // Absurdly large outputs are treated the same way.
+    let mut ctl = Controller::new(
+        config(Schedule::default()),
+        Law::Feedforward(mock(1e12, false)),
+        None,
+        Box::new(WallClock::default()),
+    )
+    .unwrap();
+    let out = run(&mut ctl, 10);
+    assert!(out.iter().all(|v| v.is_finite() && v.abs() <= 50.0));
+    assert_eq!(ctl.counters().fallbacks, 10);
+    // Computed-torque form without a prior falls back to feedback only.
+    let mut ctl = Controller::new(
+        config(Schedule::default()),
+        Law::ComputedTorque(mock(f64::INFINITY, false)),
+        None,
+        Box::new(WallClock::default()),
+    )
+    .unwrap();
+    let out = run(&mut ctl, 10);
+    // u = 100 * e + 10 * e' = 100 * [0.1, -0.2] + 10 * [-0.1, 0.4]
+    assert!(
+        (out[0] - 9.0).abs() < 1e-12 && (out[1] + 16.0).abs() < 1e-12,
+        "{:?}",
+        &out[..2]
+    );
+}
+
+#[test]
+fn bad_configuration_and_input_are_errors() {
+    let bad = |cfg: ControllerConfig, needle: &str| {
+        let e = Controller::new(cfg, Law::Pd, None, Box::new(WallClock::default()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle), "`{e}` lacks `{needle}`");
+    };
+    let mut c = config(Schedule::default());
+    c.gains.kp = vec![1.0];
+    bad(c, "gains.kp");
+    let mut c = config(Schedule::default());
+    c.limits = vec![1.0, -1.0];
+    bad(c, "limits[1]");
+    let mut c = config(Schedule::default());
+    c.period_s = 0.0;
+    bad(c, "period_s");
+    bad(
+        config(Schedule {
+            budget_fraction: 1.5,
+            ..Schedule::default()
+        }),
+        "budget_fraction",
+    );
+    bad(
+        config(Schedule {
+            update_hz: Some(-1.0),
+            ..Schedule::default()
+        }),
+        "update_hz",
+    );
+    // A model of the wrong size.
+    let m = Box::new(Mock {
+        n: 3,
+        value: 0.0,
+        updates: 0,
+        steps: 0,
+        background: false,
+    });
+    let e = Controller::new(
+        config(Schedule::default()),
+        Law::Feedforward(m),
+        None,
+        Box::new(WallClock::default()),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("needs 6 -> 2"), "{e}");
+    let mut ctl = Controller::new(
+        config(Schedule::default()),
+        Law::Pd,
+        None,
+        Box::new(WallClock::default()),
+    )
+    .unwrap();
+    let mut u = [0.0; 2];
+    let z = [0.0; 2];
+    let nan = [f64::NAN, 0.0];
+    assert!(
+        ctl.tick(
+            Reference {
+                q: &nan,
+                qd: &z,
+                qdd: &z
+            },
+            Measured {
+                q: &z,
+                qd: &z,
+                qdd: &z
+            },
+            &mut u
+        )
+        .is_err()
+    );
+    assert!(
+        ctl.tick(
+            Reference {
+                q: &z[..1],
+                qd: &z,
+                qdd: &z
+            },
+            Measured {
+                q: &z,
+                qd: &z,
+                qdd: &z
+            },
+            &mut u
+        )
+        .is_err()
+    );
+}
