@@ -1,8 +1,112 @@
 //! # invdyn-sogp
 //!
-//! Sparse online Gaussian processes (Csató and Opper; thesis 3.2.5), SPGP / FITC
-//! (Snelson and Ghahramani; thesis 3.2.4), exact GPR and the SE-ARD kernel.
+//! Gaussian-process learners of maps `R^D -> R^n` for inverse dynamics inside a control
+//! loop (thesis 3.2.3-3.2.6 and 5.3). Knows nothing of robots: the rigid-body model
+//! enters as a prior mean function.
 //!
-//! This crate is a placeholder in the workspace layout of `DESIGN.md` section 1; the
-//! algorithms land with the issue "GP crate". It deliberately exports nothing yet.
+//! - [`Sogp`]: the sparse online GP of Csato and Opper (thesis 3.2.5, Algorithm 3):
+//!   `M` basis vectors fixed at construction, novelty `gamma`, full and projected
+//!   (eta-scaled) updates, deletion of the least informative BV, symmetric updates and
+//!   periodic rebuilds of `Q = K_B^{-1}`, one GP per output. `update` is
+//!   `O(M^2 + M D)`, prediction `O(M D)` (mean) / `O(M^2)` (variance); neither allocates.
+//!   Hyperparameters are learned online ([`Sogp::learn_step`]) by NCG on the BV set plus
+//!   a bounded window of recent samples, with the sparse model's own likelihood (see
+//!   [`hyperlearn`] for why not the exact evidence), and swapped in with a posterior
+//!   rebuild when an optimisation finishes.
+//! - [`Spgp`]: SPGP / FITC (thesis 3.2.4): pseudo-inputs and hyperparameters learned
+//!   jointly by NCG on the FITC likelihood in its stable Cholesky form, noise bounded
+//!   below; prediction `O(M D)` / `O(M^2)`; an incremental mode (rank-one posterior
+//!   updates plus bounded re-optimisation steps on a buffer of recent samples).
+//! - [`Gpr`]: exact GP regression (3.13), the reference for the sparse models.
+//! - [`kernel`]: the SE-ARD kernel (3.11) in log-hyperparameters (isotropic as a special
+//!   case); [`evidence`] and [`sparse_evidence`]: exact, FITC, DTC and VFE negative log
+//!   likelihoods with gradients (no `n x n x D` tensors, finite-difference tested).
+//! - [`ncg`]: Polak-Ribiere nonlinear conjugate gradients with the secant line search
+//!   (Algorithm 5, corrected) as a resumable state machine, one evaluation per `step`.
+//!
+//! Every model has the same interface: `new(config, n_in, n_out)`, `update(x, y)`,
+//! `predict(x, mean_out, var_out)` (latent variance; add `noise_variance(j)` for a new
+//! observation), `predict_mean`, `fit(x, y)` on a batch (rows are samples), `stats()`,
+//! `save` / `load` / `to_json` / `from_json`, an optional prior mean `m(x)`
+//! ([`PriorMean`]; predictions are `m(x*) + k*^T alpha`, thesis 5.3) and
+//! `update_with_prior` / `predict_with_prior` for callers that evaluate the prior
+//! themselves. Bad input (wrong lengths, NaN, infinities, also from the prior) is a
+//! [`GpError`] and leaves the model unchanged. Configuration keys ([`GpConfig`]) are the
+//! config-file keys of `invdyn fit --config`.
+//!
+//! ```
+//! use std::sync::Arc;
+//! use invdyn_sogp::{GpConfig, SharedPrior, Sogp};
+//!
+//! // Learn y = sin(3 x0) + x1 on top of a prior that knows only the linear part.
+//! let prior: SharedPrior = Arc::new(|x: &[f64], m: &mut [f64]| m[0] = x[1]);
+//! let cfg = GpConfig::from_toml_str("capacity = 20\nwindow = 40\nmax_iterations = 10")?;
+//! let mut gp = Sogp::new(cfg, 2, 1)?.with_prior(prior.clone());
+//!
+//! let (mut mean, mut var) = ([0.0], [0.0]);
+//! gp.predict(&[0.3, 2.0], &mut mean, &mut var)?;
+//! assert_eq!(mean[0], 2.0); // no data yet: exactly the prior
+//!
+//! for i in 0..600 {
+//!     let x = [((i * 37) % 100) as f64 / 50.0 - 1.0, ((i * 61) % 100) as f64 / 50.0 - 1.0];
+//!     gp.update(&x, &[(3.0 * x[0]).sin() + x[1]])?; // O(M^2 + M D), allocation-free
+//!     if i % 5 == 0 {
+//!         gp.learn_step(); // one bounded NCG step on the BVs and the window
+//!     }
+//! }
+//! gp.predict(&[0.3, 0.5], &mut mean, &mut var)?;
+//! assert!((mean[0] - (0.9f64.sin() + 0.5)).abs() < 0.1 && var[0] >= 0.0);
+//!
+//! // Save, load (re-attach the prior), predict identically.
+//! let mut loaded = Sogp::from_json(&gp.to_json()?)?;
+//! loaded.set_prior(Some(prior));
+//! let (mut m2, mut v2) = ([0.0], [0.0]);
+//! loaded.predict(&[0.3, 0.5], &mut m2, &mut v2)?;
+//! assert_eq!((mean, var), (m2, v2));
+//! # Ok::<(), invdyn_sogp::GpError>(())
+//! ```
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
+#![allow(clippy::needless_range_loop)]
+
+pub mod config;
+pub mod error;
+pub mod evidence;
+pub mod exact;
+pub mod fitc;
+mod frontend;
+pub mod gpr;
+pub mod hyperlearn;
+pub mod init;
+pub mod kernel;
+pub mod linalg;
+pub mod ncg;
+pub mod normalise;
+pub mod online;
+pub mod persist;
+pub mod prior;
+pub mod rebuild;
+pub mod rng;
+mod scratch;
+pub mod sogp;
+pub mod sparse_evidence;
+pub mod spgp;
+pub mod stats;
+pub mod window;
+
+pub use config::GpConfig;
+pub use error::{GpError, Result};
+pub use evidence::EvidenceWorkspace;
+pub use exact::ExactGp;
+pub use fitc::FitcGp;
+pub use gpr::{Gpr, GprStats};
+pub use hyperlearn::{HyperLearner, LearnObjective, LearnStatus};
+pub use kernel::{Hyperparameters, KernelKind, SeKernel};
+pub use ncg::{Ncg, NcgOptions, NcgStatus, Objective};
+pub use online::{SogpCounters, SogpSettings, SparseOnlineGp, StepKind};
+pub use prior::{PriorMean, SharedPrior};
+pub use rebuild::RebuildWork;
+pub use sogp::{Sogp, SogpOutputStats, SogpStats};
+pub use sparse_evidence::{SparseObjective, SparseWorkspace};
+pub use spgp::{Spgp, SpgpOutputStats, SpgpStats};
+pub use stats::{FitReport, OptimiseReport};

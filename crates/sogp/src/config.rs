@@ -1,0 +1,250 @@
+//! Configuration of the GP models, readable from TOML or JSON (`invdyn fit --config`).
+//!
+//! One [`GpConfig`] serves all three models ([`crate::Sogp`], [`crate::Spgp`],
+//! [`crate::Gpr`]); keys a model does not use are ignored by it. Every key is optional;
+//! unset hyperparameters are chosen from the training data (see [`crate::init`]).
+//!
+//! ```
+//! let cfg = invdyn_sogp::GpConfig::from_toml_str(r#"
+//!     capacity = 35
+//!     kernel = "se-ard"
+//!     noise_floor = 1e-4
+//!     window = 100
+//!     norm_out = [10.0, 10.0]
+//! "#)?;
+//! assert_eq!(cfg.capacity, Some(35));
+//! # Ok::<(), invdyn_sogp::GpError>(())
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{GpError, Result};
+use crate::hyperlearn::LearnObjective;
+use crate::kernel::KernelKind;
+use crate::ncg::NcgOptions;
+
+/// Settings of a GP model. Key names are the config-file keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GpConfig {
+    /// Basis vectors (SOGP, default 35), pseudo-inputs (SPGP, default 35), or training
+    /// points an exact GP can hold (default: 1000, or the size of the `fit` batch).
+    pub capacity: Option<usize>,
+    /// `"se-ard"` (default) or `"se"` (isotropic), (3.11).
+    pub kernel: KernelKind,
+    /// Initial lengthscales in normalised input units: one value or one per input.
+    /// Default: from the training data.
+    pub lengthscales: Option<Vec<f64>>,
+    /// Initial `sf^2` in normalised output units. Default: from the training data.
+    pub signal_variance: Option<f64>,
+    /// Initial `sn^2` in normalised output units. Default: from the training data.
+    pub noise_variance: Option<f64>,
+    /// Lower bound of the noise variance, normalised units (default `1e-6`).
+    pub noise_floor: f64,
+    /// Learn the hyperparameters (default `true`).
+    pub optimise: bool,
+    /// NCG iterations per optimisation (default 50).
+    pub max_iterations: usize,
+    /// NCG stop: gradient norm relative to the initial one (default `1e-4`).
+    pub tolerance: f64,
+    /// Secant steps per line search, `j_max` (default 10; the thesis uses 25).
+    pub line_search_iterations: usize,
+    /// Recent samples used by online optimisation: SOGP's window (default 100), SPGP's
+    /// incremental data buffer (default 2000), the subset an exact GP optimises on
+    /// (default 1000).
+    pub window: Option<usize>,
+    /// Inputs are divided by these (one per input) before anything else (default 1).
+    pub norm_in: Option<Vec<f64>>,
+    /// Outputs are divided by these (one per output) before anything else (default 1).
+    pub norm_out: Option<Vec<f64>>,
+    /// SOGP novelty threshold `eps_tol`, relative to `k(x, x)` (default `1e-4`): a point
+    /// with `gamma < eps_tol k(x, x)` (and `gamma < sn^2 / 100`) gets the projected
+    /// update. Much smaller values let
+    /// near-duplicate BVs in and make `K_B` ill-conditioned (round-off in `gamma` then
+    /// exceeds the threshold itself).
+    pub novelty: f64,
+    /// Scale the projected update by `eta = 1 / (1 + gamma r)` (default `true`; Csato's
+    /// toolbox) or use `eta = 1` (the paper and Algorithm 3).
+    pub eta_scaling: bool,
+    /// Rebuild SOGP's `Q = K_B^{-1}` from the basis vectors every this many updates
+    /// (default 500; 0 never).
+    pub rebuild_every: usize,
+    /// Jitter `jitter * sf^2` added to the diagonal of kernel matrices that are
+    /// factorised (default: `1e-8` for SOGP's rebuilt `K_B`, `1e-6` for SPGP's `K_M`).
+    pub jitter: Option<f64>,
+    /// During `fit` of a SOGP, one hyperparameter step every this many samples
+    /// (default 10).
+    pub learn_every: usize,
+    /// What SOGP's online hyperparameter learning minimises on the BVs and window:
+    /// `"vfe"` (default), `"fitc"`, `"dtc"` or `"exact"` (see [`LearnObjective`]).
+    pub learn_objective: LearnObjective,
+    /// Seed for everything random (SPGP's initial pseudo-inputs, subsets).
+    pub seed: u64,
+}
+
+impl Default for GpConfig {
+    fn default() -> Self {
+        Self {
+            capacity: None,
+            kernel: KernelKind::SeArd,
+            lengthscales: None,
+            signal_variance: None,
+            noise_variance: None,
+            noise_floor: 1e-6,
+            optimise: true,
+            max_iterations: 50,
+            tolerance: 1e-4,
+            line_search_iterations: 10,
+            window: None,
+            norm_in: None,
+            norm_out: None,
+            novelty: 1e-4,
+            eta_scaling: true,
+            rebuild_every: 500,
+            jitter: None,
+            learn_every: 10,
+            learn_objective: LearnObjective::Vfe,
+            seed: 0,
+        }
+    }
+}
+
+impl GpConfig {
+    /// Parses a TOML document.
+    pub fn from_toml_str(s: &str) -> Result<Self> {
+        toml::from_str(s).map_err(|e| GpError::Serde(e.to_string()))
+    }
+
+    /// Parses a JSON document.
+    pub fn from_json_str(s: &str) -> Result<Self> {
+        serde_json::from_str(s).map_err(|e| GpError::Serde(e.to_string()))
+    }
+
+    /// The optimiser settings this configuration asks for (log-hyperparameter space:
+    /// probe `0.01`, steps capped at 2 log units).
+    pub fn ncg_options(&self) -> NcgOptions {
+        NcgOptions {
+            max_iterations: self.max_iterations,
+            tolerance: self.tolerance,
+            line_search_iterations: self.line_search_iterations.max(1),
+            line_search_tolerance: 1e-4,
+            sigma0: 1e-2,
+            max_step: Some(2.0),
+            max_evaluations: 100 * self.max_iterations.max(1),
+        }
+    }
+
+    /// Checks the values that do not depend on the data dimensions.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |field: &'static str, v: f64| -> Result<()> {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(GpError::InvalidConfig {
+                    field,
+                    reason: format!("must be positive and finite, got {v}"),
+                })
+            }
+        };
+        if let Some(c) = self.capacity
+            && c == 0
+        {
+            return Err(GpError::InvalidConfig {
+                field: "capacity",
+                reason: "must be at least 1".into(),
+            });
+        }
+        if let Some(ls) = &self.lengthscales {
+            for &l in ls {
+                positive("lengthscales", l)?;
+            }
+        }
+        if let Some(v) = self.signal_variance {
+            positive("signal_variance", v)?;
+        }
+        if let Some(v) = self.noise_variance {
+            positive("noise_variance", v)?;
+        }
+        if !(self.noise_floor >= 0.0 && self.noise_floor.is_finite()) {
+            return Err(GpError::InvalidConfig {
+                field: "noise_floor",
+                reason: format!("must be non-negative and finite, got {}", self.noise_floor),
+            });
+        }
+        if !(self.tolerance >= 0.0 && self.tolerance.is_finite()) {
+            return Err(GpError::InvalidConfig {
+                field: "tolerance",
+                reason: format!("must be non-negative and finite, got {}", self.tolerance),
+            });
+        }
+        if !(self.novelty >= 0.0 && self.novelty.is_finite()) {
+            return Err(GpError::InvalidConfig {
+                field: "novelty",
+                reason: format!("must be non-negative and finite, got {}", self.novelty),
+            });
+        }
+        if let Some(j) = self.jitter
+            && !(j >= 0.0 && j.is_finite())
+        {
+            return Err(GpError::InvalidConfig {
+                field: "jitter",
+                reason: format!("must be non-negative and finite, got {j}"),
+            });
+        }
+        for (field, norm) in [("norm_in", &self.norm_in), ("norm_out", &self.norm_out)] {
+            if let Some(v) = norm {
+                for &a in v {
+                    positive(field, a)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn issue_keys_parse_from_toml() {
+        let cfg = GpConfig::from_toml_str(
+            r#"
+            capacity = 35
+            kernel = "se"
+            lengthscales = [0.5]
+            signal_variance = 2.0
+            noise_variance = 0.01
+            noise_floor = 1e-5
+            optimise = false
+            max_iterations = 20
+            tolerance = 1e-3
+            window = 50
+            norm_in = [1.0, 2.0]
+            norm_out = [3.0]
+            "#,
+        )
+        .unwrap();
+        assert_eq!(cfg.kernel, KernelKind::Se);
+        assert_eq!(cfg.window, Some(50));
+        assert!(!cfg.optimise);
+        assert!(cfg.validate().is_ok());
+        assert!(GpConfig::from_toml_str("kernel = \"rbf\"").is_err());
+        assert!(GpConfig::from_toml_str("capacty = 3").is_err());
+        let back: GpConfig =
+            GpConfig::from_json_str(&serde_json::to_string(&cfg).unwrap()).unwrap();
+        assert_eq!(back, cfg);
+    }
+
+    #[test]
+    fn invalid_values_are_named() {
+        let cfg = GpConfig {
+            noise_variance: Some(-1.0),
+            ..GpConfig::default()
+        };
+        match cfg.validate() {
+            Err(GpError::InvalidConfig { field, .. }) => assert_eq!(field, "noise_variance"),
+            other => panic!("{other:?}"),
+        }
+    }
+}

@@ -1,0 +1,247 @@
+//! Swapping new hyperparameters into a SOGP: the posterior is rebuilt from the basis
+//! vectors and the window of recent samples under the new kernel.
+//!
+//! `alpha` and `C` are only meaningful for the kernel they were computed with, so after
+//! a hyperparameter change the posterior is recomputed as the projected-process
+//! posterior on the BV set `B` from the data `D` (BVs with their observed targets plus
+//! the window): with `K_B = L_B L_B^T`, `v_t = L_B^{-1} k_B(x_t)` and
+//! `B_w = I + sn^-2 sum_t v_t v_t^T`, `b = sn^-2 sum_t v_t y_t`,
+//!
+//! - `alpha = L_B^{-T} B_w^{-1} b` (`= (sn^2 K_B + K_BD K_DB)^{-1} K_BD y`),
+//! - `C = L_B^{-T} (B_w^{-1} - I) L_B^{-1}` (`= A^{-1} - K_B^{-1}`, `A = K_B + sn^-2 K_BD K_DB`),
+//! - `Q = K_B^{-1}`.
+//!
+//! With `D = B` this is the exact GP on the BVs (`alpha = K_y^{-1} y`, `C = -K_y^{-1}`).
+//! Before that, BVs that the new kernel makes redundant (novelty below the threshold
+//! given the BVs kept before them) are dropped from the BV set (their samples stay in
+//! `D`). `O(M^2 |D| + M^3)`, allocation-free with a [`RebuildWork`].
+
+use crate::kernel::{Hyperparameters, SeKernel};
+use crate::linalg;
+use crate::online::{SparseOnlineGp, novelty_threshold};
+
+/// Scratch memory for rebuilding a SOGP with capacity `M` (`ld = M + 1`) and a window
+/// of `W` samples; every SOGP owns one, so rebuilds do not allocate.
+#[derive(Debug, Clone, Default)]
+pub struct RebuildWork {
+    ld: usize,
+    data_x: Vec<f64>,
+    data_y: Vec<f64>,
+    kernel: SeKernel,
+    lb: Vec<f64>,
+    lw: Vec<f64>,
+    g: Vec<f64>,
+    ct: Vec<f64>,
+    qt: Vec<f64>,
+    v: Vec<f64>,
+    b: Vec<f64>,
+    sel: Vec<usize>,
+}
+
+impl RebuildWork {
+    /// Scratch for a SOGP with leading dimension `ld = M + 1`, a window of `window`
+    /// samples and input dimension `n_in`.
+    pub fn new(ld: usize, window: usize, n_in: usize) -> Self {
+        Self {
+            ld,
+            data_x: vec![0.0; (ld + window) * n_in],
+            data_y: vec![0.0; ld + window],
+            kernel: SeKernel {
+                signal_variance: 1.0,
+                inv_sq_lengthscales: vec![1.0; n_in],
+            },
+            lb: vec![0.0; ld * ld],
+            lw: vec![0.0; ld * ld],
+            g: vec![0.0; ld * ld],
+            ct: vec![0.0; ld * ld],
+            qt: vec![0.0; ld * ld],
+            v: vec![0.0; ld],
+            b: vec![0.0; ld],
+            sel: vec![0; ld],
+        }
+    }
+
+    /// Whether this work fits a SOGP with leading dimension `ld`, window `window`.
+    pub(crate) fn fits(&self, ld: usize, window: usize) -> bool {
+        self.ld == ld && self.data_y.len() == ld + window
+    }
+}
+
+/// Copies the BVs and the window samples that are not BVs (by sample id) into `x`, `y`;
+/// returns how many. The BVs come first.
+pub(crate) fn collect_data(gp: &SparseOnlineGp, x: &mut [f64], y: &mut [f64]) -> usize {
+    let d = gp.hp.n_in;
+    let mut n = 0;
+    for i in 0..gp.n {
+        x[n * d..(n + 1) * d].copy_from_slice(&gp.bv[i * d..(i + 1) * d]);
+        y[n] = gp.bv_target[i];
+        n += 1;
+    }
+    let w = gp.window();
+    for t in 0..w.len() {
+        let (xt, yt, id) = w.get(t);
+        if gp.bv_id[..gp.n].contains(&id) {
+            continue;
+        }
+        x[n * d..(n + 1) * d].copy_from_slice(xt);
+        y[n] = yt;
+        n += 1;
+    }
+    n
+}
+
+impl SparseOnlineGp {
+    /// Replaces the hyperparameters by `hp` and rebuilds the posterior from the current
+    /// BVs and window. Returns `false`, leaving the model unchanged, if a factorisation
+    /// fails. Allocation-free.
+    pub fn swap_hyperparameters(&mut self, hp: &Hyperparameters) -> bool {
+        self.rebuild_from_memory(Some(hp))
+    }
+
+    /// Rebuilds the posterior from the BVs and window with the current hyperparameters
+    /// (recovery from numerical breakdown; also prunes BVs that became redundant).
+    pub fn rebuild_posterior(&mut self) -> bool {
+        self.rebuild_from_memory(None)
+    }
+
+    fn rebuild_from_memory(&mut self, hp: Option<&Hyperparameters>) -> bool {
+        let mut work = std::mem::take(&mut self.rebuild_work);
+        if !work.fits(self.ld, self.settings.window) {
+            work = RebuildWork::new(self.ld, self.settings.window, self.hp.n_in);
+        }
+        let (mut dx, mut dy) = (
+            std::mem::take(&mut work.data_x),
+            std::mem::take(&mut work.data_y),
+        );
+        let n = collect_data(self, &mut dx, &mut dy);
+        let ok = self.rebuild_impl(hp, &dx, &dy, n, &mut work);
+        work.data_x = dx;
+        work.data_y = dy;
+        self.rebuild_work = work;
+        ok
+    }
+
+    /// Replaces the hyperparameters by `hp` and rebuilds the posterior from the `n_data`
+    /// row-major samples `data_x` (normalised) with residual targets `data_y`. Returns
+    /// `false`, leaving the model unchanged, if a factorisation fails.
+    pub fn rebuild_with(
+        &mut self,
+        hp: &Hyperparameters,
+        data_x: &[f64],
+        data_y: &[f64],
+        n_data: usize,
+    ) -> bool {
+        let mut work = std::mem::take(&mut self.rebuild_work);
+        if !work.fits(self.ld, self.settings.window) {
+            work = RebuildWork::new(self.ld, self.settings.window, self.hp.n_in);
+        }
+        let ok = self.rebuild_impl(Some(hp), data_x, data_y, n_data, &mut work);
+        self.rebuild_work = work;
+        ok
+    }
+
+    fn rebuild_impl(
+        &mut self,
+        hp: Option<&Hyperparameters>,
+        data_x: &[f64],
+        data_y: &[f64],
+        n_data: usize,
+        work: &mut RebuildWork,
+    ) -> bool {
+        let ld = self.ld;
+        let d = self.hp.n_in;
+        let sn2 = hp.unwrap_or(&self.hp).noise_variance();
+        work.kernel.set_from(hp.unwrap_or(&self.hp));
+        let kern = &work.kernel;
+        let sf2 = kern.diag();
+        let jitter = self.settings.jitter;
+        let threshold = novelty_threshold(self.settings.novelty, sf2, sn2);
+        // Greedy selection of the BVs that stay, with the Cholesky factor of their K_B.
+        let mut m = 0;
+        for i in 0..self.n {
+            let bi = &self.bv[i * d..(i + 1) * d];
+            for (j, &s) in work.sel[..m].iter().enumerate() {
+                work.v[j] = kern.eval(&self.bv[s * d..(s + 1) * d], bi);
+            }
+            linalg::solve_lower(&work.lb, ld, m, &mut work.v[..m]);
+            let pivot = sf2 * (1.0 + jitter) - linalg::dot(&work.v[..m], &work.v[..m]);
+            if pivot >= threshold || (m == 0 && pivot > 0.0) {
+                for j in 0..m {
+                    work.lb[m + j * ld] = work.v[j];
+                }
+                work.lb[m + m * ld] = pivot.sqrt();
+                work.sel[m] = i;
+                m += 1;
+            }
+        }
+        if m == 0 {
+            return false;
+        }
+        // Q = K_B^{-1}.
+        linalg::inverse_from_cholesky(&work.lb, ld, m, &mut work.qt, ld);
+        // B_w = I + sn^-2 sum v v^T, b = sn^-2 sum v y.
+        for j in 0..m {
+            work.lw[j * ld..j * ld + m].fill(0.0);
+            work.lw[j + j * ld] = 1.0;
+        }
+        work.b[..m].fill(0.0);
+        for t in 0..n_data {
+            let xt = &data_x[t * d..(t + 1) * d];
+            for (j, &s) in work.sel[..m].iter().enumerate() {
+                work.v[j] = kern.eval(&self.bv[s * d..(s + 1) * d], xt);
+            }
+            linalg::solve_lower(&work.lb, ld, m, &mut work.v[..m]);
+            linalg::sym_rank1(&mut work.lw, ld, m, 1.0 / sn2, &work.v);
+            let c = data_y[t] / sn2;
+            for (b, v) in work.b[..m].iter_mut().zip(&work.v[..m]) {
+                *b += c * v;
+            }
+        }
+        if !linalg::cholesky(&mut work.lw, ld, m) {
+            return false;
+        }
+        // alpha = L_B^{-T} B_w^{-1} b.
+        linalg::solve_lower(&work.lw, ld, m, &mut work.b[..m]);
+        linalg::solve_lower_transpose(&work.lw, ld, m, &mut work.b[..m]);
+        linalg::solve_lower_transpose(&work.lb, ld, m, &mut work.b[..m]);
+        // C = L_B^{-T} (B_w^{-1} - I) L_B^{-1}: G = L_B^{-T} M1, C = L_B^{-T} G^T.
+        linalg::inverse_from_cholesky(&work.lw, ld, m, &mut work.g, ld);
+        for j in 0..m {
+            work.g[j + j * ld] -= 1.0;
+            linalg::solve_lower_transpose(&work.lb, ld, m, &mut work.g[j * ld..j * ld + m]);
+        }
+        for j in 0..m {
+            for i in 0..m {
+                work.ct[i + j * ld] = work.g[j + i * ld];
+            }
+        }
+        for j in 0..m {
+            linalg::solve_lower_transpose(&work.lb, ld, m, &mut work.ct[j * ld..j * ld + m]);
+        }
+        linalg::symmetrise(&mut work.ct, ld, m);
+        if work.b[..m].iter().any(|v| !v.is_finite()) || work.ct.iter().any(|v| !v.is_finite()) {
+            return false;
+        }
+        // Commit.
+        for (j, &s) in work.sel[..m].iter().enumerate() {
+            if s != j {
+                self.bv.copy_within(s * d..(s + 1) * d, j * d);
+                self.bv_target[j] = self.bv_target[s];
+                self.bv_id[j] = self.bv_id[s];
+            }
+        }
+        self.n = m;
+        self.alpha[..m].copy_from_slice(&work.b[..m]);
+        for j in 0..m {
+            self.c[j * ld..j * ld + m].copy_from_slice(&work.ct[j * ld..j * ld + m]);
+            self.q[j * ld..j * ld + m].copy_from_slice(&work.qt[j * ld..j * ld + m]);
+        }
+        if let Some(hp) = hp {
+            self.hp.assign(hp);
+            self.kernel.set_from(hp);
+            self.counters.swaps += 1;
+        }
+        self.since_rebuild = 0;
+        true
+    }
+}

@@ -1,0 +1,362 @@
+//! The sparse online GP for `n_out` outputs (one [`SparseOnlineGp`] per output, e.g. per
+//! joint, each with its own hyperparameters, as the thesis tunes them per joint), with
+//! normalisation, a prior mean function and online hyperparameter learning.
+
+use std::path::Path;
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use crate::config::GpConfig;
+use crate::error::Result;
+use crate::frontend::Frontend;
+use crate::hyperlearn::{HyperLearner, LearnStatus};
+use crate::init::{initial_hyperparameters, needs_data};
+use crate::kernel::Hyperparameters;
+use crate::online::{SogpCounters, SogpSettings, SparseOnlineGp};
+use crate::persist;
+use crate::prior::SharedPrior;
+use crate::scratch::Scratch;
+use crate::stats::FitReport;
+
+/// Default number of basis vectors (thesis 5.3.1: 35).
+pub const DEFAULT_CAPACITY: usize = 35;
+/// Default window of recent samples for online learning.
+pub const DEFAULT_WINDOW: usize = 100;
+/// Default jitter for rebuilding `Q`.
+pub const DEFAULT_JITTER: f64 = 1e-8;
+
+/// Statistics of one output of a [`Sogp`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SogpOutputStats {
+    /// Basis vectors in use.
+    pub basis_vectors: usize,
+    /// Capacity `M`.
+    pub capacity: usize,
+    /// Update counters.
+    pub counters: SogpCounters,
+    /// Completed hyperparameter optimisations.
+    pub learning_runs: u64,
+    /// Whether an optimisation is in progress.
+    pub learning: bool,
+    /// Hyperparameters in use (normalised units).
+    pub hyperparameters: Hyperparameters,
+}
+
+/// Statistics of a [`Sogp`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SogpStats {
+    /// Per output.
+    pub outputs: Vec<SogpOutputStats>,
+}
+
+/// Sparse online GP regression with `n_out` outputs.
+///
+/// ```
+/// use invdyn_sogp::{GpConfig, Sogp};
+///
+/// let cfg = GpConfig { capacity: Some(20), lengthscales: Some(vec![0.5]),
+///                      signal_variance: Some(1.0), noise_variance: Some(0.01),
+///                      optimise: false, ..GpConfig::default() };
+/// let mut gp = Sogp::new(cfg, 1, 1)?;
+/// for i in 0..200 {
+///     let x = (i % 50) as f64 / 10.0;
+///     gp.update(&[x], &[x.sin()])?;
+/// }
+/// let (mut mean, mut var) = ([0.0], [0.0]);
+/// gp.predict(&[2.05], &mut mean, &mut var)?;
+/// assert!((mean[0] - 2.05f64.sin()).abs() < 0.05 && var[0] >= 0.0);
+/// assert!(gp.update(&[f64::NAN], &[0.0]).is_err()); // rejected, model unchanged
+/// # Ok::<(), invdyn_sogp::GpError>(())
+/// ```
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Sogp {
+    config: GpConfig,
+    front: Frontend,
+    outputs: Vec<SparseOnlineGp>,
+    learners: Vec<HyperLearner>,
+    next_learner: usize,
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+impl Sogp {
+    /// A model with no data for `n_in` inputs and `n_out` outputs. Hyperparameters not
+    /// given in `config` start at `l = 1`, `sf^2 = 1`, `sn^2 = 0.1` (normalised units) and,
+    /// with `optimise`, the first online optimisation restarts them from its data.
+    pub fn new(config: GpConfig, n_in: usize, n_out: usize) -> Result<Self> {
+        let front = Frontend::new(&config, n_in, n_out)?;
+        let hp = initial_hyperparameters(&config, &[], &[], 0, n_in)?;
+        let settings = Self::settings(&config);
+        let outputs: Vec<SparseOnlineGp> = (0..n_out)
+            .map(|_| SparseOnlineGp::new(hp.clone(), settings.clone()))
+            .collect();
+        let auto = needs_data(&config).then(|| config.clone());
+        let learners = if config.optimise {
+            outputs
+                .iter()
+                .map(|gp| {
+                    HyperLearner::new(
+                        gp,
+                        config.learn_objective,
+                        config.ncg_options(),
+                        auto.clone(),
+                    )
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Ok(Self {
+            scratch: Scratch::new(n_in + n_out),
+            config,
+            front,
+            outputs,
+            learners,
+            next_learner: 0,
+        })
+    }
+
+    fn settings(config: &GpConfig) -> SogpSettings {
+        SogpSettings {
+            capacity: config.capacity.unwrap_or(DEFAULT_CAPACITY),
+            novelty: config.novelty,
+            eta_scaling: config.eta_scaling,
+            rebuild_every: config.rebuild_every,
+            jitter: config.jitter.unwrap_or(DEFAULT_JITTER),
+            window: config.window.unwrap_or(DEFAULT_WINDOW),
+        }
+    }
+
+    /// Attaches (or removes) the prior mean function.
+    pub fn set_prior(&mut self, prior: Option<SharedPrior>) {
+        self.front.prior = prior;
+    }
+
+    /// Builder form of [`Sogp::set_prior`].
+    pub fn with_prior(mut self, prior: SharedPrior) -> Self {
+        self.set_prior(Some(prior));
+        self
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &GpConfig {
+        &self.config
+    }
+
+    /// Input dimension.
+    pub fn n_in(&self) -> usize {
+        self.front.n_in
+    }
+
+    /// Output dimension.
+    pub fn n_out(&self) -> usize {
+        self.front.n_out
+    }
+
+    /// The GP of output `j`.
+    pub fn output(&self, j: usize) -> &SparseOnlineGp {
+        &self.outputs[j]
+    }
+
+    /// The hyperparameter learner of output `j` (`None` if `optimise = false`).
+    pub fn learner(&self, j: usize) -> Option<&HyperLearner> {
+        self.learners.get(j)
+    }
+
+    /// Learns from one sample with the attached prior (zero without one):
+    /// `O(M^2 + M D)` per output, allocation-free. Bad input (wrong length, NaN or
+    /// infinite values, also in the prior's output) is rejected and the model is unchanged.
+    pub fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
+        self.update_inner(x, y, None)
+    }
+
+    /// As [`Sogp::update`] with the prior mean `m(x)` given by the caller.
+    pub fn update_with_prior(&mut self, x: &[f64], y: &[f64], prior: &[f64]) -> Result<()> {
+        self.update_inner(x, y, Some(prior))
+    }
+
+    fn update_inner(&mut self, x: &[f64], y: &[f64], prior: Option<&[f64]>) -> Result<()> {
+        let (n_in, n_out) = (self.front.n_in, self.front.n_out);
+        let buf = self.scratch.get_mut(n_in + n_out);
+        let (xs, r) = buf.split_at_mut(n_in);
+        self.front.residuals(x, y, prior, xs, r)?;
+        for (gp, &rj) in self.outputs.iter_mut().zip(r.iter()) {
+            gp.update(xs, rj);
+        }
+        Ok(())
+    }
+
+    /// Predictive mean `m(x) + k^T alpha` and latent variance (never negative) of every
+    /// output, `O(M^2 + M D)` per output, allocation-free. Add
+    /// [`Sogp::noise_variance`] for the variance of a new observation.
+    pub fn predict(&self, x: &[f64], mean_out: &mut [f64], var_out: &mut [f64]) -> Result<()> {
+        self.predict_inner(x, None, mean_out, Some(var_out))
+    }
+
+    /// Predictive mean only, `O(M D)` per output.
+    pub fn predict_mean(&self, x: &[f64], mean_out: &mut [f64]) -> Result<()> {
+        self.predict_inner(x, None, mean_out, None)
+    }
+
+    /// As [`Sogp::predict`] with the prior mean `m(x)` given by the caller.
+    pub fn predict_with_prior(
+        &self,
+        x: &[f64],
+        prior: &[f64],
+        mean_out: &mut [f64],
+        var_out: Option<&mut [f64]>,
+    ) -> Result<()> {
+        self.predict_inner(x, Some(prior), mean_out, var_out)
+    }
+
+    fn predict_inner(
+        &self,
+        x: &[f64],
+        prior: Option<&[f64]>,
+        mean_out: &mut [f64],
+        mut var_out: Option<&mut [f64]>,
+    ) -> Result<()> {
+        self.front.check_outputs(mean_out, var_out.as_deref())?;
+        self.scratch.with(self.front.n_in, |xs| -> Result<()> {
+            self.front.input(x, xs)?;
+            self.front.prior_mean(x, prior, mean_out)?;
+            for (j, gp) in self.outputs.iter().enumerate() {
+                let s = self.front.norm.norm_out[j];
+                match var_out.as_deref_mut() {
+                    Some(v) => {
+                        let (mu, var) = gp.predict(xs);
+                        mean_out[j] += s * mu;
+                        v[j] = s * s * var;
+                    }
+                    None => mean_out[j] += s * gp.predict_mean(xs),
+                }
+            }
+            Ok(())
+        })
+    }
+
+    /// One bounded step of online hyperparameter learning: advances the optimisation of
+    /// one output (round robin) by at most one evidence evaluation on its BVs and window
+    /// (`O((M + W)^3)`), swapping the result in when it finishes. Allocation-free.
+    /// Returns `None` if learning is off (`optimise = false`).
+    pub fn learn_step(&mut self) -> Option<(usize, LearnStatus)> {
+        if self.learners.is_empty() {
+            return None;
+        }
+        let j = self.next_learner % self.learners.len();
+        self.next_learner = (j + 1) % self.learners.len();
+        Some((j, self.learners[j].step(&mut self.outputs[j])))
+    }
+
+    /// Ends every running optimisation now and swaps in the best hyperparameters found
+    /// so far (instead of waiting for them to finish).
+    pub fn apply_learned_now(&mut self) {
+        for (l, gp) in self.learners.iter_mut().zip(&mut self.outputs) {
+            l.apply_now(gp);
+        }
+    }
+
+    /// Streams a batch (rows are samples) through [`Sogp::update`], taking one learning
+    /// step per output every `learn_every` samples when `optimise`. If the model has
+    /// seen no data yet, hyperparameters missing from the configuration are first chosen
+    /// from the whole batch. Bad rows are rejected before anything is learned.
+    pub fn fit(&mut self, x: &DMatrix<f64>, y: &DMatrix<f64>) -> Result<FitReport> {
+        let (xs, res) = self.front.batch(x, y)?;
+        let n = x.nrows();
+        let d = self.front.n_in;
+        let fresh = self.outputs.iter().all(|g| g.counters().updates == 0);
+        if fresh && needs_data(&self.config) {
+            let settings = Self::settings(&self.config);
+            for (j, r) in res.iter().enumerate() {
+                let hp = initial_hyperparameters(&self.config, &xs, r, n, d)?;
+                self.outputs[j] = SparseOnlineGp::new(hp, settings.clone());
+                if self.config.optimise {
+                    self.learners[j] = HyperLearner::new(
+                        &self.outputs[j],
+                        self.config.learn_objective,
+                        self.config.ncg_options(),
+                        None,
+                    );
+                }
+            }
+        }
+        let every = self.config.learn_every.max(1);
+        for i in 0..n {
+            let xi = &xs[i * d..(i + 1) * d];
+            for (j, gp) in self.outputs.iter_mut().enumerate() {
+                gp.update(xi, res[j][i]);
+            }
+            if (i + 1) % every == 0 {
+                for (l, gp) in self.learners.iter_mut().zip(&mut self.outputs) {
+                    l.step(gp);
+                }
+            }
+        }
+        Ok(FitReport {
+            samples: n,
+            optimisations: (0..self.front.n_out)
+                .map(|j| self.learners.get(j).and_then(|l| l.last_report().cloned()))
+                .collect(),
+        })
+    }
+
+    /// Noise variance of output `j` in raw output units.
+    pub fn noise_variance(&self, j: usize) -> f64 {
+        let s = self.front.norm.norm_out[j];
+        s * s * self.outputs[j].hyperparameters().noise_variance()
+    }
+
+    /// Statistics.
+    pub fn stats(&self) -> SogpStats {
+        SogpStats {
+            outputs: self
+                .outputs
+                .iter()
+                .enumerate()
+                .map(|(j, gp)| SogpOutputStats {
+                    basis_vectors: gp.len(),
+                    capacity: gp.capacity(),
+                    counters: gp.counters().clone(),
+                    learning_runs: self.learners.get(j).map_or(0, |l| l.runs()),
+                    learning: self.learners.get(j).is_some_and(|l| l.is_running()),
+                    hyperparameters: gp.hyperparameters().clone(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The model as JSON (everything needed to resume learning, except the prior).
+    pub fn to_json(&self) -> Result<String> {
+        persist::to_json(self)
+    }
+
+    /// A model from JSON (re-attach the prior with [`Sogp::set_prior`]).
+    pub fn from_json(s: &str) -> Result<Self> {
+        let mut m: Self = persist::from_json(s)?;
+        m.restore();
+        Ok(m)
+    }
+
+    /// Saves the model as JSON.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        persist::save_json(self, path.as_ref())
+    }
+
+    /// Loads a model saved by [`Sogp::save`].
+    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
+        let mut m: Self = persist::load_json(path.as_ref())?;
+        m.restore();
+        Ok(m)
+    }
+
+    fn restore(&mut self) {
+        self.scratch.ensure(self.front.n_in + self.front.n_out);
+        for gp in &mut self.outputs {
+            gp.restore();
+        }
+        for (l, gp) in self.learners.iter_mut().zip(&self.outputs) {
+            l.restore(gp);
+        }
+    }
+}

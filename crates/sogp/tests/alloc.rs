@@ -1,0 +1,222 @@
+//! Proves that the hot paths allocate nothing after construction: SOGP `update`,
+//! `predict`, `predict_mean` and online learning steps (including the hyperparameter
+//! swap and posterior rebuild), SPGP `update`, `predict` and incremental re-optimisation
+//! steps, exact GP `update` and `predict`. A counting global
+//! allocator counts the allocations of the current thread only; one test per binary.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::Arc;
+
+use common::{Rng, f2, targets, uniform_points};
+use invdyn_sogp::{GpConfig, Gpr, LearnStatus, SharedPrior, Sogp, Spgp};
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations<F: FnMut()>(mut f: F) -> usize {
+    let before = COUNT.with(|c| c.get());
+    f();
+    COUNT.with(|c| c.get()) - before
+}
+
+#[test]
+fn hot_paths_do_not_allocate() {
+    let mut checks: Vec<(&str, usize)> = Vec::new();
+    let prior: SharedPrior = Arc::new(|x: &[f64], m: &mut [f64]| {
+        m[0] = x[0];
+        m[1] = -x[1];
+    });
+    let cfg = GpConfig {
+        capacity: Some(10),
+        window: Some(20),
+        lengthscales: Some(vec![1.0, 1.0]),
+        signal_variance: Some(1.0),
+        noise_variance: Some(0.1),
+        rebuild_every: 7,
+        max_iterations: 3,
+        ..GpConfig::default()
+    };
+    let mut rng = Rng::new(1);
+    let mut pts: Vec<[f64; 2]> = (0..4000)
+        .map(|_| [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)])
+        .collect();
+    pts.push([0.0, 0.0]);
+
+    // SOGP: warm up past capacity so that every update is an add plus a delete.
+    let mut sogp = Sogp::new(cfg.clone(), 2, 2)
+        .unwrap()
+        .with_prior(prior.clone());
+    for p in &pts[..50] {
+        sogp.update(p, &[f2(p), 1.0]).unwrap();
+    }
+    let (mut m, mut v) = ([0.0; 2], [0.0; 2]);
+    let mut i = 50;
+    checks.push((
+        "sogp update",
+        allocations(|| {
+            for _ in 0..500 {
+                let p = pts[i];
+                i += 1;
+                sogp.update(&p, &[f2(&p), 1.0]).unwrap();
+            }
+        }),
+    ));
+    checks.push((
+        "sogp update_with_prior",
+        allocations(|| {
+            sogp.update_with_prior(&[0.1, 0.2], &[1.0, 2.0], &[0.5, 0.5])
+                .unwrap();
+        }),
+    ));
+    checks.push((
+        "sogp predict",
+        allocations(|| {
+            for p in &pts[..100] {
+                sogp.predict(p, &mut m, &mut v).unwrap();
+            }
+        }),
+    ));
+    checks.push((
+        "sogp predict_mean",
+        allocations(|| {
+            for p in &pts[..100] {
+                sogp.predict_mean(p, &mut m).unwrap();
+            }
+        }),
+    ));
+    checks.push((
+        "sogp rejected input",
+        allocations(|| {
+            assert!(sogp.update(&[f64::NAN, 0.0], &[0.0, 0.0]).is_err());
+        }),
+    ));
+    let mut swapped = 0;
+    checks.push((
+        "sogp learn_step (runs, swaps, rebuilds)",
+        allocations(|| {
+            for _ in 0..200 {
+                let p = pts[i];
+                i += 1;
+                sogp.update(&p, &[f2(&p), 1.0]).unwrap();
+                if let Some((_, LearnStatus::Swapped)) = sogp.learn_step() {
+                    swapped += 1;
+                }
+            }
+        }),
+    ));
+    assert!(
+        swapped >= 2,
+        "the learning steps swapped hyperparameters in {swapped} times"
+    );
+
+    // Exact GP: update up to its capacity, predict.
+    let mut rng = Rng::new(2);
+    let x = uniform_points(&mut rng, 40, 2, -2.0, 2.0);
+    let y1 = targets(&mut rng, &x, 0.1, f2);
+    let y = nalgebra::DMatrix::from_fn(40, 2, |r, c| y1[r] * (c as f64 + 1.0));
+    let mut gpr = Gpr::new(
+        GpConfig {
+            capacity: Some(80),
+            optimise: false,
+            ..cfg.clone()
+        },
+        2,
+        2,
+    )
+    .unwrap();
+    gpr.fit(&x, &y).unwrap();
+    let mut gpr = Gpr::from_json(&gpr.to_json().unwrap()).unwrap();
+    let _ = gpr.update(&[0.3, 0.3], &[0.0, 0.0]);
+    checks.push((
+        "gpr update",
+        allocations(|| {
+            for p in &pts[..30] {
+                gpr.update(p, &[f2(p), 0.0]).unwrap();
+            }
+        }),
+    ));
+    checks.push((
+        "gpr predict",
+        allocations(|| {
+            for p in &pts[..30] {
+                gpr.predict(p, &mut m, &mut v).unwrap();
+            }
+        }),
+    ));
+
+    // SPGP: batch fit (allocates), then incremental updates, predictions and learning.
+    let mut spgp = Spgp::new(
+        GpConfig {
+            capacity: Some(8),
+            window: Some(60),
+            max_iterations: 3,
+            ..cfg.clone()
+        },
+        2,
+        2,
+    )
+    .unwrap()
+    .with_prior(prior.clone());
+    spgp.fit(&x, &y).unwrap();
+    let mut spgp = Spgp::from_json(&spgp.to_json().unwrap())
+        .unwrap()
+        .with_prior(prior);
+    spgp.update(&pts[0], &[0.0, 0.0]).unwrap();
+    spgp.predict(&pts[0], &mut m, &mut v).unwrap();
+    checks.push((
+        "spgp update",
+        allocations(|| {
+            for p in &pts[..200] {
+                spgp.update(p, &[f2(p), 1.0]).unwrap();
+            }
+        }),
+    ));
+    checks.push((
+        "spgp predict",
+        allocations(|| {
+            for p in &pts[..100] {
+                spgp.predict(p, &mut m, &mut v).unwrap();
+                spgp.predict_mean(p, &mut m).unwrap();
+            }
+        }),
+    ));
+    let mut spgp_swaps = 0;
+    checks.push((
+        "spgp learn_step (runs, swaps, rebuilds)",
+        allocations(|| {
+            for p in &pts[200..400] {
+                spgp.update(p, &[f2(p), 1.0]).unwrap();
+                if let Some((_, LearnStatus::Swapped)) = spgp.learn_step() {
+                    spgp_swaps += 1;
+                }
+            }
+        }),
+    ));
+    assert!(spgp_swaps >= 1, "SPGP learning swapped {spgp_swaps} times");
+
+    let bad: Vec<_> = checks.iter().filter(|(_, n)| *n > 0).collect();
+    assert!(bad.is_empty(), "allocations in hot paths: {bad:?}");
+}
