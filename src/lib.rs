@@ -5,5 +5,12 @@
 //!
 //! * [`dynamics`]: robot models, kinematics, RNE, CRBA, forward dynamics, regressor.
 //! * [`sim`]: fixed-step plant, sensors, trajectories, MCAP logs.
+//! * [`lwpr`]: Locally Weighted Projection Regression with priors.
+//! * [`controller`]: control laws, learned control, budgeted scheduling.
+//! * [`fit`]: train and evaluate a learner on CSV files (`invdyn fit`).
+pub mod fit;
+
+pub use invdyn_controller as controller;
 pub use invdyn_dynamics as dynamics;
+pub use invdyn_lwpr as lwpr;
 pub use invdyn_sim as sim;

@@ -25,6 +25,40 @@ pub enum Command {
     Dynamics(DynamicsArgs),
     /// List the robots shipped with invdyn and their degrees of freedom.
     Robots,
+    /// Train a learner on a CSV file and report its nMSE on another.
+    Fit(FitArgs),
+}
+
+/// Arguments of `invdyn fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// The learner.
+    #[arg(long, value_enum)]
+    pub model: invdyn::fit::ModelKind,
+    /// Training CSV (header; target columns start with `y` unless --targets names them).
+    #[arg(long, value_name = "FILE")]
+    pub train: PathBuf,
+    /// Test CSV with the same columns.
+    #[arg(long, value_name = "FILE")]
+    pub test: PathBuf,
+    /// Comma-separated target columns (default: those whose names start with `y`).
+    #[arg(long, value_delimiter = ',', value_name = "COLS")]
+    pub targets: Option<Vec<String>>,
+    /// Learner configuration (TOML; LWPR takes the reference library's parameter names).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Passes over the training rows (the first in order, later ones reshuffled).
+    #[arg(long, default_value_t = 1)]
+    pub epochs: usize,
+    /// Seed of the reshuffling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Save the trained model (JSON).
+    #[arg(long, value_name = "FILE")]
+    pub save: Option<PathBuf>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `invdyn dynamics`.

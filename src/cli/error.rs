@@ -7,6 +7,9 @@ use thiserror::Error;
 /// A failed command. `main` prints it as `error: {self}` and exits with status 1.
 #[derive(Debug, Error)]
 pub enum CliError {
+    /// `invdyn fit` failed (bad data, configuration or learner).
+    #[error(transparent)]
+    Fit(#[from] invdyn::fit::FitError),
     /// No shipped robot of that name and no such file.
     #[error("{0}")]
     UnknownRobot(DynamicsError),

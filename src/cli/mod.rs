@@ -9,11 +9,13 @@
 //! * [`states`] — reading and validating the input CSV;
 //! * [`output`] — writing the result CSV;
 //! * [`dynamics`] — the `dynamics` subcommand;
-//! * [`robots`] — the `robots` subcommand.
+//! * [`robots`] — the `robots` subcommand;
+//! * [`fit`] — the `fit` subcommand (the work is in the library's `invdyn::fit`).
 
 pub mod args;
 pub mod dynamics;
 pub mod error;
+pub mod fit;
 pub mod output;
 pub mod quantity;
 pub mod robot;
@@ -54,5 +56,6 @@ pub fn run(command: Command) -> Result<(), CliError> {
     match command {
         Command::Dynamics(args) => dynamics::run(&args),
         Command::Robots => robots::run(),
+        Command::Fit(args) => fit::run(&args),
     }
 }

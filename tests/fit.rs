@@ -1,0 +1,163 @@
+//! End-to-end tests of `invdyn fit`.
+
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_invdyn"))
+}
+
+/// The "cross" function of the LWPR paper.
+fn cross(a: f64, b: f64) -> f64 {
+    (-10.0 * a * a)
+        .exp()
+        .max((-50.0 * b * b).exp())
+        .max(1.25 * (-5.0 * (a * a + b * b)).exp())
+}
+
+/// Writes a noisy training set and the noise-free 41 x 41 test grid.
+fn write_data(dir: &Path, n: usize) -> (std::path::PathBuf, std::path::PathBuf) {
+    let mut s = 12345u64;
+    let mut uni = || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut train = String::from("x1,x2,y\n");
+    for _ in 0..n {
+        let (a, b) = (uni() * 2.0 - 1.0, uni() * 2.0 - 1.0);
+        // Gaussian noise sd 0.1 by Box-Muller
+        let (u1, u2) = (1.0 - uni(), uni());
+        let noise = 0.1 * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        train.push_str(&format!("{a},{b},{}\n", cross(a, b) + noise));
+    }
+    let mut test = String::from("x1,x2,y\n");
+    for i in 0..41 {
+        for j in 0..41 {
+            let (a, b) = (-1.0 + 0.05 * i as f64, -1.0 + 0.05 * j as f64);
+            test.push_str(&format!("{a},{b},{}\n", cross(a, b)));
+        }
+    }
+    let (tr, te) = (dir.join("train.csv"), dir.join("test.csv"));
+    std::fs::write(&tr, train).unwrap();
+    std::fs::write(&te, test).unwrap();
+    (tr, te)
+}
+
+#[test]
+fn lwpr_learns_the_cross_function() {
+    let dir = tempfile::tempdir().unwrap();
+    let (train, test) = write_data(dir.path(), 5000);
+    let saved = dir.path().join("model.json");
+    let out = bin()
+        .args(["fit", "--model", "lwpr", "--train"])
+        .arg(&train)
+        .arg("--test")
+        .arg(&test)
+        .arg("--json")
+        .arg("--save")
+        .arg(&saved)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "model",
+        "targets",
+        "mean_nmse",
+        "train_s",
+        "update_us",
+        "predict_us",
+        "size",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(v["model"], "lwpr");
+    assert_eq!(v["targets"][0]["name"], "y");
+    let nmse = v["mean_nmse"].as_f64().unwrap();
+    // The reference library reaches 0.086 here with its defaults.
+    assert!(nmse < 0.12, "nMSE {nmse}");
+    // The saved model loads and predicts.
+    let model = invdyn::lwpr::Lwpr::load(&saved).unwrap();
+    let mut y = [0.0];
+    model.predict(&[0.0, 0.0], &mut y).unwrap();
+    assert!(
+        (y[0] - 1.25).abs() < 0.3,
+        "cross(0, 0) = 1.25, model says {}",
+        y[0]
+    );
+    // A config with reference names and "std" normalisation; two epochs.
+    let cfg = dir.path().join("lwpr.toml");
+    std::fs::write(
+        &cfg,
+        "init_D = 50.0\ninit_alpha = 250.0\nw_gen = 0.2\nnorm_in = \"std\"\n",
+    )
+    .unwrap();
+    let out = bin()
+        .args([
+            "fit", "--model", "lwpr", "--epochs", "2", "--seed", "3", "--train",
+        ])
+        .arg(&train)
+        .arg("--test")
+        .arg(&test)
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("mean") && text.contains("10000 updates"),
+        "{text}"
+    );
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (train, test) = write_data(dir.path(), 50);
+    let run = |extra: &[&str], train: &Path, test: &Path| {
+        let out = bin()
+            .args(["fit", "--model", "lwpr", "--train"])
+            .arg(train)
+            .arg("--test")
+            .arg(test)
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    let (ok, err) = run(&["--targets", "z"], &train, &test);
+    assert!(!ok && err.contains("target column `z`"), "{err}");
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "x1,x2,y\n0.1,0.2,0.3\n0.1,NaN,0.3\n").unwrap();
+    let (ok, err) = run(&[], &bad, &test);
+    assert!(
+        !ok && err.contains("row 2, column `x2`") && err.contains("not finite"),
+        "{err}"
+    );
+    std::fs::write(&bad, "x1,x2,y\n0.1,abc,0.3\n").unwrap();
+    let (ok, err) = run(&[], &bad, &test);
+    assert!(!ok && err.contains("not a number"), "{err}");
+    std::fs::write(&bad, "x1,y\n0.1,0.3\n").unwrap();
+    let (ok, err) = run(&[], &train, &bad);
+    assert!(!ok && err.contains("column `x2` is missing"), "{err}");
+    let cfg = dir.path().join("bad.toml");
+    std::fs::write(&cfg, "init_DD = 3\n").unwrap();
+    let (ok, err) = run(&["--config", cfg.to_str().unwrap()], &train, &test);
+    assert!(!ok && err.contains("init_DD"), "{err}");
+    let (ok, err) = run(&["--epochs", "0"], &train, &test);
+    assert!(!ok && err.contains("epochs"), "{err}");
+}
