@@ -161,3 +161,68 @@ fn bad_input_is_a_clear_error() {
     let (ok, err) = run(&["--epochs", "0"], &train, &test);
     assert!(!ok && err.contains("epochs"), "{err}");
 }
+
+#[test]
+fn gaussian_processes_and_the_linear_baseline() {
+    let dir = tempfile::tempdir().unwrap();
+    let (train, test) = write_data(dir.path(), 300);
+    // Measured on this data: gpr 0.047, spgp 0.088, sogp (35 basis vectors) 0.38,
+    // linear 1.01.
+    for (model, worst) in [
+        ("gpr", 0.08),
+        ("spgp", 0.15),
+        ("sogp", 0.6),
+        ("linear", 1.1),
+    ] {
+        let saved = dir.path().join(format!("{model}.json"));
+        let out = bin()
+            .args(["fit", "--model", model, "--json", "--train"])
+            .arg(&train)
+            .arg("--test")
+            .arg(&test)
+            .arg("--save")
+            .arg(&saved)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{model}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["model"], model);
+        let nmse = v["mean_nmse"].as_f64().unwrap();
+        eprintln!("{model}: nMSE {nmse}");
+        assert!(nmse < worst, "{model}: nMSE {nmse} >= {worst}");
+        assert!(v["size"]["per_output"][0].as_u64().unwrap() > 0);
+        assert!(saved.exists());
+    }
+    // The GP learners beat the linear baseline on this nonlinear function.
+    let run = |m: &str| {
+        let out = bin()
+            .args(["fit", "--model", m, "--json", "--train"])
+            .arg(&train)
+            .arg("--test")
+            .arg(&test)
+            .output()
+            .unwrap();
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()["mean_nmse"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(run("sogp") < 0.5 * run("linear"));
+    // A bad GP config key is reported by name.
+    let cfg = dir.path().join("gp.toml");
+    std::fs::write(&cfg, "capacity = 20\nlenghtscales = [1.0]\n").unwrap();
+    let out = bin()
+        .args(["fit", "--model", "sogp", "--train"])
+        .arg(&train)
+        .arg("--test")
+        .arg(&test)
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("lenghtscales"));
+}

@@ -10,8 +10,16 @@ use super::data::Split;
 /// Which learner to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ModelKind {
-    /// Locally Weighted Projection Regression (invdyn-lwpr).
+    /// Locally Weighted Projection Regression (invdyn-lwpr), online.
     Lwpr,
+    /// Sparse online Gaussian process (invdyn-sogp), online with hyperparameter learning.
+    Sogp,
+    /// Sparse pseudo-input GP (FITC), batch.
+    Spgp,
+    /// Exact Gaussian process regression, batch.
+    Gpr,
+    /// Ordinary least squares with intercept, batch: the baseline.
+    Linear,
 }
 
 /// A learner as `invdyn fit` drives it.
@@ -27,6 +35,11 @@ pub trait FitModel {
     /// Called once after the last update (batch learners fit here).
     fn end_training(&mut self) -> Result<(), FitError> {
         Ok(())
+    }
+    /// For batch learners: the fit time per training row, us, reported instead of the
+    /// median of the (trivial) `update` calls.
+    fn update_us_override(&self) -> Option<f64> {
+        None
     }
     /// Predicts the targets of `x`.
     fn predict(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), FitError>;
@@ -45,6 +58,17 @@ pub fn build(
 ) -> Result<Box<dyn FitModel>, FitError> {
     match kind {
         ModelKind::Lwpr => Ok(Box::new(LwprFit::new(config, data)?)),
+        ModelKind::Sogp | ModelKind::Spgp | ModelKind::Gpr => {
+            Ok(Box::new(super::gp::GpFit::new(kind, config, data)?))
+        }
+        ModelKind::Linear => {
+            if config.is_some() {
+                return Err(FitError::Config(
+                    "the linear model takes no configuration".into(),
+                ));
+            }
+            Ok(Box::new(super::linear::LinearFit::new(data)))
+        }
     }
 }
 

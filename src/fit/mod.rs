@@ -2,6 +2,7 @@
 //!
 //! * [`data`]: reading CSV tables and splitting them into input and target columns;
 //! * [`learner`]: the learners behind one interface ([`learner::FitModel`]);
+//! * [`gp`]: SOGP, SPGP and GPR; [`linear`]: the least-squares baseline;
 //! * [`report`]: the figures of a fit (per-target nMSE, times, size) and their printing.
 //!
 //! Online learners see the training rows in order for the first epoch, then reshuffled
@@ -9,7 +10,9 @@
 //! on the test file divided by the population variance of that test column.
 
 pub mod data;
+pub mod gp;
 pub mod learner;
+pub mod linear;
 pub mod report;
 
 use std::path::PathBuf;
@@ -136,7 +139,9 @@ pub fn fit(req: &FitRequest) -> Result<FitReport, FitError> {
         model.name(),
         targets,
         train_s,
-        median_us(&mut update_ns),
+        model
+            .update_us_override()
+            .unwrap_or_else(|| median_us(&mut update_ns)),
         median_us(&mut predict_ns),
         model.size(),
         n * req.epochs,
