@@ -57,8 +57,13 @@ pub enum Output {
 #[derive(Debug, Clone)]
 pub struct RbdModel {
     model: Model,
+    /// `model` without Coulomb friction, for derivatives (the sign law has none).
+    smooth: Model,
     ws: Workspace,
     output: Output,
+    xp: Vec<f64>,
+    y1: Vec<f64>,
+    y2: Vec<f64>,
 }
 
 impl RbdModel {
@@ -74,7 +79,54 @@ impl RbdModel {
             ));
         }
         let ws = Workspace::new(&model);
-        Ok(Self { model, ws, output })
+        let n = model.dof();
+        Ok(Self {
+            smooth: model.without_coulomb(),
+            model,
+            ws,
+            output,
+            xp: vec![0.0; 3 * n],
+            y1: vec![0.0; n],
+            y2: vec![0.0; n],
+        })
+    }
+
+    /// The Jacobian `d f / d x` (row-major, `n x 3n`) at `x = [q, qd, qdd]`, for learner
+    /// priors (thesis 5.2). Coulomb friction is left out of the derivative: its sign law
+    /// has zero slope except at `qd = 0`, where a finite difference would see the jump
+    /// as a huge slope. Central differences of the rest, step `1e-6`. Never allocates.
+    pub fn slope(&mut self, x: &[f64], jac: &mut [f64]) -> Result<()> {
+        let n = self.model.dof();
+        if x.len() != 3 * n || jac.len() != 3 * n * n {
+            return Err(crate::error::ControlError::BadInput {
+                name: "x or jac",
+                reason: "wrong length",
+            });
+        }
+        let h = 1e-6;
+        for k in 0..3 * n {
+            self.xp.copy_from_slice(x);
+            self.xp[k] = x[k] + h;
+            eval(
+                &self.smooth,
+                &mut self.ws,
+                self.output,
+                &self.xp,
+                &mut self.y1,
+            )?;
+            self.xp[k] = x[k] - h;
+            eval(
+                &self.smooth,
+                &mut self.ws,
+                self.output,
+                &self.xp,
+                &mut self.y2,
+            )?;
+            for i in 0..n {
+                jac[i * 3 * n + k] = (self.y1[i] - self.y2[i]) / (2.0 * h);
+            }
+        }
+        Ok(())
     }
 
     /// The wrapped model.
@@ -105,21 +157,24 @@ impl InverseModel for RbdModel {
                 reason: "wrong length",
             });
         }
-        let (q, rest) = x.split_at(n);
-        let (qd, qdd) = rest.split_at(n);
-        match self.output {
-            Output::Torque => inverse_dynamics(&self.model, &mut self.ws, q, qd, qdd, y)?,
-            Output::Voltage => {
-                if self.model.is_gravity_only() {
-                    // The gravity prior of a voltage-driven arm: the voltage that holds it.
-                    motor_voltages_gravity(&self.model, &mut self.ws, q, y)?
-                } else {
-                    motor_voltages(&self.model, &mut self.ws, q, qd, qdd, y)?
-                }
-            }
-        }
-        Ok(())
+        eval(&self.model, &mut self.ws, self.output, x, y)
     }
+}
+
+/// `f(x)` of `model` for `x = [q, qd, qdd]`.
+fn eval(model: &Model, ws: &mut Workspace, output: Output, x: &[f64], y: &mut [f64]) -> Result<()> {
+    let n = model.dof();
+    let (q, rest) = x.split_at(n);
+    let (qd, qdd) = rest.split_at(n);
+    match output {
+        Output::Torque => inverse_dynamics(model, ws, q, qd, qdd, y)?,
+        Output::Voltage if model.is_gravity_only() => {
+            // The gravity prior of a voltage-driven arm: the voltage that holds it.
+            motor_voltages_gravity(model, ws, q, y)?
+        }
+        Output::Voltage => motor_voltages(model, ws, q, qd, qdd, y)?,
+    }
+    Ok(())
 }
 
 /// Voltages that hold the arm against gravity: `v = (r_a / (g_r k_m)) G(q)`.

@@ -45,6 +45,7 @@ pub mod controller;
 pub mod error;
 pub mod gains;
 pub mod inverse_model;
+pub mod learners;
 pub mod queue;
 pub mod stats;
 
@@ -57,4 +58,5 @@ pub use controller::{
 pub use error::{ControlError, Result};
 pub use gains::Gains;
 pub use inverse_model::{InverseModel, Output, RbdModel};
+pub use learners::{LwprModel, RbdPrior, SogpModel, SpgpModel, gp_prior, lwpr_prior};
 pub use stats::{Counters, Latency, TickReport};

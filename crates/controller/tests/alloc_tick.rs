@@ -1,5 +1,6 @@
 //! A complete controller tick allocates nothing: PD, feedforward and computed torque with
-//! the rigid-body model, and adaptive computed torque with its parameter update. One
+//! the rigid-body model, adaptive computed torque with its parameter update, and learned
+//! control with LWPR and SOGP updating (and SOGP learning hyperparameters). One
 //! test per binary; only the current thread is counted.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -50,7 +51,28 @@ fn ticks_do_not_allocate() {
     );
     let model = Model::load("puma560").unwrap();
     let rbd = || Box::new(RbdModel::new(model.clone(), Output::Torque).unwrap());
+    let prior = RbdPrior::new(model.clone(), Output::Torque).unwrap();
+    let mut lwpr = invdyn_lwpr::Lwpr::new(invdyn_lwpr::LwprConfig::default(), 18, 6).unwrap();
+    lwpr.set_shared_prior(lwpr_prior(&prior));
+    let mut sogp = invdyn_sogp::Sogp::new(
+        invdyn_sogp::GpConfig {
+            capacity: Some(35),
+            ..Default::default()
+        },
+        18,
+        6,
+    )
+    .unwrap();
+    sogp.set_prior(Some(gp_prior(&prior)));
     let laws: Vec<(&str, Law)> = vec![
+        (
+            "lwpr feedforward, learning",
+            Law::Feedforward(Box::new(LwprModel::new(lwpr))),
+        ),
+        (
+            "sogp computed torque, learning + NCG",
+            Law::ComputedTorque(Box::new(SogpModel::new(sogp))),
+        ),
         ("pd", Law::Pd),
         ("feedforward", Law::Feedforward(rbd())),
         ("computed torque", Law::ComputedTorque(rbd())),
@@ -84,7 +106,11 @@ fn ticks_do_not_allocate() {
         let qdd = [0.5; 6];
         let mq = [0.11, 0.69, -1.91, 0.2, 0.41, -0.3];
         let mut u = [0.0; 6];
-        let mut tick = || {
+        // A slowly moving measured state, so that learners keep seeing new samples.
+        let states: Vec<[f64; 6]> = (0..40)
+            .map(|k| std::array::from_fn(|i| mq[i] + 1e-3 * k as f64))
+            .collect();
+        let mut run = |s: &[f64; 6], u: &mut [f64; 6]| {
             ctl.tick(
                 Reference {
                     q: &q,
@@ -92,20 +118,26 @@ fn ticks_do_not_allocate() {
                     qdd: &qdd,
                 },
                 Measured {
-                    q: &mq,
+                    q: s,
                     qd: &qd,
                     qdd: &qdd,
                 },
-                &mut u,
+                u,
             )
             .unwrap()
         };
-        tick();
+        for s in &states[..20] {
+            run(s, &mut u);
+        }
         let n = count(|| {
-            for _ in 0..10 {
-                tick();
+            for s in &states[20..] {
+                run(s, &mut u);
             }
         });
         assert_eq!(n, 0, "{name}: a tick allocated {n} times");
+        assert_eq!(ctl.counters().ticks, 40, "{name}");
+        if name.contains("learning") {
+            assert!(ctl.counters().updates >= 20, "{name}: {:?}", ctl.counters());
+        }
     }
 }

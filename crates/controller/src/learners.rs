@@ -1,0 +1,220 @@
+//! The learners as [`InverseModel`]s, and the rigid-body model as their prior.
+//!
+//! * [`LwprModel`]: LWPR (thesis 3.2.1). With a prior attached, predictions go through
+//!   Algorithm 4 (`query`): where no receptive field covers the query, one is created
+//!   there from the prior's first-order expansion.
+//! * [`SogpModel`], [`SpgpModel`]: sparse GPs (3.2.4-3.2.5) whose prior mean function is
+//!   the prior (5.3); their hyperparameter learning runs as bounded background steps.
+//! * [`RbdPrior`]: the rigid-body model (full, or gravity only) in the form both learner
+//!   crates take, evaluated without allocation (its workspace sits behind a mutex, which
+//!   never allocates to lock).
+
+use std::sync::{Arc, Mutex};
+
+use invdyn_dynamics::Model;
+use invdyn_lwpr::Lwpr;
+use invdyn_sogp::{Sogp, Spgp};
+
+use crate::error::{ControlError, Result};
+use crate::inverse_model::{InverseModel, Output, RbdModel};
+
+/// The rigid-body model (or its gravity part) as a learner prior, mapping
+/// `[q, qd, qdd]` to torques (or voltages).
+pub struct RbdPrior {
+    inner: Mutex<RbdModel>,
+}
+
+impl RbdPrior {
+    /// A prior from `model` (edit it first: `gravity_only()` for the gravity prior).
+    pub fn new(model: Model, output: Output) -> Result<Arc<Self>> {
+        Ok(Arc::new(Self {
+            inner: Mutex::new(RbdModel::new(model, output)?),
+        }))
+    }
+
+    fn eval(&self, x: &[f64], y: &mut [f64]) {
+        let ok = match self.inner.lock() {
+            Ok(mut m) => m.predict(x, y).is_ok(),
+            Err(_) => false,
+        };
+        if !ok {
+            // The learners check the prior's output and refuse non-finite values.
+            y.fill(f64::NAN);
+        }
+    }
+}
+
+impl invdyn_lwpr::Prior for RbdPrior {
+    fn value(&self, x: &[f64], y: &mut [f64]) {
+        self.eval(x, y);
+    }
+    /// The slope of [`RbdModel::slope`] (Coulomb friction excluded), so that LWPR does
+    /// not difference the friction's jump at `qd = 0`.
+    fn slope(&self, x: &[f64], jac: &mut [f64]) -> bool {
+        match self.inner.lock() {
+            Ok(mut m) => m.slope(x, jac).is_ok() && jac.iter().all(|v| v.is_finite()),
+            Err(_) => false,
+        }
+    }
+}
+
+impl invdyn_sogp::PriorMean for RbdPrior {
+    fn mean(&self, x: &[f64], out: &mut [f64]) {
+        self.eval(x, out);
+    }
+}
+
+/// Shares one `RbdPrior` with the LWPR crate (which takes `Arc<dyn Prior>`).
+pub fn lwpr_prior(p: &Arc<RbdPrior>) -> Arc<dyn invdyn_lwpr::Prior> {
+    p.clone()
+}
+
+/// Shares one `RbdPrior` with the GP crate.
+pub fn gp_prior(p: &Arc<RbdPrior>) -> invdyn_sogp::SharedPrior {
+    p.clone()
+}
+
+fn learner_err(learner: &'static str, e: impl std::fmt::Display) -> ControlError {
+    ControlError::Learner {
+        learner,
+        message: e.to_string(),
+    }
+}
+
+/// LWPR as an inverse model.
+pub struct LwprModel {
+    lwpr: Lwpr,
+}
+
+impl LwprModel {
+    /// Wraps a model (attach its prior first with `Lwpr::set_shared_prior`).
+    pub fn new(lwpr: Lwpr) -> Self {
+        Self { lwpr }
+    }
+    /// The wrapped model.
+    pub fn lwpr(&self) -> &Lwpr {
+        &self.lwpr
+    }
+}
+
+impl InverseModel for LwprModel {
+    fn name(&self) -> &'static str {
+        "lwpr"
+    }
+    fn input_dim(&self) -> usize {
+        self.lwpr.n_in()
+    }
+    fn output_dim(&self) -> usize {
+        self.lwpr.n_out()
+    }
+    fn predict(&mut self, x: &[f64], y: &mut [f64]) -> Result<()> {
+        if self.lwpr.has_prior() {
+            self.lwpr
+                .query(x, y)
+                .map(|_| ())
+                .map_err(|e| learner_err("lwpr", e))
+        } else {
+            self.lwpr.predict(x, y).map_err(|e| learner_err("lwpr", e))
+        }
+    }
+    fn learns(&self) -> bool {
+        true
+    }
+    fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
+        self.lwpr
+            .update(x, y)
+            .map(|_| ())
+            .map_err(|e| learner_err("lwpr", e))
+    }
+}
+
+/// SOGP as an inverse model; background work is its online hyperparameter learning.
+pub struct SogpModel {
+    sogp: Sogp,
+}
+
+impl SogpModel {
+    /// Wraps a model (attach its prior first with `Sogp::set_prior`).
+    pub fn new(sogp: Sogp) -> Self {
+        Self { sogp }
+    }
+    /// The wrapped model.
+    pub fn sogp(&self) -> &Sogp {
+        &self.sogp
+    }
+}
+
+impl InverseModel for SogpModel {
+    fn name(&self) -> &'static str {
+        "sogp"
+    }
+    fn input_dim(&self) -> usize {
+        self.sogp.n_in()
+    }
+    fn output_dim(&self) -> usize {
+        self.sogp.n_out()
+    }
+    fn predict(&mut self, x: &[f64], y: &mut [f64]) -> Result<()> {
+        self.sogp
+            .predict_mean(x, y)
+            .map_err(|e| learner_err("sogp", e))
+    }
+    fn learns(&self) -> bool {
+        true
+    }
+    fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
+        self.sogp.update(x, y).map_err(|e| learner_err("sogp", e))
+    }
+    fn background_step(&mut self) -> Result<bool> {
+        Ok(self.sogp.learn_step().is_some())
+    }
+    fn has_background_work(&self) -> bool {
+        self.sogp.config().optimise
+    }
+}
+
+/// SPGP (FITC) as an inverse model, updated incrementally; background work is its
+/// bounded re-optimisation.
+pub struct SpgpModel {
+    spgp: Spgp,
+}
+
+impl SpgpModel {
+    /// Wraps a model (fitted on initial data or not; attach its prior first).
+    pub fn new(spgp: Spgp) -> Self {
+        Self { spgp }
+    }
+    /// The wrapped model.
+    pub fn spgp(&self) -> &Spgp {
+        &self.spgp
+    }
+}
+
+impl InverseModel for SpgpModel {
+    fn name(&self) -> &'static str {
+        "spgp"
+    }
+    fn input_dim(&self) -> usize {
+        self.spgp.n_in()
+    }
+    fn output_dim(&self) -> usize {
+        self.spgp.n_out()
+    }
+    fn predict(&mut self, x: &[f64], y: &mut [f64]) -> Result<()> {
+        self.spgp
+            .predict_mean(x, y)
+            .map_err(|e| learner_err("spgp", e))
+    }
+    fn learns(&self) -> bool {
+        true
+    }
+    fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
+        self.spgp.update(x, y).map_err(|e| learner_err("spgp", e))
+    }
+    fn background_step(&mut self) -> Result<bool> {
+        Ok(self.spgp.learn_step().is_some())
+    }
+    fn has_background_work(&self) -> bool {
+        self.spgp.config().optimise
+    }
+}
