@@ -8,9 +8,12 @@
 //! * [`lwpr`]: Locally Weighted Projection Regression with priors.
 //! * [`controller`]: control laws, learned control, budgeted scheduling.
 //! * [`fit`]: train and evaluate a learner on CSV files (`invdyn fit`).
+//! * [`experiments`]: the thesis' tables as headless runs (`invdyn run`).
+pub mod experiments;
 pub mod fit;
 
 pub use invdyn_controller as controller;
 pub use invdyn_dynamics as dynamics;
 pub use invdyn_lwpr as lwpr;
 pub use invdyn_sim as sim;
+pub use invdyn_sogp as sogp;

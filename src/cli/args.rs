@@ -27,6 +27,29 @@ pub enum Command {
     Robots,
     /// Train a learner on a CSV file and report its nMSE on another.
     Fit(FitArgs),
+    /// List the experiments (thesis tables) that `run` regenerates.
+    List,
+    /// Run an experiment headless and print its table beside the thesis' numbers.
+    Run(RunArgs),
+}
+
+/// Arguments of `invdyn run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Experiment name (see `invdyn list`).
+    pub name: String,
+    /// Shorten every duration (for tests and a first look).
+    #[arg(long)]
+    pub quick: bool,
+    /// Seed of the random parts.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write summary.json and table.md into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Run an edited copy of the experiment's TOML definition.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 /// Arguments of `invdyn fit`.

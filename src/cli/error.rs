@@ -7,6 +7,9 @@ use thiserror::Error;
 /// A failed command. `main` prints it as `error: {self}` and exits with status 1.
 #[derive(Debug, Error)]
 pub enum CliError {
+    /// An experiment failed.
+    #[error(transparent)]
+    Experiment(#[from] invdyn::experiments::ExperimentError),
     /// `invdyn fit` failed (bad data, configuration or learner).
     #[error(transparent)]
     Fit(#[from] invdyn::fit::FitError),

@@ -10,6 +10,7 @@
 //! * [`output`] — writing the result CSV;
 //! * [`dynamics`] — the `dynamics` subcommand;
 //! * [`robots`] — the `robots` subcommand;
+//! * [`run`] — the `list` and `run` subcommands (experiments);
 //! * [`fit`] — the `fit` subcommand (the work is in the library's `invdyn::fit`).
 
 pub mod args;
@@ -20,6 +21,7 @@ pub mod output;
 pub mod quantity;
 pub mod robot;
 pub mod robots;
+pub mod run;
 pub mod states;
 
 use std::io::Write;
@@ -57,5 +59,7 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Dynamics(args) => dynamics::run(&args),
         Command::Robots => robots::run(),
         Command::Fit(args) => fit::run(&args),
+        Command::List => run::list(),
+        Command::Run(args) => run::run(&args),
     }
 }

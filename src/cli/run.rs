@@ -1,0 +1,55 @@
+//! `invdyn list` and `invdyn run`.
+
+use std::io::Write;
+
+use super::CliError;
+use super::args::RunArgs;
+use invdyn::experiments::{EXPERIMENTS, RunOptions, run as run_experiment};
+
+fn out(text: &str) -> Result<(), CliError> {
+    std::io::stdout()
+        .write_all(text.as_bytes())
+        .map_err(|source| CliError::Write {
+            path: "<stdout>".into(),
+            source,
+        })
+}
+
+/// Lists the experiments.
+pub fn list() -> Result<(), CliError> {
+    let mut s = String::new();
+    for e in EXPERIMENTS {
+        s.push_str(&format!("{:<10} {}\n", e.name, e.description));
+    }
+    out(&s)
+}
+
+/// Runs one experiment and prints its table.
+pub fn run(args: &RunArgs) -> Result<(), CliError> {
+    eprintln!(
+        "running {}{} ...",
+        args.name,
+        if args.quick { " (quick)" } else { "" }
+    );
+    let o = run_experiment(
+        &args.name,
+        &RunOptions {
+            quick: args.quick,
+            seed: args.seed,
+            out: args.out.clone(),
+            config: args.config.clone(),
+            progress: true,
+        },
+    )?;
+    let mut s = o.table.to_text();
+    if let Some(notes) = o.summary["notes"].as_array() {
+        for n in notes {
+            s.push_str(&format!("note: {}\n", n.as_str().unwrap_or_default()));
+        }
+    }
+    s.push_str(&format!(
+        "wall time {:.1} s\n",
+        o.summary["timing"]["wall_s"].as_f64().unwrap_or(0.0)
+    ));
+    out(&s)
+}

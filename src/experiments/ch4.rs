@@ -1,0 +1,811 @@
+//! Chapter 4 of the thesis (Simulations I-IV, Tables 4.1-4.4): PD, computed torque (CT),
+//! adaptive computed torque (ACT) and LWPR-learned feedforward on the PUMA 560.
+//!
+//! Protocol, the same for every table: the *true plant* differs from what the
+//! controllers know (payload, parameter error, friction); PD and CT are evaluated on a
+//! fresh run after one settling cycle; ACT adapts for the stated time and is then
+//! evaluated with adaptation off; LWPR learns online in its own feedforward controller
+//! (`u = K_p e + K_d e' + f(q_d, qd_d, qdd_d)`, updates at 200 Hz from the measured
+//! state and applied torque) and is evaluated with learning off. Errors are RMS over
+//! one cycle of the tool position (mm) and orientation (deg). Timing of learning runs
+//! on the deterministic cost-model clock, so results repeat bit for bit.
+
+use std::time::Instant;
+
+use invdyn_controller::{
+    Adaptive, AdaptiveConfig, AdaptiveFriction, Controller, ControllerConfig, CostClock, Costs,
+    Gains, Law, LwprModel, Output, RbdModel, Schedule, TickReport,
+};
+use invdyn_dynamics::ik::{IkOptions, IkTarget, inverse_kinematics};
+use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics, mass_matrix_full};
+use invdyn_lwpr::{Lwpr, LwprConfig};
+use invdyn_sim::trajectory::{
+    Babbling, Figure8, IkConversion, JointTrajectory, PeForm, PersistentExcitation,
+    WristOscillation, to_joint_space,
+};
+use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
+use nalgebra::{Unit, Vector3};
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+
+use super::closed_loop::{Errors, Loop};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table};
+
+/// The TOML definition of a chapter-4 experiment.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ch4Config {
+    /// Experiment name.
+    pub name: String,
+    /// Which table: `sim1` .. `sim4`.
+    pub table: String,
+    /// Robot (shipped name or path).
+    pub robot: String,
+    /// `--quick` divides every duration by this.
+    pub quick_divisor: f64,
+    /// Trajectory settings.
+    pub trajectory: TrajectoryConfig,
+    /// Controller settings.
+    pub control: ControlConfig,
+    /// Durations, s.
+    pub durations: Durations,
+    /// What the true plant has that the controllers do not know.
+    #[serde(default)]
+    pub perturbation: Perturbation,
+    /// LWPR parameters (the reference library's names).
+    pub lwpr: toml::Value,
+    /// Motor babbling (Simulation IV).
+    #[serde(default)]
+    pub babbling: Option<BabblingConfig>,
+}
+
+/// Trajectory settings.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryConfig {
+    /// `figure8` (4.1) or `pe` (4.2).
+    pub kind: String,
+    /// Figure-8 start point in the model's base frame, m.
+    #[serde(default)]
+    pub start: [f64; 3],
+    /// Figure-8 width and length, m.
+    #[serde(default)]
+    pub width: f64,
+    /// Figure-8 length, m.
+    #[serde(default)]
+    pub length: f64,
+    /// `K_c` values (rad/s), one per table column pair.
+    #[serde(default)]
+    pub k_c: Vec<f64>,
+    /// Amplitude of the sinusoidal wrist orientation, deg.
+    #[serde(default)]
+    pub wrist_amplitude_deg: f64,
+    /// Seed configuration of the IK.
+    pub ik_seed: Vec<f64>,
+    /// Whether IK must respect the joint limits.
+    #[serde(default)]
+    pub enforce_joint_limits: bool,
+    /// PE offsets `a_i`, rad.
+    #[serde(default)]
+    pub pe_a: Vec<f64>,
+    /// PE gains `b_i`, rad.
+    #[serde(default)]
+    pub pe_b: Vec<f64>,
+    /// PE `w_PE`, rad/s.
+    #[serde(default)]
+    pub pe_w: f64,
+    /// PE harmonics (0: eq. 4.2 as printed).
+    #[serde(default)]
+    pub pe_harmonics: u32,
+}
+
+/// Controller settings.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlConfig {
+    /// Natural frequency of the designed error dynamics, rad/s: CT/ACT acceleration gains
+    /// `omega^2, 2 zeta omega`; PD/feedforward torque gains the same times each joint's
+    /// inertia `diag(M(q_0))` at the start.
+    pub omega: f64,
+    /// Damping ratio.
+    pub zeta: f64,
+    /// Learner update rate, Hz.
+    pub update_hz: f64,
+    /// ACT: ticks between parameter updates.
+    pub act_update_every: u32,
+    /// ACT gain.
+    pub act_gamma: f64,
+    /// Torque limits, N m.
+    pub torque_limit: f64,
+}
+
+/// Durations, s.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Durations {
+    /// LWPR training milestones on the first condition (e.g. `[60, 180]`).
+    #[serde(default)]
+    pub train: Vec<f64>,
+    /// Further training / adaptation time under each condition.
+    #[serde(default)]
+    pub extra: f64,
+    /// ACT adaptation time.
+    #[serde(default)]
+    pub act: f64,
+    /// LWPR training after motor babbling (Simulation IV).
+    #[serde(default)]
+    pub after_babbling: f64,
+}
+
+/// Plant perturbations.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Perturbation {
+    /// Payloads at the tool, kg (one table column pair each).
+    #[serde(default)]
+    pub payloads_kg: Vec<f64>,
+    /// Relative errors of every mass, COM and inertia (one column pair each).
+    #[serde(default)]
+    pub param_errors: Vec<f64>,
+    /// Viscous and Coulomb friction in the plant.
+    #[serde(default)]
+    pub friction: bool,
+}
+
+/// Motor babbling settings.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BabblingConfig {
+    /// Region, lower corner.
+    pub lower: Vec<f64>,
+    /// Region, upper corner.
+    pub upper: Vec<f64>,
+    /// Points visited.
+    pub points: usize,
+    /// Move time, s.
+    pub move_time: f64,
+    /// Dwell time, s.
+    pub dwell_time: f64,
+    /// Sinusoid amplitude, rad.
+    pub amplitude: f64,
+    /// Sinusoid frequency, Hz.
+    pub frequency: f64,
+}
+
+const DT: f64 = 1e-3;
+
+struct Ctx {
+    cfg: Ch4Config,
+    nominal: Model,
+    scale: f64,
+    seed: u64,
+    gains_pd: Gains,
+    gains_ct: Gains,
+    lwpr_cfg: LwprConfig,
+    last_ticks: Option<(TickReport, TickReport)>,
+    ticks_total: u64,
+}
+
+fn cfg_err(e: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::Config(e.to_string())
+}
+
+impl Ctx {
+    fn secs(&self, s: f64) -> usize {
+        ((s / self.scale) / DT).round().max(1.0) as usize
+    }
+
+    /// The true plant for a condition.
+    fn plant_model(&self, payload: f64, error: f64) -> Result<Model, ExperimentError> {
+        let mut m = self.nominal.clone();
+        if !self.cfg.perturbation.friction {
+            m = m.without_friction();
+        }
+        if error != 0.0 {
+            let mut spec = m.into_spec();
+            for j in &mut spec.joints {
+                let i = j.inertial;
+                // every mass, centre of mass and inertia off by `error`
+                j.inertial = Inertial {
+                    mass: i.mass * (1.0 + error),
+                    com: i.com * (1.0 + error),
+                    inertia: i.inertia * (1.0 + error),
+                };
+            }
+            m = Model::from_spec(spec).map_err(ExperimentError::dynamics)?;
+        }
+        if payload != 0.0 {
+            m = m
+                .with_point_payload(payload, Vector3::zeros())
+                .map_err(ExperimentError::dynamics)?;
+        }
+        Ok(m)
+    }
+
+    /// What the model-based controllers know: the nominal model, with friction if the
+    /// plant has friction.
+    fn controller_model(&self) -> Model {
+        if self.cfg.perturbation.friction {
+            self.nominal.clone()
+        } else {
+            self.nominal.without_friction()
+        }
+    }
+
+    fn config(&self, gains: &Gains, learn: bool) -> ControllerConfig {
+        let n = self.nominal.dof();
+        ControllerConfig {
+            period_s: DT,
+            gains: gains.clone(),
+            fallback_gains: Some(self.gains_pd.clone()),
+            limits: vec![self.cfg.control.torque_limit; n],
+            max_model_output: None,
+            schedule: Schedule {
+                update_hz: Some(self.cfg.control.update_hz),
+                learn,
+                ..Schedule::default()
+            },
+        }
+    }
+
+    fn controller(&self, gains: &Gains, law: Law) -> Result<Controller, ExperimentError> {
+        Controller::new(
+            self.config(gains, true),
+            law,
+            None,
+            Box::new(CostClock::new(Costs::default())),
+        )
+        .map_err(ExperimentError::control)
+    }
+
+    fn new_loop<'a>(
+        &self,
+        plant_model: &'a Model,
+        ctl: Controller,
+        traj: &JointTrajectory,
+    ) -> Result<Loop<'a>, ExperimentError> {
+        let cfg = PlantConfig {
+            coulomb: if self.cfg.perturbation.friction {
+                CoulombModel::default()
+            } else {
+                CoulombModel::Off
+            },
+            ..PlantConfig::default()
+        };
+        let mut plant = Plant::new(plant_model.clone(), cfg).map_err(ExperimentError::sim)?;
+        let (q, qd, _) = traj.sample(0);
+        plant.reset(q, qd).map_err(ExperimentError::sim)?;
+        let sensors =
+            Sensors::new(plant_model, DT, SensorConfig::default()).map_err(ExperimentError::sim)?;
+        Ok(Loop::new(plant, sensors, ctl, plant_model))
+    }
+
+    /// Evaluates one cycle of `traj` after `settle` cycles (learning off).
+    fn evaluate(
+        &mut self,
+        lp: &mut Loop<'_>,
+        traj: &JointTrajectory,
+        settle: usize,
+    ) -> Result<Errors, ExperimentError> {
+        lp.controller.set_learning(false);
+        let len = traj.len();
+        let start = (lp.ticks as usize) % len;
+        if settle > 0 {
+            lp.run(traj, start, settle * len, false, |_, _, _, _| {})?;
+        }
+        let start = (lp.ticks as usize) % len;
+        let e = lp.run(traj, start, len, true, |_, _, _, _| {})?;
+        self.ticks_total += lp.ticks;
+        Ok(e)
+    }
+
+    fn train(
+        &mut self,
+        lp: &mut Loop<'_>,
+        traj: &JointTrajectory,
+        seconds: f64,
+    ) -> Result<(), ExperimentError> {
+        lp.controller.set_learning(true);
+        let start = (lp.ticks as usize) % traj.len();
+        let n = self.secs(seconds);
+        lp.run(traj, start, n, false, |_, _, _, _| {})?;
+        self.last_ticks = Some((lp.controller.report(), lp.controller.wall_report()));
+        Ok(())
+    }
+
+    fn fresh_lwpr(&self) -> Result<Box<LwprModel>, ExperimentError> {
+        let n = self.nominal.dof();
+        Ok(Box::new(LwprModel::new(
+            Lwpr::new(self.lwpr_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?,
+        )))
+    }
+
+    fn pd(&mut self, plant: &Model, traj: &JointTrajectory) -> Result<Errors, ExperimentError> {
+        let g = self.gains_pd.clone();
+        let ctl = self.controller(&g, Law::Pd)?;
+        let mut lp = self.new_loop(plant, ctl, traj)?;
+        self.evaluate(&mut lp, traj, 1)
+    }
+
+    fn ct(&mut self, plant: &Model, traj: &JointTrajectory) -> Result<Errors, ExperimentError> {
+        let g = self.gains_ct.clone();
+        let law = Law::ComputedTorque(Box::new(
+            RbdModel::new(self.controller_model(), Output::Torque)
+                .map_err(ExperimentError::control)?,
+        ));
+        let ctl = self.controller(&g, law)?;
+        let mut lp = self.new_loop(plant, ctl, traj)?;
+        self.evaluate(&mut lp, traj, 1)
+    }
+
+    fn act(
+        &mut self,
+        plant: &Model,
+        traj: &JointTrajectory,
+        friction: AdaptiveFriction,
+    ) -> Result<Errors, ExperimentError> {
+        let g = self.gains_ct.clone();
+        let acfg = AdaptiveConfig {
+            gamma: self.cfg.control.act_gamma,
+            update_every: self.cfg.control.act_update_every,
+            friction,
+            ..AdaptiveConfig::default()
+        };
+        let a = Adaptive::new(self.controller_model(), acfg).map_err(ExperimentError::control)?;
+        let ctl = self.controller(&g, Law::Adaptive(Box::new(a)))?;
+        let mut lp = self.new_loop(plant, ctl, traj)?;
+        let act_s = self.cfg.durations.act;
+        self.train(&mut lp, traj, act_s)?;
+        self.evaluate(&mut lp, traj, 0)
+    }
+}
+
+fn pair(e: &Errors) -> [Option<f64>; 2] {
+    [Some(e.rms_mm()), Some(e.rms_deg())]
+}
+
+/// One period of the figure-8 at `k_c`, rounded to whole control periods.
+fn figure8(ctx: &Ctx, k_c: f64) -> Result<(JointTrajectory, f64), ExperimentError> {
+    let t = &ctx.cfg.trajectory;
+    let period = ((2.0 * std::f64::consts::PI / k_c) / DT).round() * DT;
+    let k = 2.0 * std::f64::consts::PI / period;
+    let mut ws = Workspace::new(&ctx.nominal);
+    let opts = IkOptions {
+        respect_limits: t.enforce_joint_limits,
+        ..IkOptions::default()
+    };
+    let mut q0 = vec![0.0; ctx.nominal.dof()];
+    inverse_kinematics(
+        &ctx.nominal,
+        &mut ws,
+        &IkTarget::Position(Vector3::from(t.start)),
+        &t.ik_seed,
+        &opts,
+        &mut q0,
+    )
+    .map_err(|e| ExperimentError::Config(format!("trajectory.start is not reachable: {e}")))?;
+    let base = forward_kinematics(&ctx.nominal, &mut ws, &q0)
+        .map_err(ExperimentError::dynamics)?
+        .rotation;
+    let mut path = Figure8 {
+        width: t.width,
+        length: t.length,
+        start: Vector3::from(t.start),
+        angular_frequency: k,
+        orientation: None,
+    };
+    if t.wrist_amplitude_deg != 0.0 {
+        path = path.with_orientation(WristOscillation {
+            base,
+            axis: Unit::new_normalize(Vector3::z()),
+            amplitude: t.wrist_amplitude_deg.to_radians(),
+            angular_frequency: k,
+        });
+    }
+    let conv = IkConversion {
+        ik: IkOptions {
+            respect_limits: t.enforce_joint_limits,
+            position_tolerance: 1e-10,
+            orientation_tolerance: 1e-10,
+            ..IkOptions::default()
+        },
+        check_limits: t.enforce_joint_limits,
+        ..IkConversion::default()
+    };
+    let traj = to_joint_space(&ctx.nominal, &path, &q0, &conv).map_err(ExperimentError::sim)?;
+    Ok((traj, k))
+}
+
+fn pe(ctx: &Ctx) -> Result<JointTrajectory, ExperimentError> {
+    let t = &ctx.cfg.trajectory;
+    let form = if t.pe_harmonics == 0 {
+        PeForm::AsPrinted
+    } else {
+        PeForm::Harmonics {
+            terms: t.pe_harmonics,
+        }
+    };
+    let pe = PersistentExcitation {
+        a: t.pe_a.clone(),
+        b: t.pe_b.clone(),
+        w: t.pe_w,
+        form,
+    };
+    let period = (pe.period() / DT).round() * DT;
+    let pe = PersistentExcitation {
+        w: 2.0 * std::f64::consts::PI / period,
+        ..pe
+    };
+    pe.tabulate(DT, period).map_err(ExperimentError::sim)
+}
+
+/// Runs a chapter-4 experiment from its TOML text.
+pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let wall = Instant::now();
+    let cfg: Ch4Config = toml::from_str(text).map_err(cfg_err)?;
+    let nominal = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
+    let n = nominal.dof();
+    let lwpr_cfg: LwprConfig =
+        LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(cfg_err)?)
+            .map_err(cfg_err)?;
+    if cfg.quick_divisor.is_nan() || cfg.quick_divisor < 1.0 {
+        return Err(ExperimentError::Config("quick_divisor must be >= 1".into()));
+    }
+    let scale = if opts.quick { cfg.quick_divisor } else { 1.0 };
+    // Gains: CT/ACT acceleration gains; PD/FF torque gains scaled by each joint's inertia.
+    let c = &cfg.control;
+    let gains_ct = Gains::from_natural_frequency(n, c.omega, c.zeta);
+    let mut ws = Workspace::new(&nominal);
+    let mut m = nalgebra::DMatrix::zeros(n, n);
+    mass_matrix_full(&nominal, &mut ws, &cfg.trajectory.ik_seed, &mut m)
+        .map_err(ExperimentError::dynamics)?;
+    let gains_pd = Gains {
+        kp: (0..n).map(|i| m[(i, i)] * c.omega * c.omega).collect(),
+        kd: (0..n).map(|i| m[(i, i)] * 2.0 * c.zeta * c.omega).collect(),
+    };
+    let mut ctx = Ctx {
+        cfg: cfg.clone(),
+        nominal,
+        scale,
+        seed: opts.seed,
+        gains_pd,
+        gains_ct,
+        lwpr_cfg,
+        last_ticks: None,
+        ticks_total: 0,
+    };
+    let mut notes: Vec<String> = Vec::new();
+    let table = match cfg.table.as_str() {
+        "sim1" => sim1(&mut ctx, &mut notes)?,
+        "sim2" | "sim3" => sim23(&mut ctx, &mut notes)?,
+        "sim4" => sim4(&mut ctx, &mut notes)?,
+        other => {
+            return Err(ExperimentError::Config(format!(
+                "table `{other}` is not one of sim1..sim4"
+            )));
+        }
+    };
+    let (ticks, wall_ticks) = ctx.last_ticks.unwrap_or((
+        TickReport::new(&Default::default(), &Default::default(), DT, true),
+        TickReport::new(&Default::default(), &Default::default(), DT, false),
+    ));
+    let summary = json!({
+        "experiment": cfg.name,
+        "seed": opts.seed,
+        "quick": opts.quick,
+        "settings": serde_json::to_value(&cfg).map_err(cfg_err)?,
+        "table": table,
+        "ticks": ticks,
+        "simulated_ticks": ctx.ticks_total,
+        "notes": notes,
+        "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
+    });
+    let _ = ctx.seed;
+    Ok(Outcome {
+        table,
+        summary,
+        log_path: None,
+    })
+}
+
+fn sim1(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
+    let k_c = ctx.cfg.trajectory.k_c.clone();
+    if k_c.len() != 2 {
+        return Err(ExperimentError::Config(
+            "trajectory.k_c needs two values".into(),
+        ));
+    }
+    let (slow, k1) = figure8(ctx, k_c[0])?;
+    let (fast, k2) = figure8(ctx, k_c[1])?;
+    notes.push(format!(
+        "K_c rounded to whole-millisecond periods: {:.6} and {:.6} rad/s ({:.4} and {:.4} Hz)",
+        k1,
+        k2,
+        k1 / std::f64::consts::TAU,
+        k2 / std::f64::consts::TAU
+    ));
+    if !ctx.cfg.trajectory.enforce_joint_limits {
+        notes.push("the figure-8 from the thesis' start point needs the elbow past its joint limit (q3 < -225 deg); joint limits are not enforced, as in the thesis' MATLAB simulation".into());
+    }
+    let plant = ctx.plant_model(0.0, 0.0)?;
+    let pd = [ctx.pd(&plant, &slow)?, ctx.pd(&plant, &fast)?];
+    let ct = [ctx.ct(&plant, &slow)?, ctx.ct(&plant, &fast)?];
+    let train = ctx.cfg.durations.train.clone();
+    if train.len() != 2 {
+        return Err(ExperimentError::Config(
+            "durations.train needs two milestones".into(),
+        ));
+    }
+    let g = ctx.gains_pd.clone();
+    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+    let mut lp = ctx.new_loop(&plant, ctl, &slow)?;
+    let initial = ctx.evaluate(&mut lp, &slow, 0)?;
+    ctx.train(&mut lp, &slow, train[0])?;
+    let after60 = ctx.evaluate(&mut lp, &slow, 0)?;
+    ctx.train(&mut lp, &slow, train[1] - train[0])?;
+    let after180 = ctx.evaluate(&mut lp, &slow, 0)?;
+    // Switch to the faster trajectory (both start at the start point).
+    lp.ticks = 0;
+    let initial_fast = ctx.evaluate(&mut lp, &fast, 0)?;
+    let extra = ctx.cfg.durations.extra;
+    ctx.train(&mut lp, &fast, extra)?;
+    let after_fast = ctx.evaluate(&mut lp, &fast, 0)?;
+    let row =
+        |label: &str, a: [Option<f64>; 2], b: [Option<f64>; 2], thesis: [Option<f64>; 4]| Row {
+            label: label.into(),
+            ours: vec![a[0], a[1], b[0], b[1]],
+            thesis: thesis.to_vec(),
+        };
+    let none = [None, None];
+    Ok(Table {
+        caption: "Table 4.1: Frequency - RMS position error [mm], orientation error [deg]".into(),
+        columns: vec![
+            "0.25 Hz [mm]".into(),
+            "0.25 Hz [deg]".into(),
+            "0.3 Hz [mm]".into(),
+            "0.3 Hz [deg]".into(),
+        ],
+        rows: vec![
+            row(
+                "PD",
+                pair(&pd[0]),
+                pair(&pd[1]),
+                [Some(4.07), Some(0.89), Some(5.54), Some(2.89)],
+            ),
+            row(
+                "CT",
+                pair(&ct[0]),
+                pair(&ct[1]),
+                [Some(1.80), Some(0.15), Some(2.03), Some(0.22)],
+            ),
+            row(
+                "LWPR Initial",
+                pair(&initial),
+                pair(&initial_fast),
+                [Some(3.56), Some(1.67), Some(4.68), Some(2.54)],
+            ),
+            row(
+                "LWPR, 60s",
+                pair(&after60),
+                none,
+                [Some(2.71), Some(1.31), None, None],
+            ),
+            row(
+                &format!("LWPR, 180s (0.3 Hz: +{}s)", ctx.cfg.durations.extra),
+                pair(&after180),
+                pair(&after_fast),
+                [Some(1.95), Some(0.25), Some(2.20), Some(0.42)],
+            ),
+        ],
+    })
+}
+
+/// PD, CT, ACT and LWPR errors under one condition.
+type Condition = (Errors, Errors, Errors, Errors);
+
+fn sim23(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
+    let is2 = ctx.cfg.table == "sim2";
+    let conditions: Vec<(f64, f64)> = if is2 {
+        ctx.cfg
+            .perturbation
+            .payloads_kg
+            .iter()
+            .map(|p| (*p, 0.0))
+            .collect()
+    } else {
+        ctx.cfg
+            .perturbation
+            .param_errors
+            .iter()
+            .map(|e| (0.0, *e))
+            .collect()
+    };
+    if conditions.len() != 2 {
+        return Err(ExperimentError::Config(
+            "two conditions (payloads_kg or param_errors) are needed".into(),
+        ));
+    }
+    let k_c = ctx
+        .cfg
+        .trajectory
+        .k_c
+        .first()
+        .copied()
+        .ok_or_else(|| ExperimentError::Config("trajectory.k_c".into()))?;
+    let (traj, _) = figure8(ctx, k_c)?;
+    // LWPR is pre-trained on the nominal plant as in Simulation I, then trains under
+    // each condition.
+    let pretrain = ctx.cfg.durations.train.last().copied().unwrap_or(0.0);
+    let nominal_plant = ctx.plant_model(0.0, 0.0)?;
+    let g = ctx.gains_pd.clone();
+    notes.push(format!(
+        "LWPR pre-trained {pretrain} s on the nominal plant, then trained under each condition"
+    ));
+    let mut cols = Vec::new();
+    for &(payload, error) in &conditions {
+        let plant = ctx.plant_model(payload, error)?;
+        let pd = ctx.pd(&plant, &traj)?;
+        let ct = ctx.ct(&plant, &traj)?;
+        let act = ctx.act(&plant, &traj, AdaptiveFriction::None)?;
+        // LWPR: pre-train again (deterministic, identical model), then train under the condition.
+        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+        let mut lp = ctx.new_loop(&nominal_plant, ctl, &traj)?;
+        ctx.train(&mut lp, &traj, pretrain)?;
+        lp.plant
+            .reset(traj.sample(0).0, traj.sample(0).1)
+            .map_err(ExperimentError::sim)?;
+        lp.ticks = 0;
+        if payload != 0.0 {
+            lp.plant
+                .attach_payload(&Inertial::point_mass(payload, Vector3::zeros()))
+                .map_err(ExperimentError::sim)?;
+        }
+        let lwpr = if error != 0.0 {
+            // a perturbed plant: a new loop on it with the trained controller
+            let ctl = std::mem::replace(&mut lp.controller, ctx.controller(&g, Law::Pd)?);
+            let mut lp2 = ctx.new_loop(&plant, ctl, &traj)?;
+            let extra = ctx.cfg.durations.extra;
+            ctx.train(&mut lp2, &traj, extra)?;
+            ctx.evaluate(&mut lp2, &traj, 0)?
+        } else {
+            let extra = ctx.cfg.durations.extra;
+            ctx.train(&mut lp, &traj, extra)?;
+            ctx.evaluate(&mut lp, &traj, 0)?
+        };
+        cols.push((pd, ct, act, lwpr));
+    }
+    let extra = ctx.cfg.durations.extra;
+    let act_s = ctx.cfg.durations.act;
+    let row = |label: String,
+               f: &dyn Fn(&Condition) -> Errors,
+               thesis: [f64; 4]| Row {
+        label,
+        ours: cols.iter().flat_map(|c| pair(&f(c))).collect(),
+        thesis: thesis.iter().map(|v| Some(*v)).collect(),
+    };
+    let (caption, columns, t) = if is2 {
+        (
+            "Table 4.2: Payload - RMS position error [mm], orientation error [deg]",
+            vec!["+0.5 kg [mm]", "+0.5 kg [deg]", "+1 kg [mm]", "+1 kg [deg]"],
+            [
+                [7.34, 0.92, 19.07, 3.39],
+                [4.95, 0.60, 16.45, 2.15],
+                [4.44, 0.44, 2.70, 1.26],
+                [4.16, 0.65, 7.01, 1.29],
+            ],
+        )
+    } else {
+        (
+            "Table 4.3: Parameter Error - RMS position error [mm], orientation error [deg]",
+            vec!["+1% [mm]", "+1% [deg]", "+5% [mm]", "+5% [deg]"],
+            [
+                [4.56, 1.32, 4.56, 1.32],
+                [2.15, 0.25, 2.65, 0.30],
+                [2.20, 0.12, 2.75, 0.15],
+                [1.55, 0.75, 1.66, 0.86],
+            ],
+        )
+    };
+    Ok(Table {
+        caption: caption.into(),
+        columns: columns.into_iter().map(String::from).collect(),
+        rows: vec![
+            row("PD".into(), &|c| c.0, t[0]),
+            row("CT".into(), &|c| c.1, t[1]),
+            row(format!("ACT, {act_s}s"), &|c| c.2, t[2]),
+            row(format!("LWPR, +{extra}s"), &|c| c.3, t[3]),
+        ],
+    })
+}
+
+fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
+    let traj = pe(ctx)?;
+    let errors = ctx.cfg.perturbation.param_errors.clone();
+    if errors.len() != 2 {
+        return Err(ExperimentError::Config(
+            "perturbation.param_errors needs two values".into(),
+        ));
+    }
+    let g = ctx.gains_pd.clone();
+    let train = ctx.cfg.durations.train.first().copied().unwrap_or(240.0);
+    let after_babbling = ctx.cfg.durations.after_babbling;
+    let bab = ctx
+        .cfg
+        .babbling
+        .clone()
+        .ok_or_else(|| ExperimentError::Config("[babbling] is needed".into()))?;
+    let mut cols = Vec::new();
+    for &e in &errors {
+        let plant = ctx.plant_model(0.0, e)?;
+        let pd = ctx.pd(&plant, &traj)?;
+        let ct = ctx.ct(&plant, &traj)?;
+        let act_partial = ctx.act(&plant, &traj, AdaptiveFriction::CoulombOnly)?;
+        let act_full = ctx.act(&plant, &traj, AdaptiveFriction::Full)?;
+        // LWPR from scratch on the PE trajectory.
+        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+        let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
+        ctx.train(&mut lp, &traj, train)?;
+        let lwpr = ctx.evaluate(&mut lp, &traj, 0)?;
+        // LWPR initialised by motor babbling under PD tracking, then trained on PE.
+        let n = ctx.nominal.dof();
+        let b = Babbling {
+            lower: bab.lower.clone(),
+            upper: bab.upper.clone(),
+            start: traj.sample(0).0.to_vec(),
+            points: ((bab.points as f64 / ctx.scale).ceil() as usize).max(1),
+            move_time: bab.move_time,
+            dwell_time: bab.dwell_time,
+            amplitude: vec![bab.amplitude; n],
+            frequency: bab.frequency,
+            seed: ctx.seed,
+        };
+        let btraj = b.tabulate(DT).map_err(ExperimentError::sim)?;
+        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+        let mut lp = ctx.new_loop(&plant, ctl, &btraj)?;
+        // PD-tracked babbling: the learner trains from the data while the controller
+        // acts; LWPR predicts ~0 at first, so the command is the PD's.
+        lp.controller.set_learning(true);
+        lp.run(&btraj, 0, btraj.len(), false, |_, _, _, _| {})?;
+        let bticks = btraj.len();
+        let ctl = std::mem::replace(&mut lp.controller, ctx.controller(&g, Law::Pd)?);
+        let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
+        ctx.train(&mut lp, &traj, after_babbling)?;
+        let lwpr_mb = ctx.evaluate(&mut lp, &traj, 0)?;
+        if notes.is_empty() {
+            notes.push(format!(
+                "motor babbling: {bticks} samples at 1 kHz ({} learner updates at {} Hz)",
+                (bticks as f64 * ctx.cfg.control.update_hz * DT) as usize,
+                ctx.cfg.control.update_hz
+            ));
+        }
+        cols.push([pd, ct, act_partial, act_full, lwpr, lwpr_mb]);
+    }
+    let d = &ctx.cfg.durations;
+    let labels = [
+        "PD".to_string(),
+        "CT".to_string(),
+        format!("ACT, partial friction, {}s", d.act),
+        format!("ACT, full friction, {}s", d.act),
+        format!("LWPR, {train}s"),
+        format!("LWPR, motor babbling, {after_babbling}s"),
+    ];
+    let thesis = [
+        [4.12, 0.95, 4.12, 0.95],
+        [2.45, 0.55, 3.10, 0.80],
+        [2.0, 0.40, 2.1, 0.45],
+        [1.65, 0.30, 1.70, 0.32],
+        [1.75, 0.45, 1.80, 0.50],
+        [1.82, 0.50, 1.85, 0.55],
+    ];
+    Ok(Table {
+        caption: "Table 4.4: Parameter Error and Friction - RMS position error [mm], orientation error [deg]".into(),
+        columns: vec!["+1% [mm]".into(), "+1% [deg]".into(), "+5% [mm]".into(), "+5% [deg]".into()],
+        rows: (0..6)
+            .map(|r| Row {
+                label: labels[r].clone(),
+                ours: cols.iter().flat_map(|c| pair(&c[r])).collect(),
+                thesis: thesis[r].iter().map(|v| Some(*v)).collect(),
+            })
+            .collect(),
+    })
+}

@@ -1,0 +1,130 @@
+//! One closed loop of the experiments: plant, sensors, controller and a desired
+//! trajectory, stepped at the control period, with the task-space tracking errors the
+//! thesis reports (RMS end-effector position error in mm and orientation error in deg).
+
+use invdyn_controller::{Controller, Measured, Reference};
+use invdyn_dynamics::{Model, Workspace, forward_kinematics};
+use invdyn_sim::trajectory::JointTrajectory;
+use invdyn_sim::{Measurement, Plant, Sensors};
+
+use super::ExperimentError;
+
+/// Accumulated tracking errors of a stretch of a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Errors {
+    /// Sum of squared position errors, m^2.
+    pub pos_sq: f64,
+    /// Sum of squared orientation errors, rad^2.
+    pub ori_sq: f64,
+    /// Sum of squared joint errors over all joints, rad^2.
+    pub joint_sq: f64,
+    /// Samples.
+    pub n: usize,
+}
+
+impl Errors {
+    /// RMS end-effector position error, mm.
+    pub fn rms_mm(&self) -> f64 {
+        1e3 * (self.pos_sq / self.n.max(1) as f64).sqrt()
+    }
+    /// RMS orientation error, deg.
+    pub fn rms_deg(&self) -> f64 {
+        (self.ori_sq / self.n.max(1) as f64).sqrt().to_degrees()
+    }
+    /// RMS joint error (all joints), rad.
+    pub fn rms_joint(&self) -> f64 {
+        (self.joint_sq / self.n.max(1) as f64).sqrt()
+    }
+}
+
+/// The loop's moving parts.
+pub struct Loop<'a> {
+    /// The true plant.
+    pub plant: Plant,
+    /// What the controller sees.
+    pub sensors: Sensors,
+    /// The controller.
+    pub controller: Controller,
+    /// The kinematic model used to measure task-space errors (the plant's own).
+    pub kinematics: &'a Model,
+    ws: Workspace,
+    m: Measurement,
+    u: Vec<f64>,
+    /// Ticks run so far.
+    pub ticks: u64,
+}
+
+impl<'a> Loop<'a> {
+    /// Assembles a loop; the plant should already be reset to the trajectory's start.
+    pub fn new(
+        plant: Plant,
+        sensors: Sensors,
+        controller: Controller,
+        kinematics: &'a Model,
+    ) -> Self {
+        let n = plant.dof();
+        Self {
+            ws: Workspace::new(kinematics),
+            m: Measurement::zeros(n),
+            u: vec![0.0; n],
+            plant,
+            sensors,
+            controller,
+            kinematics,
+            ticks: 0,
+        }
+    }
+
+    /// Runs `ticks` periods following `traj` from its sample `offset`; accumulates the
+    /// task-space errors when `measure` is set. `on_tick` sees every applied command.
+    pub fn run(
+        &mut self,
+        traj: &JointTrajectory,
+        offset: usize,
+        ticks: usize,
+        measure: bool,
+        mut on_tick: impl FnMut(f64, &[f64], &[f64], &[f64]),
+    ) -> Result<Errors, ExperimentError> {
+        let mut e = Errors::default();
+        for k in 0..ticks {
+            let (q, qd, qdd) = traj.sample(offset + k);
+            self.sensors
+                .measure(
+                    self.plant.q(),
+                    self.plant.qd(),
+                    self.plant.qdd(),
+                    &mut self.m,
+                )
+                .map_err(ExperimentError::sim)?;
+            if measure {
+                let want = forward_kinematics(self.kinematics, &mut self.ws, q)
+                    .map_err(ExperimentError::dynamics)?;
+                let got = forward_kinematics(self.kinematics, &mut self.ws, self.plant.q())
+                    .map_err(ExperimentError::dynamics)?;
+                e.pos_sq += (want.translation.vector - got.translation.vector).norm_squared();
+                e.ori_sq += want.rotation.angle_to(&got.rotation).powi(2);
+                e.joint_sq += q
+                    .iter()
+                    .zip(self.plant.q())
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>();
+                e.n += 1;
+            }
+            self.controller
+                .tick(
+                    Reference { q, qd, qdd },
+                    Measured {
+                        q: &self.m.q,
+                        qd: &self.m.qd,
+                        qdd: &self.m.qdd,
+                    },
+                    &mut self.u,
+                )
+                .map_err(ExperimentError::control)?;
+            self.plant.step(&self.u).map_err(ExperimentError::sim)?;
+            on_tick(self.plant.time(), q, self.plant.q(), &self.u);
+            self.ticks += 1;
+        }
+        Ok(e)
+    }
+}

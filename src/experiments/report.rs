@@ -1,0 +1,86 @@
+//! Experiment reports: the thesis' table layout with the thesis' numbers beside ours,
+//! as text, Markdown and JSON.
+
+use serde::Serialize;
+
+/// One row of a table: a controller or condition, our figures and the thesis' figures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    /// Row label as in the thesis (e.g. `LWPR, 180s`).
+    pub label: String,
+    /// Our values, one per column (`None`: not run, the thesis' `/`).
+    pub ours: Vec<Option<f64>>,
+    /// The thesis' values, one per column (`None`: the thesis has none).
+    pub thesis: Vec<Option<f64>>,
+}
+
+/// A table in the thesis' layout.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Table {
+    /// Caption, e.g. `Table 4.1: Frequency - RMS position error [mm], orientation error [deg]`.
+    pub caption: String,
+    /// Column headers, e.g. `0.25 Hz [mm]`.
+    pub columns: Vec<String>,
+    /// Rows.
+    pub rows: Vec<Row>,
+}
+
+fn cell(v: Option<f64>) -> String {
+    v.map_or("/".to_string(), |x| format!("{x:.2}"))
+}
+
+impl Table {
+    /// Plain-text rendering: each column as `ours (thesis)`.
+    pub fn to_text(&self) -> String {
+        let width = self
+            .rows
+            .iter()
+            .map(|r| r.label.len())
+            .max()
+            .unwrap_or(8)
+            .max(8);
+        let mut s = format!("{}\n", self.caption);
+        s.push_str(&format!("{:<width$}", ""));
+        for c in &self.columns {
+            s.push_str(&format!(" | {c:>18}"));
+        }
+        s.push('\n');
+        s.push_str(&format!("{:<width$}", ""));
+        for _ in &self.columns {
+            s.push_str(&format!(" | {:>18}", "ours (thesis)"));
+        }
+        s.push('\n');
+        for r in &self.rows {
+            s.push_str(&format!("{:<width$}", r.label));
+            for (o, t) in r.ours.iter().zip(&r.thesis) {
+                s.push_str(&format!(
+                    " | {:>18}",
+                    format!("{} ({})", cell(*o), cell(*t))
+                ));
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Markdown rendering.
+    pub fn to_markdown(&self) -> String {
+        let mut s = format!("**{}**\n\n| |", self.caption);
+        for c in &self.columns {
+            s.push_str(&format!(" {c} ours | {c} thesis |"));
+        }
+        s.push_str("\n|---|");
+        for _ in &self.columns {
+            s.push_str("---:|---:|");
+        }
+        s.push('\n');
+        for r in &self.rows {
+            s.push_str(&format!("| {} |", r.label));
+            for (o, t) in r.ours.iter().zip(&r.thesis) {
+                s.push_str(&format!(" {} | {} |", cell(*o), cell(*t)));
+            }
+            s.push('\n');
+        }
+        s
+    }
+}

@@ -1,0 +1,68 @@
+//! Every chapter-4 experiment runs in `--quick` mode; the orderings that are physics
+//! rather than tuning hold; the same seed gives the same summary outside `timing`.
+
+use invdyn::experiments::{RunOptions, run};
+
+fn quick(name: &str) -> invdyn::experiments::Outcome {
+    run(
+        name,
+        &RunOptions {
+            quick: true,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap()
+}
+
+fn cell(o: &invdyn::experiments::Outcome, row: &str, col: usize) -> f64 {
+    o.table
+        .rows
+        .iter()
+        .find(|r| r.label.starts_with(row))
+        .unwrap()
+        .ours[col]
+        .unwrap()
+}
+
+#[test]
+fn chapter_4_quick_runs_and_physics_orderings() {
+    let s1 = quick("ch4-sim1");
+    // CT with the exact model beats PD at both speeds.
+    assert!(cell(&s1, "CT", 0) < cell(&s1, "PD", 0));
+    assert!(cell(&s1, "CT", 2) < cell(&s1, "PD", 2));
+    // Untrained LWPR predicts ~0 away from data: its controller is the PD one.
+    assert!((cell(&s1, "LWPR Initial", 0) - cell(&s1, "PD", 0)).abs() < 0.05 * cell(&s1, "PD", 0));
+    let s2 = quick("ch4-sim2");
+    // CT with a payload error is worse than CT without, and worse with the larger payload.
+    assert!(cell(&s2, "CT", 0) > cell(&s1, "CT", 0));
+    assert!(cell(&s2, "CT", 2) > cell(&s2, "CT", 0));
+    let s3 = quick("ch4-sim3");
+    assert!(
+        cell(&s3, "CT", 2) > cell(&s3, "CT", 0),
+        "5 % error hurts CT more than 1 %"
+    );
+    let s4 = quick("ch4-sim4");
+    assert!(cell(&s4, "CT", 0) < cell(&s4, "PD", 0));
+    for o in [&s1, &s2, &s3, &s4] {
+        assert!(
+            o.table.rows.iter().all(|r| r
+                .ours
+                .iter()
+                .flatten()
+                .all(|v| v.is_finite() && *v >= 0.0))
+        );
+        assert_eq!(o.summary["quick"], true);
+    }
+}
+
+#[test]
+fn same_seed_same_summary_outside_timing() {
+    let strip = |mut v: serde_json::Value| {
+        v.as_object_mut().unwrap().remove("timing");
+        v
+    };
+    let a = strip(quick("ch4-sim2").summary);
+    let b = strip(quick("ch4-sim2").summary);
+    assert_eq!(a, b);
+    assert!(run("no-such", &RunOptions::default()).is_err());
+}
