@@ -66,3 +66,44 @@ fn same_seed_same_summary_outside_timing() {
     assert_eq!(a, b);
     assert!(run("no-such", &RunOptions::default()).is_err());
 }
+
+#[test]
+fn out_dir_and_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(
+        "ch4-sim1",
+        &RunOptions {
+            quick: true,
+            out: Some(dir.path().to_path_buf()),
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap())
+            .unwrap();
+    for key in ["experiment", "seed", "settings", "table", "ticks", "timing"] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}");
+    }
+    assert!(summary["ticks"]["p99_us"].as_f64().is_some());
+    assert!(
+        std::fs::read_to_string(dir.path().join("table.md"))
+            .unwrap()
+            .contains("Table 4.1")
+    );
+    let log = std::fs::read(o.log_path.unwrap()).unwrap();
+    let n = mcap::MessageStream::new(&log).unwrap().count();
+    assert!(n > 1000, "{n} messages");
+    // Two seeds of the babbling experiment: mean +- sd in the table.
+    let two = run(
+        "ch4-sim4",
+        &RunOptions {
+            quick: true,
+            seeds: 2,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(two.table.rows.iter().all(|r| r.sd.len() == r.ours.len()));
+    assert_eq!(two.summary["seeds"].as_array().unwrap().len(), 2);
+}

@@ -50,6 +50,9 @@ pub struct RunArgs {
     /// Run an edited copy of the experiment's TOML definition.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Repeat over K seeds in parallel and report mean +- sd.
+    #[arg(long, value_name = "K", default_value_t = 1)]
+    pub seeds: usize,
 }
 
 /// Arguments of `invdyn fit`.

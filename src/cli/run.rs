@@ -39,6 +39,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             out: args.out.clone(),
             config: args.config.clone(),
             progress: true,
+            seeds: args.seeds,
         },
     )?;
     let mut s = o.table.to_text();
@@ -46,6 +47,9 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         for n in notes {
             s.push_str(&format!("note: {}\n", n.as_str().unwrap_or_default()));
         }
+    }
+    if let Some(p) = &o.log_path {
+        s.push_str(&format!("log: {}\n", p.display()));
     }
     s.push_str(&format!(
         "wall time {:.1} s\n",

@@ -184,6 +184,18 @@ struct Ctx {
     lwpr_cfg: LwprConfig,
     last_ticks: Option<(TickReport, TickReport)>,
     ticks_total: u64,
+    progress: Option<indicatif::ProgressBar>,
+    log: Option<EvalLog>,
+}
+
+/// The MCAP log of every evaluation of a run (`--out`): `/desired` and `/measured` joint
+/// positions, `/command` torques, on one running time axis.
+struct EvalLog {
+    log: invdyn_sim::McapLog<std::io::BufWriter<std::fs::File>>,
+    desired: invdyn_sim::Channel,
+    measured: invdyn_sim::Channel,
+    command: invdyn_sim::Channel,
+    t: f64,
 }
 
 fn cfg_err(e: impl std::fmt::Display) -> ExperimentError {
@@ -281,6 +293,14 @@ impl Ctx {
     }
 
     /// Evaluates one cycle of `traj` after `settle` cycles (learning off).
+    fn step_progress(&self, what: &str, ticks: usize) {
+        if let Some(p) = &self.progress {
+            p.set_message(what.to_string());
+            p.inc(ticks as u64);
+        }
+    }
+
+    /// Evaluates one cycle of `traj` after `settle` cycles (learning off).
     fn evaluate(
         &mut self,
         lp: &mut Loop<'_>,
@@ -294,8 +314,27 @@ impl Ctx {
             lp.run(traj, start, settle * len, false, |_, _, _, _| {})?;
         }
         let start = (lp.ticks as usize) % len;
-        let e = lp.run(traj, start, len, true, |_, _, _, _| {})?;
-        self.ticks_total += lp.ticks;
+        let mut log_err = None;
+        let log = &mut self.log;
+        let e = lp.run(traj, start, len, true, |_, q_des, q, u| {
+            if let Some(l) = log.as_mut() {
+                l.t += DT;
+                let t = l.t;
+                let r = l
+                    .log
+                    .write(l.desired, t, &[q_des])
+                    .and_then(|()| l.log.write(l.measured, t, &[q]))
+                    .and_then(|()| l.log.write(l.command, t, &[u]));
+                if let Err(e) = r {
+                    log_err = Some(e);
+                }
+            }
+        })?;
+        if let Some(e) = log_err {
+            return Err(ExperimentError::sim(e));
+        }
+        self.ticks_total += ((settle + 1) * len) as u64;
+        self.step_progress("evaluating", (settle + 1) * len);
         Ok(e)
     }
 
@@ -309,6 +348,8 @@ impl Ctx {
         let start = (lp.ticks as usize) % traj.len();
         let n = self.secs(seconds);
         lp.run(traj, start, n, false, |_, _, _, _| {})?;
+        self.ticks_total += n as u64;
+        self.step_progress("training", n);
         self.last_ticks = Some((lp.controller.report(), lp.controller.wall_report()));
         Ok(())
     }
@@ -463,6 +504,38 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         kp: (0..n).map(|i| m[(i, i)] * c.omega * c.omega).collect(),
         kd: (0..n).map(|i| m[(i, i)] * 2.0 * c.zeta * c.omega).collect(),
     };
+    let progress = opts.progress.then(|| {
+        let p = indicatif::ProgressBar::new_spinner();
+        p.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {msg}: {pos} ticks ({per_sec})")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        p
+    });
+    let log = match &opts.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
+            let mut log =
+                invdyn_sim::McapLog::create(&dir.join("run.mcap")).map_err(ExperimentError::sim)?;
+            let desired = log
+                .add_channel("/desired", &["q"])
+                .map_err(ExperimentError::sim)?;
+            let measured = log
+                .add_channel("/measured", &["q"])
+                .map_err(ExperimentError::sim)?;
+            let command = log
+                .add_channel("/command", &["tau"])
+                .map_err(ExperimentError::sim)?;
+            Some(EvalLog {
+                log,
+                desired,
+                measured,
+                command,
+                t: 0.0,
+            })
+        }
+        None => None,
+    };
     let mut ctx = Ctx {
         cfg: cfg.clone(),
         nominal,
@@ -473,6 +546,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         lwpr_cfg,
         last_ticks: None,
         ticks_total: 0,
+        progress,
+        log,
     };
     let mut notes: Vec<String> = Vec::new();
     let table = match cfg.table.as_str() {
@@ -485,6 +560,22 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             )));
         }
     };
+    if let Some(p) = &ctx.progress {
+        p.finish_and_clear();
+    }
+    let log_path = match ctx.log.take() {
+        Some(l) => {
+            l.log.finish().map_err(ExperimentError::sim)?;
+            opts.out.as_ref().map(|d| d.join("run.mcap"))
+        }
+        None => None,
+    };
+    if opts.quick {
+        notes.push(format!(
+            "quick mode: every duration divided by {}",
+            cfg.quick_divisor
+        ));
+    }
     let (ticks, wall_ticks) = ctx.last_ticks.unwrap_or((
         TickReport::new(&Default::default(), &Default::default(), DT, true),
         TickReport::new(&Default::default(), &Default::default(), DT, false),
@@ -498,13 +589,13 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "ticks": ticks,
         "simulated_ticks": ctx.ticks_total,
         "notes": notes,
+        "log": log_path.as_ref().map(|p| p.display().to_string()),
         "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
     });
-    let _ = ctx.seed;
     Ok(Outcome {
         table,
         summary,
-        log_path: None,
+        log_path,
     })
 }
 
@@ -555,6 +646,7 @@ fn sim1(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
             label: label.into(),
             ours: vec![a[0], a[1], b[0], b[1]],
             thesis: thesis.to_vec(),
+            sd: Vec::new(),
         };
     let none = [None, None];
     Ok(Table {
@@ -676,12 +768,11 @@ fn sim23(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentErro
     }
     let extra = ctx.cfg.durations.extra;
     let act_s = ctx.cfg.durations.act;
-    let row = |label: String,
-               f: &dyn Fn(&Condition) -> Errors,
-               thesis: [f64; 4]| Row {
+    let row = |label: String, f: &dyn Fn(&Condition) -> Errors, thesis: [f64; 4]| Row {
         label,
         ours: cols.iter().flat_map(|c| pair(&f(c))).collect(),
         thesis: thesis.iter().map(|v| Some(*v)).collect(),
+        sd: Vec::new(),
     };
     let (caption, columns, t) = if is2 {
         (
@@ -805,6 +896,7 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
                 label: labels[r].clone(),
                 ours: cols.iter().flat_map(|c| pair(&c[r])).collect(),
                 thesis: thesis[r].iter().map(|v| Some(*v)).collect(),
+                sd: Vec::new(),
             })
             .collect(),
     })

@@ -89,6 +89,9 @@ pub struct RunOptions {
     pub config: Option<PathBuf>,
     /// Show progress on stderr.
     pub progress: bool,
+    /// Repeat over this many seeds (`seed`, `seed + 1`, ...) in parallel and report
+    /// mean +- sd (0 or 1: a single run).
+    pub seeds: usize,
 }
 
 /// The result of a run.
@@ -155,11 +158,71 @@ pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             .map_err(|e| ExperimentError::Config(format!("{}: {e}", p.display())))?,
         None => exp.config.to_string(),
     };
-    let outcome = ch4::run(&text, opts)?;
+    let outcome = if opts.seeds > 1 {
+        over_seeds(&text, opts)?
+    } else {
+        ch4::run(&text, opts)?
+    };
     if let Some(dir) = &opts.out {
         write_outputs(dir, &outcome)?;
     }
     Ok(outcome)
+}
+
+/// Runs `opts.seeds` copies with consecutive seeds on parallel threads and reports the
+/// mean and standard deviation of every cell.
+fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let k = opts.seeds;
+    let results: Vec<Result<Outcome, ExperimentError>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..k)
+            .map(|i| {
+                let o = RunOptions {
+                    seed: opts.seed + i as u64,
+                    out: None,
+                    progress: false,
+                    seeds: 1,
+                    ..opts.clone()
+                };
+                s.spawn(move || ch4::run(text, &o))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    Err(ExperimentError::Config("a seed's run panicked".into()))
+                })
+            })
+            .collect()
+    });
+    let runs: Vec<Outcome> = results.into_iter().collect::<Result<_, _>>()?;
+    let mut table = runs[0].table.clone();
+    for (r, row) in table.rows.iter_mut().enumerate() {
+        row.sd = vec![None; row.ours.len()];
+        for c in 0..row.ours.len() {
+            let v: Vec<f64> = runs
+                .iter()
+                .filter_map(|o| o.table.rows[r].ours[c])
+                .collect();
+            if v.len() == runs.len() {
+                let mean = v.iter().sum::<f64>() / v.len() as f64;
+                let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+                row.ours[c] = Some(mean);
+                row.sd[c] = Some(var.sqrt());
+            }
+        }
+    }
+    let mut summary = runs[0].summary.clone();
+    summary["seeds"] = serde_json::json!((0..k).map(|i| opts.seed + i as u64).collect::<Vec<_>>());
+    summary["table"] = serde_json::to_value(&table).map_err(ExperimentError::io)?;
+    summary["per_seed_tables"] =
+        serde_json::to_value(runs.iter().map(|o| &o.table).collect::<Vec<_>>())
+            .map_err(ExperimentError::io)?;
+    Ok(Outcome {
+        table,
+        summary,
+        log_path: None,
+    })
 }
 
 fn write_outputs(dir: &Path, o: &Outcome) -> Result<(), ExperimentError> {

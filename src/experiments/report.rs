@@ -12,6 +12,9 @@ pub struct Row {
     pub ours: Vec<Option<f64>>,
     /// The thesis' values, one per column (`None`: the thesis has none).
     pub thesis: Vec<Option<f64>>,
+    /// Standard deviation of ours over seeds (`--seeds K`; empty for one seed).
+    #[serde(skip_serializing_if = "Vec::is_empty", default)]
+    pub sd: Vec<Option<f64>>,
 }
 
 /// A table in the thesis' layout.
@@ -52,11 +55,12 @@ impl Table {
         s.push('\n');
         for r in &self.rows {
             s.push_str(&format!("{:<width$}", r.label));
-            for (o, t) in r.ours.iter().zip(&r.thesis) {
-                s.push_str(&format!(
-                    " | {:>18}",
-                    format!("{} ({})", cell(*o), cell(*t))
-                ));
+            for (k, (o, t)) in r.ours.iter().zip(&r.thesis).enumerate() {
+                let ours = match (o, r.sd.get(k).copied().flatten()) {
+                    (Some(m), Some(sd)) => format!("{m:.2}+-{sd:.2}"),
+                    _ => cell(*o),
+                };
+                s.push_str(&format!(" | {:>18}", format!("{ours} ({})", cell(*t))));
             }
             s.push('\n');
         }
@@ -76,8 +80,12 @@ impl Table {
         s.push('\n');
         for r in &self.rows {
             s.push_str(&format!("| {} |", r.label));
-            for (o, t) in r.ours.iter().zip(&r.thesis) {
-                s.push_str(&format!(" {} | {} |", cell(*o), cell(*t)));
+            for (k, (o, t)) in r.ours.iter().zip(&r.thesis).enumerate() {
+                let ours = match (o, r.sd.get(k).copied().flatten()) {
+                    (Some(m), Some(sd)) => format!("{m:.2} +- {sd:.2}"),
+                    _ => cell(*o),
+                };
+                s.push_str(&format!(" {ours} | {} |", cell(*t)));
             }
             s.push('\n');
         }
