@@ -43,7 +43,11 @@ fn chapter_4_quick_runs_and_physics_orderings() {
     );
     let s4 = quick("ch4-sim4");
     assert!(cell(&s4, "CT", 0) < cell(&s4, "PD", 0));
-    for o in [&s1, &s2, &s3, &s4] {
+    let g = quick("ch4-generalisation");
+    assert_eq!(g.table.rows.len(), 10);
+    // Far from its training data LWPR supplies less of the torque than near it.
+    assert!(cell(&g, "0.50 Hz", 2) < cell(&g, "0.25 Hz", 2));
+    for o in [&s1, &s2, &s3, &s4, &g] {
         assert!(
             o.table.rows.iter().all(|r| r
                 .ours

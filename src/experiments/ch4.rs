@@ -554,6 +554,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "sim1" => sim1(&mut ctx, &mut notes)?,
         "sim2" | "sim3" => sim23(&mut ctx, &mut notes)?,
         "sim4" => sim4(&mut ctx, &mut notes)?,
+        "generalisation" => generalisation(&mut ctx, &mut notes)?,
         other => {
             return Err(ExperimentError::Config(format!(
                 "table `{other}` is not one of sim1..sim4"
@@ -899,5 +900,120 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
                 sd: Vec::new(),
             })
             .collect(),
+    })
+}
+
+/// Thesis 4.3, as runs: how far LWPR trained on the 0.25 Hz figure-8 generalises in
+/// speed, payload and parameter error before it "predicts zero and relies on feedback".
+/// For each condition: RMS position error of the LWPR controller and of PD alone (mm),
+/// and the share of the needed torque that LWPR's feedforward supplies along the
+/// desired path (`100 * |f_LWPR| / |tau_needed|`, RMS over the cycle, %).
+fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
+    let k_c = ctx.cfg.trajectory.k_c.clone();
+    let (train_traj, _) = figure8(
+        ctx,
+        *k_c.first()
+            .ok_or_else(|| ExperimentError::Config("trajectory.k_c".into()))?,
+    )?;
+    let nominal_plant = ctx.plant_model(0.0, 0.0)?;
+    let g = ctx.gains_pd.clone();
+    let pretrain = ctx.cfg.durations.train.last().copied().unwrap_or(180.0);
+    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+    let mut lp = ctx.new_loop(&nominal_plant, ctl, &train_traj)?;
+    ctx.train(&mut lp, &train_traj, pretrain)?;
+    let Law::Feedforward(model) = lp.controller.law_mut() else {
+        unreachable!()
+    };
+    let mut conditions: Vec<(String, f64, f64, f64)> = Vec::new();
+    for k in &k_c {
+        conditions.push((format!("{:.2} Hz", k / std::f64::consts::TAU), *k, 0.0, 0.0));
+    }
+    for p in &ctx.cfg.perturbation.payloads_kg {
+        conditions.push((format!("+{p} kg"), k_c[0], *p, 0.0));
+    }
+    for e in &ctx.cfg.perturbation.param_errors {
+        conditions.push((format!("+{}% parameters", e * 100.0), k_c[0], 0.0, *e));
+    }
+    let n = ctx.nominal.dof();
+    let mut rows = Vec::new();
+    let mut shares = Vec::new();
+    // Evaluate the trained model (learning off) in each condition.
+    let mut trained: Box<dyn invdyn_controller::InverseModel> = std::mem::replace(
+        model,
+        Box::new(
+            RbdModel::new(ctx.nominal.clone(), Output::Torque).map_err(ExperimentError::control)?,
+        ),
+    );
+    drop(lp);
+    for (label, k, payload, error) in conditions {
+        let (traj, _) = figure8(ctx, k)?;
+        let plant = ctx.plant_model(payload, error)?;
+        let pd = ctx.pd(&plant, &traj)?;
+        // share of the needed torque that the learned feedforward supplies
+        let mut ws = Workspace::new(&plant);
+        let (mut f, mut tau) = (vec![0.0; n], vec![0.0; n]);
+        let mut x = vec![0.0; 3 * n];
+        let (mut num, mut den) = (0.0, 0.0);
+        for s in 0..traj.len() {
+            let (q, qd, qdd) = traj.sample(s);
+            x[..n].copy_from_slice(q);
+            x[n..2 * n].copy_from_slice(qd);
+            x[2 * n..].copy_from_slice(qdd);
+            trained
+                .predict(&x, &mut f)
+                .map_err(ExperimentError::control)?;
+            invdyn_dynamics::inverse_dynamics(&plant, &mut ws, q, qd, qdd, &mut tau)
+                .map_err(ExperimentError::dynamics)?;
+            num += f.iter().map(|v| v * v).sum::<f64>();
+            den += tau.iter().map(|v| v * v).sum::<f64>();
+        }
+        let share = 100.0 * (num / den.max(1e-300)).sqrt();
+        // the trained LWPR controller, learning off
+        let law = Law::Feedforward(trained);
+        let ctl = ctx.controller(&g, law)?;
+        let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
+        let lw = ctx.evaluate(&mut lp, &traj, 1)?;
+        let Law::Feedforward(back) = lp.controller.law_mut() else {
+            unreachable!()
+        };
+        trained = std::mem::replace(
+            back,
+            Box::new(
+                RbdModel::new(ctx.nominal.clone(), Output::Torque)
+                    .map_err(ExperimentError::control)?,
+            ),
+        );
+        shares.push((label.clone(), share));
+        rows.push(Row {
+            label,
+            ours: vec![Some(lw.rms_mm()), Some(pd.rms_mm()), Some(share)],
+            thesis: vec![None, None, None],
+            sd: Vec::new(),
+        });
+    }
+    let fallen: Vec<&str> = shares
+        .iter()
+        .filter(|(_, s)| *s < 50.0)
+        .map(|(l, _)| l.as_str())
+        .collect();
+    notes.push(if fallen.is_empty() {
+        "LWPR supplies at least half the needed torque in every condition tried".to_string()
+    } else {
+        format!(
+            "LWPR supplies less than half the needed torque (falls back on feedback) at: {}",
+            fallen.join(", ")
+        )
+    });
+    notes.push("the thesis reports this qualitatively (4.3): beyond 0.3 Hz, 1 kg and 10 % error LWPR predicts ~0".into());
+    Ok(Table {
+        caption: format!(
+            "Section 4.3: generalisation of LWPR trained {pretrain} s on the 0.25 Hz figure-8"
+        ),
+        columns: vec![
+            "LWPR [mm]".into(),
+            "PD [mm]".into(),
+            "LWPR share of torque [%]".into(),
+        ],
+        rows,
     })
 }

@@ -137,6 +137,11 @@ pub const EXPERIMENTS: &[Experiment] = &[
         description: "Table 4.4: PE trajectory with friction and parameter error; ACT with partial and full friction, LWPR 240 s and motor babbling",
         config: include_str!("../../experiments/ch4-sim4.toml"),
     },
+    Experiment {
+        name: "ch4-generalisation",
+        description: "Section 4.3: LWPR trained at 0.25 Hz, evaluated at higher speed, heavier payloads, larger parameter errors",
+        config: include_str!("../../experiments/ch4-generalisation.toml"),
+    },
 ];
 
 /// Runs an experiment by name.
