@@ -48,6 +48,16 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             s.push_str(&format!("note: {}\n", n.as_str().unwrap_or_default()));
         }
     }
+    let dis = o.table.disagreements();
+    if !dis.is_empty() {
+        s.push_str(&format!(
+            "orderings of the thesis not reproduced: {}\n",
+            dis.len()
+        ));
+        for d in &dis {
+            s.push_str(&format!("  {d}\n"));
+        }
+    }
     if let Some(p) = &o.log_path {
         s.push_str(&format!("log: {}\n", p.display()));
     }

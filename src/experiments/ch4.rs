@@ -549,7 +549,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         progress,
         log,
     };
-    let mut notes: Vec<String> = Vec::new();
+    let mut notes: Vec<String> = vec![format!(
+        "LWPR learns online inside its own feedforward controller (PD with the same gains plus the LWPR output, updates at {} Hz from the measured state and applied torque), not under a separate low-gain PD; gains are our choice (error dynamics at {} rad/s), the thesis gives none",
+        cfg.control.update_hz, cfg.control.omega
+    )];
     let table = match cfg.table.as_str() {
         "sim1" => sim1(&mut ctx, &mut notes)?,
         "sim2" | "sim3" => sim23(&mut ctx, &mut notes)?,
@@ -581,7 +584,9 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         TickReport::new(&Default::default(), &Default::default(), DT, true),
         TickReport::new(&Default::default(), &Default::default(), DT, false),
     ));
+    let disagreements = table.disagreements();
     let summary = json!({
+        "not_reproduced": disagreements,
         "experiment": cfg.name,
         "seed": opts.seed,
         "quick": opts.quick,

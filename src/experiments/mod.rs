@@ -234,6 +234,21 @@ fn write_outputs(dir: &Path, o: &Outcome) -> Result<(), ExperimentError> {
     std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
     let summary = serde_json::to_string_pretty(&o.summary).map_err(ExperimentError::io)?;
     std::fs::write(dir.join("summary.json"), summary).map_err(ExperimentError::io)?;
-    std::fs::write(dir.join("table.md"), o.table.to_markdown()).map_err(ExperimentError::io)?;
+    let mut md = o.table.to_markdown();
+    if let Some(notes) = o.summary["notes"].as_array() {
+        md.push_str("\nNotes:\n\n");
+        for n in notes {
+            md.push_str(&format!("- {}\n", n.as_str().unwrap_or_default()));
+        }
+    }
+    let dis = o.table.disagreements();
+    md.push_str(&format!(
+        "\nClaims of the thesis (orderings of its rows) that these figures do not reproduce: {}\n\n",
+        dis.len()
+    ));
+    for d in &dis {
+        md.push_str(&format!("- {d}\n"));
+    }
+    std::fs::write(dir.join("table.md"), md).map_err(ExperimentError::io)?;
     Ok(())
 }

@@ -67,6 +67,34 @@ impl Table {
         s
     }
 
+    /// The thesis' claims, as orderings of its rows, that our figures do not reproduce:
+    /// for every column and pair of rows, where the thesis has one row better (smaller)
+    /// than the other and we have the opposite.
+    pub fn disagreements(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (c, col) in self.columns.iter().enumerate() {
+            for i in 0..self.rows.len() {
+                for j in i + 1..self.rows.len() {
+                    let (a, b) = (&self.rows[i], &self.rows[j]);
+                    let (Some(ta), Some(tb), Some(oa), Some(ob)) =
+                        (a.thesis[c], b.thesis[c], a.ours[c], b.ours[c])
+                    else {
+                        continue;
+                    };
+                    if (ta - tb) * (oa - ob) < 0.0 {
+                        out.push(format!(
+                            "{col}: the thesis has {} {} {} ({ta:.2} vs {tb:.2}), we have the opposite ({oa:.2} vs {ob:.2})",
+                            a.label,
+                            if ta < tb { "below" } else { "above" },
+                            b.label
+                        ));
+                    }
+                }
+            }
+        }
+        out
+    }
+
     /// Markdown rendering.
     pub fn to_markdown(&self) -> String {
         let mut s = format!("**{}**\n\n| |", self.caption);
