@@ -2,7 +2,7 @@
 # Runs every check and test of invdyn: formatting, clippy (warnings are errors), then all
 # unit, integration, property, allocation, CLI, bench-smoke and doc tests, and prints the
 # total as its last line ("tests: N passed, M failed").
-# Needs only the Rust toolchain (and, once py/ exists, python3 for its venv).
+# Needs the Rust toolchain and python3 (the Python package builds in py/.venv, made once).
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -21,6 +21,11 @@ cargo test --workspace --all-targets 2>&1 | tee -a "$log"
 echo "== cargo test (doc tests)"
 cargo test --workspace --doc 2>&1 | tee -a "$log"
 
-# Sum cargo's per-binary "test result: ok. N passed; M failed; ..." lines.
-awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } }
+echo "== python package (venv, maturin develop, pytest)"
+bash py/run_tests.sh 2>&1 | tee -a "$log"
+
+# Sum cargo's per-binary "test result: ok. N passed; M failed; ..." lines and pytest's
+# closing "N passed[, M failed] in S s" line.
+awk '/^test result:/ || / passed.* in [0-9.]+s/ || / failed.* in [0-9.]+s/ {
+         for (i = 1; i <= NF; i++) { if ($(i+1) ~ /^passed/) p += $i; if ($(i+1) ~ /^failed/) f += $i } }
      END { printf "tests: %d passed, %d failed\n", p, f; if (p == 0) exit 1 }' "$log"

@@ -1,0 +1,230 @@
+"""Type stubs of the compiled module ``invdyn._invdyn``."""
+
+import os
+from typing import Any, Dict, List, Literal, Optional, Tuple, Union, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["Gpr", "InvdynError", "Lwpr", "Robot", "Sogp", "Spgp", "__version__", "read_log"]
+__version__: str
+
+_ArrayLike = npt.ArrayLike
+_Array = npt.NDArray[np.float64]
+_PathLike = Union[str, "os.PathLike[str]"]
+_PriorOutput = Literal["torque", "voltage"]
+
+class InvdynError(ValueError):
+    """Every error of invdyn (bad shapes, NaN, invalid parameters, failed IK, ...)."""
+
+@final
+class Robot:
+    """A robot model. Methods take ``(n,)`` samples or ``(N, n)`` batches."""
+
+    @staticmethod
+    def load(name_or_path: _PathLike, tip: Optional[str] = None) -> "Robot":
+        """A shipped robot (``"puma560"``, ``"crs_a460"``) or a .toml/.json/.urdf file;
+        ``tip`` names the end-effector link of a URDF."""
+    @property
+    def dof(self) -> int: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def poses(self) -> Dict[str, _Array]:
+        """Named configurations (``qz``, ``qr``, ...)."""
+    @property
+    def limits(self) -> _Array:
+        """Joint position limits, shape ``(n, 2)`` (``-inf``/``inf`` where unlimited)."""
+    @property
+    def is_gravity_only(self) -> bool: ...
+    def rne(self, q: _ArrayLike, qd: _ArrayLike, qdd: _ArrayLike) -> _Array:
+        """Rigid-body torques ``M qdd + C qd + G``: ``(n,)`` or ``(N, n)``."""
+    def rne_full(self, q: _ArrayLike, qd: _ArrayLike, qdd: _ArrayLike) -> _Array:
+        """Rigid body + armature + friction (``G(q)`` alone for ``gravity_only()``)."""
+    def mass_matrix(self, q: _ArrayLike, full: bool = False) -> _Array:
+        """``M(q)``: ``(n, n)`` or ``(N, n, n)``; ``full`` adds the armature."""
+    def gravity(self, q: _ArrayLike) -> _Array:
+        """Gravity load ``G(q)``."""
+    def coriolis(self, q: _ArrayLike, qd: _ArrayLike) -> _Array:
+        """The vector ``C(q, qd) qd``."""
+    def coriolis_matrix(self, q: _ArrayLike, qd: _ArrayLike) -> _Array:
+        """The matrix ``C(q, qd)``: ``(n, n)`` or ``(N, n, n)``."""
+    def forward_dynamics(
+        self, q: _ArrayLike, qd: _ArrayLike, tau: _ArrayLike, full: bool = True
+    ) -> _Array:
+        """Accelerations for ``tau``; inverse of ``rne_full`` (``full=False``: of ``rne``)."""
+    def fkine(self, q: _ArrayLike) -> _Array:
+        """Tool pose, 4x4: ``(4, 4)`` or ``(N, 4, 4)``."""
+    def jacobian(self, q: _ArrayLike) -> _Array:
+        """Geometric Jacobian in the world frame, rows ``[v; w]``: ``(6, n)`` or ``(N, 6, n)``."""
+    def ik(
+        self,
+        target: _ArrayLike,
+        q0: _ArrayLike,
+        *,
+        max_iterations: int = ...,
+        position_tolerance: float = ...,
+        orientation_tolerance: float = ...,
+        damping: float = ...,
+        max_step: float = ...,
+        respect_limits: bool = ...,
+    ) -> _Array:
+        """Joint values reaching ``target`` (4x4 pose or 3-vector position, or batches
+        ``(N, 4, 4)`` / ``(N, 3)``) from ``q0``; raises InvdynError if not converged."""
+    def with_payload(self, mass: float, com: _ArrayLike) -> "Robot":
+        """A point mass (kg) at ``com`` (m, tool frame) added to the tool."""
+    def scaled(self, factor: float) -> "Robot":
+        """Every link's inertial parameters times ``factor``."""
+    def gravity_only(self) -> "Robot":
+        """The gravity prior: ``rne_full`` returns ``G(q)`` alone."""
+    def without_friction(self) -> "Robot": ...
+
+@final
+class Lwpr:
+    """Locally Weighted Projection Regression; ``params`` are the reference library's
+    parameter names (``init_D``, ``init_alpha``, ``w_gen``, ``max_rfs``, ...)."""
+
+    def __new__(
+        cls,
+        n_in: int,
+        n_out: int,
+        *,
+        prior: Optional[Robot] = None,
+        prior_output: _PriorOutput = "torque",
+        **params: Any,
+    ) -> "Lwpr": ...
+    def update(self, x: _ArrayLike, y: _ArrayLike) -> None:
+        """Learn one sample ``(n_in,)``, ``(n_out,)`` or a batch of rows."""
+    def predict(self, x: _ArrayLike) -> Tuple[_Array, _Array]:
+        """``(mean, confidence)`` at one input or a batch."""
+    def query(self, x: _ArrayLike) -> _Array:
+        """Thesis Algorithm 4 (creates receptive fields from the prior), then the mean."""
+    def set_prior(self, prior: Optional[Robot], output: _PriorOutput = "torque") -> None: ...
+    @property
+    def has_prior(self) -> bool: ...
+    @property
+    def n_in(self) -> int: ...
+    @property
+    def n_out(self) -> int: ...
+    @property
+    def n_data(self) -> int: ...
+    @property
+    def num_rfs(self) -> List[int]:
+        """Receptive fields per output."""
+    @property
+    def config(self) -> Dict[str, Any]: ...
+    def stats(self) -> Dict[str, Any]: ...
+    def save(self, path: _PathLike) -> None: ...
+    def to_json(self) -> str: ...
+    @staticmethod
+    def load(
+        path: _PathLike, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
+    ) -> "Lwpr": ...
+    @staticmethod
+    def from_json(
+        text: str, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
+    ) -> "Lwpr": ...
+
+class _Gp:
+    """The interface the GP models share (not a runtime class)."""
+
+    def update(self, x: _ArrayLike, y: _ArrayLike) -> None:
+        """Learn one sample ``(n_in,)``, ``(n_out,)`` or a batch of rows."""
+    def fit(self, x: _ArrayLike, y: _ArrayLike) -> Dict[str, Any]:
+        """Batch training on ``(N, n_in)``, ``(N, n_out)``; returns the fit report."""
+    def predict(self, x: _ArrayLike, include_noise: bool = False) -> Tuple[_Array, _Array]:
+        """``(mean, variance)`` at one input or a batch."""
+    @property
+    def noise_variance(self) -> _Array: ...
+    def set_prior(self, prior: Optional[Robot], output: _PriorOutput = "torque") -> None: ...
+    @property
+    def n_in(self) -> int: ...
+    @property
+    def n_out(self) -> int: ...
+    @property
+    def config(self) -> Dict[str, Any]: ...
+    def stats(self) -> Dict[str, Any]: ...
+    def save(self, path: _PathLike) -> None: ...
+    def to_json(self) -> str: ...
+
+@final
+class Sogp(_Gp):
+    """Sparse online GP with at most ``capacity`` basis vectors per output."""
+
+    def __new__(
+        cls,
+        n_in: int,
+        n_out: int,
+        capacity: Optional[int] = 35,
+        *,
+        prior: Optional[Robot] = None,
+        prior_output: _PriorOutput = "torque",
+        **params: Any,
+    ) -> "Sogp": ...
+    @property
+    def basis_vectors(self) -> List[int]: ...
+    def learn_step(self) -> Optional[Tuple[int, str]]: ...
+    def apply_learned_now(self) -> None: ...
+    @staticmethod
+    def load(
+        path: _PathLike, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
+    ) -> "Sogp": ...
+    @staticmethod
+    def from_json(
+        text: str, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
+    ) -> "Sogp": ...
+
+@final
+class Spgp(_Gp):
+    """SPGP / FITC with ``capacity`` pseudo-inputs per output."""
+
+    def __new__(
+        cls,
+        n_in: int,
+        n_out: int,
+        capacity: Optional[int] = 35,
+        *,
+        prior: Optional[Robot] = None,
+        prior_output: _PriorOutput = "torque",
+        **params: Any,
+    ) -> "Spgp": ...
+    @property
+    def pseudo_inputs(self) -> List[int]: ...
+    def learn_step(self) -> Optional[Tuple[int, str]]: ...
+    def apply_learned_now(self) -> None: ...
+    @staticmethod
+    def load(
+        path: _PathLike, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
+    ) -> "Spgp": ...
+    @staticmethod
+    def from_json(
+        text: str, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
+    ) -> "Spgp": ...
+
+@final
+class Gpr(_Gp):
+    """Exact GP regression (up to ``capacity`` points; default 1000 or the fit batch)."""
+
+    def __new__(
+        cls,
+        n_in: int,
+        n_out: int,
+        capacity: Optional[int] = None,
+        *,
+        prior: Optional[Robot] = None,
+        prior_output: _PriorOutput = "torque",
+        **params: Any,
+    ) -> "Gpr": ...
+    @property
+    def points(self) -> int: ...
+    @staticmethod
+    def load(
+        path: _PathLike, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
+    ) -> "Gpr": ...
+    @staticmethod
+    def from_json(
+        text: str, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
+    ) -> "Gpr": ...
+
+def read_log(path: _PathLike) -> Dict[str, Dict[str, _Array]]:
+    """An MCAP log as ``{topic: {"t": (N,), field: (N, k)}}``; nulls become NaN."""

@@ -1,0 +1,612 @@
+//! The learners: `invdyn.Lwpr` (crates/lwpr) and `invdyn.Sogp`, `invdyn.Spgp`,
+//! `invdyn.Gpr` (crates/sogp), with a `Robot` as optional prior (the
+//! `invdyn_controller::RbdPrior` on inputs `x = [q, qd, qdd]`).
+//!
+//! Each model sits behind a mutex that is locked only with the GIL released, so
+//! concurrent Python threads take turns instead of deadlocking.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use invdyn_controller::{Output, RbdPrior, gp_prior, lwpr_prior};
+use invdyn_lwpr::{Lwpr, LwprConfig};
+use invdyn_sogp::{GpConfig, Gpr, Sogp, Spgp};
+use nalgebra::DMatrix;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use serde_json::{Map, Value};
+
+use crate::convert::{Rows, at_row, batch, dim, kwargs_json, out, rows, same_layout, to_py};
+use crate::error::{OrRaise, lock, raise};
+use crate::robot::Robot;
+
+/// The rigid-body model of `robot` as a prior of a learner with `n_in` inputs and `n_out`
+/// outputs (`x = [q, qd, qdd]`, outputs torques or, for `"voltage"`, motor voltages).
+fn rbd_prior(robot: &Robot, output: &str, n_in: usize, n_out: usize) -> PyResult<Arc<RbdPrior>> {
+    let out = match output {
+        "torque" => Output::Torque,
+        "voltage" => Output::Voltage,
+        o => {
+            return Err(raise(format!(
+                "`prior_output` must be \"torque\" or \"voltage\", got {o:?}"
+            )));
+        }
+    };
+    let n = robot.model.dof();
+    if n_in != 3 * n || n_out != n {
+        return Err(raise(format!(
+            "a prior from the {n}-joint robot `{}` maps x = [q, qd, qdd] ({} inputs) to {n} \
+             outputs, but the learner has n_in = {n_in}, n_out = {n_out}",
+            robot.model.name(),
+            3 * n
+        )));
+    }
+    RbdPrior::new(robot.model.clone(), out).or_raise()
+}
+
+/// [`rbd_prior`] of an optional robot.
+fn make_prior(
+    prior: Option<&Robot>,
+    output: &str,
+    n_in: usize,
+    n_out: usize,
+) -> PyResult<Option<Arc<RbdPrior>>> {
+    prior.map(|r| rbd_prior(r, output, n_in, n_out)).transpose()
+}
+
+/// Samples `x` (width `n_in`) and targets `y` (width `n_out`) in the same layout, finite.
+fn samples(
+    x: &Bound<'_, PyAny>,
+    y: &Bound<'_, PyAny>,
+    n_in: usize,
+    n_out: usize,
+) -> PyResult<(Rows, Rows)> {
+    let (x, y) = (rows("x", x, n_in)?, rows("y", y, n_out)?);
+    same_layout(&[&x, &y])?;
+    if x.batch.is_some() {
+        x.check_finite()?;
+        y.check_finite()?;
+    }
+    Ok((x, y))
+}
+
+/// A batch `(N, n_in)`, `(N, n_out)` as matrices, for `fit`.
+fn matrices(
+    x: &Bound<'_, PyAny>,
+    y: &Bound<'_, PyAny>,
+    n_in: usize,
+    n_out: usize,
+) -> PyResult<(DMatrix<f64>, DMatrix<f64>)> {
+    let (x, y) = (batch("x", x, n_in)?, batch("y", y, n_out)?);
+    same_layout(&[&x, &y])?;
+    x.check_finite()?;
+    y.check_finite()?;
+    let n = x.len();
+    Ok((
+        DMatrix::from_row_slice(n, n_in, &x.data),
+        DMatrix::from_row_slice(n, n_out, &y.data),
+    ))
+}
+
+/// Runs `f` on each sample with the GIL released, writing `widths[k]` values into the
+/// `k`-th output; returns the outputs as arrays of the input's layout.
+fn per_sample<'py, T: Send, const K: usize>(
+    py: Python<'py>,
+    model: &Mutex<T>,
+    x: &Rows,
+    widths: [usize; K],
+    f: impl Fn(&mut T, &[f64], &mut [&mut [f64]; K]) -> Result<(), String> + Sync,
+) -> PyResult<[Bound<'py, PyAny>; K]> {
+    let n = x.len();
+    let data = py
+        .detach(|| -> Result<[Vec<f64>; K], String> {
+            let mut m = lock(model);
+            let mut data = widths.map(|w| vec![0.0; n * w]);
+            for i in 0..n {
+                let mut k = 0;
+                let mut outs = data.each_mut().map(|d| {
+                    let w = widths[k];
+                    k += 1;
+                    &mut d[i * w..(i + 1) * w]
+                });
+                f(&mut m, x.row(i), &mut outs).map_err(|e| at_row(x.batch, i, e))?;
+            }
+            Ok(data)
+        })
+        .map_err(raise)?;
+    let arrays = data
+        .into_iter()
+        .zip(widths)
+        .map(|(d, w)| out(py, x.batch, &[w], d))
+        .collect::<PyResult<Vec<_>>>()?;
+    arrays
+        .try_into()
+        .map_err(|_| raise("internal error: wrong number of outputs"))
+}
+
+/// Learns every sample of `x`, `y` with the GIL released.
+fn learn<T: Send>(
+    py: Python<'_>,
+    model: &Mutex<T>,
+    x: &Rows,
+    y: &Rows,
+    f: impl Fn(&mut T, &[f64], &[f64]) -> Result<(), String> + Sync,
+) -> PyResult<()> {
+    py.detach(|| -> Result<(), String> {
+        let mut m = lock(model);
+        for i in 0..x.len() {
+            f(&mut m, x.row(i), y.row(i)).map_err(|e| at_row(x.batch, i, e))?;
+        }
+        Ok(())
+    })
+    .map_err(raise)
+}
+
+fn lwpr_config(params: Map<String, Value>) -> PyResult<LwprConfig> {
+    serde_json::from_value(Value::Object(params))
+        .map_err(|e| raise(format!("invalid LWPR parameter: {e}")))
+}
+
+/// Locally Weighted Projection Regression (crates/lwpr): one model per output,
+/// receptive fields created on demand up to `max_rfs`.
+///
+/// Parameters are the reference library's names (`init_D`, `init_alpha`, `w_gen`,
+/// `w_prune`, `penalty`, `diag_only`, `meta`, `meta_rate`, `update_D`, `init_lambda`,
+/// `final_lambda`, `tau_lambda`, `init_S2`, `add_threshold`, `kernel`, `norm_in`,
+/// `norm_out`) plus `cutoff`, `max_rfs`, `max_projections`, `pool_full`,
+/// `prior_weight`, `prior_tol`.
+#[pyclass(frozen, module = "invdyn", name = "Lwpr")]
+pub struct PyLwpr {
+    inner: Mutex<Lwpr>,
+}
+
+impl PyLwpr {
+    fn attach(m: &mut Lwpr, prior: Option<Arc<RbdPrior>>) {
+        match prior {
+            Some(p) => m.set_shared_prior(lwpr_prior(&p)),
+            None => m.clear_prior(),
+        }
+    }
+
+    fn wrap(mut m: Lwpr, prior: Option<&Robot>, output: &str) -> PyResult<Self> {
+        let p = make_prior(prior, output, m.n_in(), m.n_out())?;
+        Self::attach(&mut m, p);
+        Ok(Self {
+            inner: Mutex::new(m),
+        })
+    }
+
+    fn with<R: Send>(&self, py: Python<'_>, f: impl FnOnce(&mut Lwpr) -> R + Send) -> R {
+        py.detach(|| f(&mut lock(&self.inner)))
+    }
+}
+
+#[pymethods]
+impl PyLwpr {
+    #[new]
+    #[pyo3(signature = (n_in, n_out, *, prior = None, prior_output = "torque", **params))]
+    fn new(
+        n_in: i64,
+        n_out: i64,
+        prior: Option<PyRef<'_, Robot>>,
+        prior_output: &str,
+        params: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let config = lwpr_config(kwargs_json(params)?)?;
+        let m = Lwpr::new(config, dim("n_in", n_in)?, dim("n_out", n_out)?).or_raise()?;
+        Self::wrap(m, prior.as_deref(), prior_output)
+    }
+
+    /// Learns one sample (`x` of shape `(n_in,)`, `y` of `(n_out,)`) or a batch
+    /// (`(N, n_in)`, `(N, n_out)`), in order.
+    fn update(&self, py: Python<'_>, x: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+        let (x, y) = samples(x, y, n_in, n_out)?;
+        learn(py, &self.inner, &x, &y, |m, x, y| {
+            m.update(x, y).map(|_| ()).map_err(|e| e.to_string())
+        })
+    }
+
+    /// Predicts at one input or a batch: `(mean, confidence)`, the confidence a
+    /// standard deviation (infinite where no trusted receptive field is active). With a
+    /// prior, outputs that no receptive field covers predict the prior.
+    fn predict<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+        let x = rows("x", x, n_in)?;
+        let [mean, conf, _max_w] =
+            per_sample(py, &self.inner, &x, [n_out; 3], |m, x, [y, c, w]| {
+                m.predict_with_confidence(x, y, c, w)
+                    .map_err(|e| e.to_string())
+            })?;
+        Ok((mean, conf))
+    }
+
+    /// Thesis Algorithm 4: where no receptive field covers `x`, one is created there
+    /// from the prior's first-order expansion (nothing without a prior); then predicts.
+    /// Returns the mean.
+    fn query<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+        let x = rows("x", x, n_in)?;
+        let [mean] = per_sample(py, &self.inner, &x, [n_out], |m, x, [y]| {
+            m.query(x, y).map(|_| ()).map_err(|e| e.to_string())
+        })?;
+        Ok(mean)
+    }
+
+    /// Attaches a Robot as prior (or removes the prior with `None`).
+    #[pyo3(signature = (prior, output = "torque"))]
+    fn set_prior(
+        &self,
+        py: Python<'_>,
+        prior: Option<PyRef<'_, Robot>>,
+        output: &str,
+    ) -> PyResult<()> {
+        let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+        let p = make_prior(prior.as_deref(), output, n_in, n_out)?;
+        self.with(py, |m| Self::attach(m, p));
+        Ok(())
+    }
+
+    /// Whether a prior is attached.
+    #[getter]
+    fn has_prior(&self, py: Python<'_>) -> bool {
+        self.with(py, |m| m.has_prior())
+    }
+
+    /// Number of inputs.
+    #[getter]
+    fn n_in(&self, py: Python<'_>) -> usize {
+        self.with(py, |m| m.n_in())
+    }
+
+    /// Number of outputs.
+    #[getter]
+    fn n_out(&self, py: Python<'_>) -> usize {
+        self.with(py, |m| m.n_out())
+    }
+
+    /// Training samples seen.
+    #[getter]
+    fn n_data(&self, py: Python<'_>) -> u64 {
+        self.with(py, |m| m.n_data())
+    }
+
+    /// Receptive fields per output.
+    #[getter]
+    fn num_rfs(&self, py: Python<'_>) -> Vec<usize> {
+        self.with(py, |m| m.rfs_per_output())
+    }
+
+    /// The configuration (reference names) as a dict.
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let c = self.with(py, |m| m.config().clone());
+        to_py(py, &c)
+    }
+
+    /// Statistics: samples seen, capacities, per output the receptive fields created,
+    /// pruned, refused or replaced at full capacity, projections.
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.with(py, |m| m.stats());
+        to_py(py, &s)
+    }
+
+    /// Saves the model as JSON (the prior is not saved).
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        self.with(py, |m| m.save(&path)).or_raise()
+    }
+
+    /// The model as a JSON string.
+    fn to_json(&self, py: Python<'_>) -> PyResult<String> {
+        self.with(py, |m| m.to_json()).or_raise()
+    }
+
+    /// Loads a model saved by `save`; attach the prior again with `prior=`.
+    #[staticmethod]
+    #[pyo3(signature = (path, *, prior = None, prior_output = "torque"))]
+    fn load(path: PathBuf, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
+        let m = Lwpr::load(&path).or_raise()?;
+        Self::wrap(m, prior.as_deref(), prior_output)
+    }
+
+    /// A model from `to_json` text.
+    #[staticmethod]
+    #[pyo3(signature = (text, *, prior = None, prior_output = "torque"))]
+    fn from_json(
+        text: &str,
+        prior: Option<PyRef<'_, Robot>>,
+        prior_output: &str,
+    ) -> PyResult<Self> {
+        let m = Lwpr::from_json(text).or_raise()?;
+        Self::wrap(m, prior.as_deref(), prior_output)
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        self.with(py, |m| {
+            format!(
+                "Lwpr(n_in={}, n_out={}, num_rfs={:?}, n_data={}{})",
+                m.n_in(),
+                m.n_out(),
+                m.rfs_per_output(),
+                m.n_data(),
+                if m.has_prior() { ", prior=True" } else { "" }
+            )
+        })
+    }
+}
+
+fn gp_config(params: Map<String, Value>) -> PyResult<GpConfig> {
+    serde_json::from_value(Value::Object(params))
+        .map_err(|e| raise(format!("invalid GP parameter: {e}")))
+}
+
+/// One Python class per GP model of crates/sogp; they share the interface.
+macro_rules! gp_class {
+    (
+        $(#[$doc:meta])*
+        $py:literal, $wrapper:ident, $model:ident, $default_capacity:expr, $text_signature:literal,
+        { $($extra:tt)* }
+    ) => {
+        $(#[$doc])*
+        #[pyclass(frozen, module = "invdyn", name = $py)]
+        pub struct $wrapper {
+            inner: Mutex<$model>,
+        }
+
+        impl $wrapper {
+            fn attach(m: &mut $model, prior: Option<Arc<RbdPrior>>) {
+                m.set_prior(prior.as_ref().map(gp_prior));
+            }
+
+            fn wrap(mut m: $model, prior: Option<&Robot>, output: &str) -> PyResult<Self> {
+                let p = make_prior(prior, output, m.n_in(), m.n_out())?;
+                Self::attach(&mut m, p);
+                Ok(Self { inner: Mutex::new(m) })
+            }
+
+            fn with<R: Send>(&self, py: Python<'_>, f: impl FnOnce(&mut $model) -> R + Send) -> R {
+                py.detach(|| f(&mut lock(&self.inner)))
+            }
+        }
+
+        #[pymethods]
+        impl $wrapper {
+            #[new]
+            #[pyo3(signature = (n_in, n_out, capacity = $default_capacity, *, prior = None,
+                                prior_output = "torque", **params),
+                   text_signature = $text_signature)]
+            fn new(
+                n_in: i64,
+                n_out: i64,
+                capacity: Option<i64>,
+                prior: Option<PyRef<'_, Robot>>,
+                prior_output: &str,
+                params: Option<&Bound<'_, PyDict>>,
+            ) -> PyResult<Self> {
+                let mut map = kwargs_json(params)?;
+                if let Some(c) = capacity {
+                    map.insert("capacity".into(), Value::from(dim("capacity", c)?));
+                }
+                let config = gp_config(map)?;
+                let m = $model::new(config, dim("n_in", n_in)?, dim("n_out", n_out)?).or_raise()?;
+                Self::wrap(m, prior.as_deref(), prior_output)
+            }
+
+            /// Learns one sample (`x` of shape `(n_in,)`, `y` of `(n_out,)`) or a batch
+            /// (`(N, n_in)`, `(N, n_out)`), one update per row, in order.
+            fn update(&self, py: Python<'_>, x: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult<()> {
+                let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+                let (x, y) = samples(x, y, n_in, n_out)?;
+                learn(py, &self.inner, &x, &y, |m, x, y| m.update(x, y).map_err(|e| e.to_string()))
+            }
+
+            /// Batch training on `x` `(N, n_in)` and `y` `(N, n_out)`; hyperparameters
+            /// are learned if `optimise` (the default). Returns the fit report.
+            fn fit<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                y: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyAny>> {
+                let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+                let (x, y) = matrices(x, y, n_in, n_out)?;
+                let report = self.with(py, |m| m.fit(&x, &y)).or_raise()?;
+                to_py(py, &report)
+            }
+
+            /// Predictive mean and variance at one input or a batch: `(mean, var)`.
+            /// The variance is the latent one; `include_noise=True` adds the noise
+            /// variance (that of a new observation).
+            #[pyo3(signature = (x, include_noise = false))]
+            fn predict<'py>(
+                &self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+                include_noise: bool,
+            ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+                let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+                let x = rows("x", x, n_in)?;
+                let [mean, var] = per_sample(py, &self.inner, &x, [n_out, n_out], |m, x, [y, v]| {
+                    m.predict(x, y, v).map_err(|e| e.to_string())?;
+                    if include_noise {
+                        for (j, v) in v.iter_mut().enumerate() {
+                            *v += m.noise_variance(j);
+                        }
+                    }
+                    Ok(())
+                })?;
+                Ok((mean, var))
+            }
+
+            /// Noise variance of each output (raw output units).
+            #[getter]
+            fn noise_variance<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                let v = self.with(py, |m| (0..m.n_out()).map(|j| m.noise_variance(j)).collect::<Vec<_>>());
+                let n = v.len();
+                out(py, None, &[n], v)
+            }
+
+            /// Attaches a Robot as prior mean (or removes it with `None`).
+            #[pyo3(signature = (prior, output = "torque"))]
+            fn set_prior(&self, py: Python<'_>, prior: Option<PyRef<'_, Robot>>, output: &str) -> PyResult<()> {
+                let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+                let p = make_prior(prior.as_deref(), output, n_in, n_out)?;
+                self.with(py, |m| Self::attach(m, p));
+                Ok(())
+            }
+
+            /// Number of inputs.
+            #[getter]
+            fn n_in(&self, py: Python<'_>) -> usize {
+                self.with(py, |m| m.n_in())
+            }
+
+            /// Number of outputs.
+            #[getter]
+            fn n_out(&self, py: Python<'_>) -> usize {
+                self.with(py, |m| m.n_out())
+            }
+
+            /// The configuration as a dict.
+            #[getter]
+            fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                let c = self.with(py, |m| m.config().clone());
+                to_py(py, &c)
+            }
+
+            /// Statistics as a dict.
+            fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                let s = self.with(py, |m| m.stats());
+                to_py(py, &s)
+            }
+
+            /// Saves the model as JSON (the prior is not saved).
+            fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+                self.with(py, |m| m.save(&path)).or_raise()
+            }
+
+            /// The model as a JSON string.
+            fn to_json(&self, py: Python<'_>) -> PyResult<String> {
+                self.with(py, |m| m.to_json()).or_raise()
+            }
+
+            /// Loads a model saved by `save`; attach the prior again with `prior=`.
+            #[staticmethod]
+            #[pyo3(signature = (path, *, prior = None, prior_output = "torque"))]
+            fn load(path: PathBuf, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
+                let m = $model::load(&path).or_raise()?;
+                Self::wrap(m, prior.as_deref(), prior_output)
+            }
+
+            /// A model from `to_json` text.
+            #[staticmethod]
+            #[pyo3(signature = (text, *, prior = None, prior_output = "torque"))]
+            fn from_json(text: &str, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
+                let m = $model::from_json(text).or_raise()?;
+                Self::wrap(m, prior.as_deref(), prior_output)
+            }
+
+            $($extra)*
+        }
+    };
+}
+
+/// What one bounded learning step did, for Python: `None` if learning is off, else
+/// `(output, status)`.
+fn step_result(r: Option<(usize, invdyn_sogp::LearnStatus)>) -> Option<(usize, String)> {
+    r.map(|(j, s)| (j, format!("{s:?}")))
+}
+
+gp_class!(
+    /// Sparse online Gaussian process (Csato and Opper; thesis Algorithm 3) with at most
+    /// `capacity` basis vectors per output. Parameters are `GpConfig`'s keys
+    /// (`kernel`, `lengthscales`, `signal_variance`, `noise_variance`, `noise_floor`,
+    /// `optimise`, `max_iterations`, `tolerance`, `window`, `norm_in`, `norm_out`,
+    /// `novelty`, `eta_scaling`, `rebuild_every`, `jitter`, `learn_every`,
+    /// `learn_objective`, `seed`, ...).
+    "Sogp", PySogp, Sogp, Some(35),
+    "(n_in, n_out, capacity=35, *, prior=None, prior_output='torque', **params)",
+    {
+        /// Basis vectors in use, per output.
+        #[getter]
+        fn basis_vectors(&self, py: Python<'_>) -> Vec<usize> {
+            self.with(py, |m| m.stats().outputs.iter().map(|o| o.basis_vectors).collect())
+        }
+
+        /// One bounded step of online hyperparameter learning (one output, round
+        /// robin): `None` if `optimise` is off, else `(output, status)`.
+        fn learn_step(&self, py: Python<'_>) -> Option<(usize, String)> {
+            step_result(self.with(py, |m| m.learn_step()))
+        }
+
+        /// Ends running optimisations and swaps in the best hyperparameters so far.
+        fn apply_learned_now(&self, py: Python<'_>) {
+            self.with(py, |m| m.apply_learned_now())
+        }
+
+        fn __repr__(&self, py: Python<'_>) -> String {
+            self.with(py, |m| {
+                let bv: Vec<usize> = m.stats().outputs.iter().map(|o| o.basis_vectors).collect();
+                format!("Sogp(n_in={}, n_out={}, basis_vectors={bv:?})", m.n_in(), m.n_out())
+            })
+        }
+    }
+);
+
+gp_class!(
+    /// SPGP / FITC sparse GP (Snelson and Ghahramani; thesis 3.2.4) with `capacity`
+    /// pseudo-inputs per output; train with `fit`, then `update` incrementally.
+    /// Parameters as for `Sogp`.
+    "Spgp", PySpgp, Spgp, Some(35),
+    "(n_in, n_out, capacity=35, *, prior=None, prior_output='torque', **params)",
+    {
+        /// Pseudo-inputs per output.
+        #[getter]
+        fn pseudo_inputs(&self, py: Python<'_>) -> Vec<usize> {
+            self.with(py, |m| m.stats().outputs.iter().map(|o| o.pseudo_inputs).collect())
+        }
+
+        /// One bounded step of incremental re-optimisation: `None` if `optimise` is
+        /// off, else `(output, status)`.
+        fn learn_step(&self, py: Python<'_>) -> Option<(usize, String)> {
+            step_result(self.with(py, |m| m.learn_step()))
+        }
+
+        /// Ends running re-optimisations and swaps in the best result so far.
+        fn apply_learned_now(&self, py: Python<'_>) {
+            self.with(py, |m| m.apply_learned_now())
+        }
+
+        fn __repr__(&self, py: Python<'_>) -> String {
+            self.with(py, |m| {
+                let p: Vec<usize> = m.stats().outputs.iter().map(|o| o.pseudo_inputs).collect();
+                format!("Spgp(n_in={}, n_out={}, pseudo_inputs={p:?})", m.n_in(), m.n_out())
+            })
+        }
+    }
+);
+
+gp_class!(
+    /// Exact GP regression (thesis 3.2.3), the reference for the sparse models: `fit`
+    /// on a batch, or `update` point by point up to `capacity` points (default 1000,
+    /// or the size of the `fit` batch). Parameters as for `Sogp`.
+    "Gpr", PyGpr, Gpr, None,
+    "(n_in, n_out, capacity=None, *, prior=None, prior_output='torque', **params)",
+    {
+        /// Training points held.
+        #[getter]
+        fn points(&self, py: Python<'_>) -> usize {
+            self.with(py, |m| m.stats().points)
+        }
+
+        fn __repr__(&self, py: Python<'_>) -> String {
+            self.with(py, |m| {
+                format!("Gpr(n_in={}, n_out={}, points={})", m.n_in(), m.n_out(), m.stats().points)
+            })
+        }
+    }
+);

@@ -1,0 +1,41 @@
+//! # invdyn-py
+//!
+//! The compiled module `invdyn._invdyn` behind the Python package `invdyn`: a thin layer
+//! that converts numpy arrays to the slices of the Rust core and back. No algorithm lives
+//! here; every number comes from the core crates.
+//!
+//! * [`robot::Robot`]: `invdyn_dynamics::Model` (RNE, M, C, G, forward dynamics, FK,
+//!   Jacobian, IK, model edits), single samples `(n,)` or batches `(N, n)`.
+//! * [`learners`]: `Lwpr`, `Sogp`, `Spgp`, `Gpr`, with a `Robot` as optional prior.
+//! * [`log::read_log`]: an MCAP log written by `invdyn_sim::McapLog` as numpy arrays.
+//!
+//! Errors: every core error, and every bad argument (wrong shape, NaN, unknown
+//! parameter), raises `invdyn.InvdynError`, a subclass of `ValueError`, with the core's
+//! message. Batch loops run with the GIL released.
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+mod convert;
+mod error;
+pub mod learners;
+pub mod log;
+pub mod robot;
+
+use pyo3::prelude::*;
+
+pub use error::InvdynError;
+
+/// The extension module `invdyn._invdyn`.
+#[pymodule]
+fn _invdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("InvdynError", py.get_type::<InvdynError>())?;
+    m.add_class::<robot::Robot>()?;
+    m.add_class::<learners::PyLwpr>()?;
+    m.add_class::<learners::PySogp>()?;
+    m.add_class::<learners::PySpgp>()?;
+    m.add_class::<learners::PyGpr>()?;
+    m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
+    Ok(())
+}
