@@ -111,3 +111,23 @@ fn out_dir_and_seeds() {
     assert!(two.table.rows.iter().all(|r| r.sd.len() == r.ours.len()));
     assert_eq!(two.summary["seeds"].as_array().unwrap().len(), 2);
 }
+
+#[test]
+fn chapter_5_quick_runs() {
+    for name in ["ch5-full-prior", "ch5-gravity-prior"] {
+        let o = quick(name);
+        assert_eq!(o.table.rows.len(), 12);
+        assert!(
+            o.table.rows.iter().all(|r| r
+                .ours
+                .iter()
+                .flatten()
+                .all(|v| v.is_finite() && *v >= 0.0))
+        );
+        // A GP initialised with the prior starts far better than one with no prior.
+        assert!(
+            cell(&o, "SOGP, Initial", 6) < cell(&o, "SOGP, no prior", 6),
+            "{name}"
+        );
+    }
+}

@@ -54,8 +54,14 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             "orderings of the thesis not reproduced: {}\n",
             dis.len()
         ));
-        for d in &dis {
+        for d in dis.iter().take(10) {
             s.push_str(&format!("  {d}\n"));
+        }
+        if dis.len() > 10 {
+            s.push_str(&format!(
+                "  ... {} more in summary.json (`not_reproduced`)\n",
+                dis.len() - 10
+            ));
         }
     }
     if let Some(p) = &o.log_path {

@@ -10,6 +10,7 @@
 //! `table.md` and an MCAP log of its last evaluation.
 
 pub mod ch4;
+pub mod ch5;
 pub mod closed_loop;
 pub mod report;
 
@@ -138,6 +139,16 @@ pub const EXPERIMENTS: &[Experiment] = &[
         config: include_str!("../../experiments/ch4-sim4.toml"),
     },
     Experiment {
+        name: "ch5-full-prior",
+        description: "Table 5.1: asterisk with friction; LWPR, SPGP, SOGP initialised by the RBD model (10 % error), thesis rates and 1 kHz",
+        config: include_str!("../../experiments/ch5-full-prior.toml"),
+    },
+    Experiment {
+        name: "ch5-gravity-prior",
+        description: "Table 5.2: the same with only the gravity vector as prior; also no-prior runs",
+        config: include_str!("../../experiments/ch5-gravity-prior.toml"),
+    },
+    Experiment {
         name: "ch4-generalisation",
         description: "Section 4.3: LWPR trained at 0.25 Hz, evaluated at higher speed, heavier payloads, larger parameter errors",
         config: include_str!("../../experiments/ch4-generalisation.toml"),
@@ -166,12 +177,23 @@ pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let outcome = if opts.seeds > 1 {
         over_seeds(&text, opts)?
     } else {
-        ch4::run(&text, opts)?
+        dispatch(&text, opts)?
     };
     if let Some(dir) = &opts.out {
         write_outputs(dir, &outcome)?;
     }
     Ok(outcome)
+}
+
+/// Chapter-5 definitions carry a `prior` key; the others are chapter 4's.
+fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let value: toml::Value =
+        toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
+    if value.get("prior").is_some() {
+        ch5::run(text, opts)
+    } else {
+        ch4::run(text, opts)
+    }
 }
 
 /// Runs `opts.seeds` copies with consecutive seeds on parallel threads and reports the
@@ -188,7 +210,7 @@ fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError>
                     seeds: 1,
                     ..opts.clone()
                 };
-                s.spawn(move || ch4::run(text, &o))
+                s.spawn(move || dispatch(text, &o))
             })
             .collect();
         handles

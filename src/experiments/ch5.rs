@@ -1,0 +1,362 @@
+//! Chapter 5 of the thesis (Tables 5.1 and 5.2): learners initialised with prior
+//! knowledge (the full rigid-body model, or only its gravity vector, both with 10 % error
+//! in every inertial and friction parameter) tracking the asterisk on a PUMA 560 with
+//! Coulomb and viscous friction; computed torque with the erroneous model for comparison.
+//!
+//! Learners run as learned feedforward, `u = K_p e + K_d e' + f(q_d, qd_d, qdd_d)` with `f`
+//! starting as the prior (so at first a learner with the RBD prior behaves as feedforward
+//! control with the prior model) and learning online from the measured state and applied
+//! torque; without a prior the feedback alone acts at first. Errors are per-joint RMS joint errors in degrees over the first cycle and over
+//! the cycle after the training time, learning on throughout. Each learner is also run
+//! with updates at the full 1 kHz (the thesis' rates were 400 Hz for LWPR and 100 Hz for
+//! the GPs, limited by its hardware).
+
+use std::time::Instant;
+
+use invdyn_controller::{
+    Controller, ControllerConfig, CostClock, Costs, Gains, InverseModel, Law, LwprModel, Output,
+    RbdModel, RbdPrior, Schedule, SogpModel, SpgpModel, gp_prior, lwpr_prior,
+};
+use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
+use invdyn_lwpr::{Lwpr, LwprConfig};
+use invdyn_sim::trajectory::{Asterisk, IkConversion, to_joint_space};
+use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+
+use super::closed_loop::Loop;
+use super::{ExperimentError, Outcome, Row, RunOptions, Table};
+
+const DT: f64 = 1e-3;
+
+/// The TOML definition of a chapter-5 experiment.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ch5Config {
+    /// Experiment name.
+    pub name: String,
+    /// `full` (Table 5.1) or `gravity` (Table 5.2).
+    pub prior: String,
+    /// Robot.
+    pub robot: String,
+    /// `--quick` divides the training time by this.
+    pub quick_divisor: f64,
+    /// Relative error of every inertial and friction parameter of the prior.
+    pub prior_error: f64,
+    /// Asterisk: centre configuration (the centre is its tool position), ray length (m)
+    /// and stroke time (s).
+    pub centre_q: Vec<f64>,
+    /// Ray length, m.
+    pub radius: f64,
+    /// Stroke time, s.
+    pub stroke_time: f64,
+    /// Training time before the final evaluation, s.
+    pub train_s: f64,
+    /// Natural frequency of the error dynamics, rad/s.
+    pub omega: f64,
+    /// LWPR update rate, Hz (thesis: 400).
+    pub lwpr_hz: f64,
+    /// GP update rate, Hz (thesis: 100).
+    pub gp_hz: f64,
+    /// Basis vectors / pseudo-inputs.
+    pub capacity: usize,
+    /// Torque limit, N m.
+    pub torque_limit: f64,
+    /// LWPR parameters.
+    pub lwpr: toml::Value,
+}
+
+struct Run {
+    first: Vec<f64>,
+    last: Vec<f64>,
+}
+
+fn per_joint_deg(sq: &[f64], n: usize) -> Vec<f64> {
+    sq.iter()
+        .map(|s| (s / n.max(1) as f64).sqrt().to_degrees())
+        .collect()
+}
+
+fn prior_model(nominal: &Model, error: f64, gravity: bool) -> Result<Model, ExperimentError> {
+    let mut spec = nominal.clone().into_spec();
+    for j in &mut spec.joints {
+        let i = j.inertial;
+        j.inertial = Inertial {
+            mass: i.mass * (1.0 + error),
+            com: i.com * (1.0 + error),
+            inertia: i.inertia * (1.0 + error),
+        };
+        j.drive.viscous *= 1.0 + error;
+        j.drive.coulomb = [
+            j.drive.coulomb[0] * (1.0 + error),
+            j.drive.coulomb[1] * (1.0 + error),
+        ];
+    }
+    let m = Model::from_spec(spec).map_err(ExperimentError::dynamics)?;
+    Ok(if gravity { m.gravity_only() } else { m })
+}
+
+/// Runs a chapter-5 experiment from its TOML text.
+pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let wall = Instant::now();
+    let cfg: Ch5Config =
+        toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
+    let gravity = match cfg.prior.as_str() {
+        "full" => false,
+        "gravity" => true,
+        other => {
+            return Err(ExperimentError::Config(format!(
+                "prior `{other}` is not `full` or `gravity`"
+            )));
+        }
+    };
+    let plant_model = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
+    let n = plant_model.dof();
+    let prior = prior_model(&plant_model, cfg.prior_error, gravity)?;
+    let ct_model = prior_model(&plant_model, cfg.prior_error, false)?;
+    let lwpr_cfg =
+        LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(ExperimentError::io)?)
+            .map_err(|e| ExperimentError::Config(e.to_string()))?;
+    let scale = if opts.quick {
+        cfg.quick_divisor.max(1.0)
+    } else {
+        1.0
+    };
+    // The asterisk around the tool position of `centre_q`, orientation held.
+    let mut ws = Workspace::new(&plant_model);
+    let centre = forward_kinematics(&plant_model, &mut ws, &cfg.centre_q)
+        .map_err(ExperimentError::dynamics)?;
+    let star = Asterisk {
+        centre: centre.translation.vector,
+        radius: cfg.radius,
+        stroke_time: cfg.stroke_time,
+        first_direction: 0.0,
+        orientation: Some(centre.rotation),
+    };
+    let traj = to_joint_space(&plant_model, &star, &cfg.centre_q, &IkConversion::default())
+        .map_err(ExperimentError::sim)?;
+    let gains = Gains::from_natural_frequency(n, cfg.omega, 1.0);
+    // Torque gains of the feedforward laws: the same error dynamics per joint, scaled by
+    // the joint's inertia at the centre (as in chapter 4).
+    let mut mm = nalgebra::DMatrix::zeros(n, n);
+    invdyn_dynamics::mass_matrix_full(&plant_model, &mut ws, &cfg.centre_q, &mut mm)
+        .map_err(ExperimentError::dynamics)?;
+    let torque_gains = Gains {
+        kp: (0..n).map(|i| mm[(i, i)] * cfg.omega * cfg.omega).collect(),
+        kd: (0..n).map(|i| mm[(i, i)] * 2.0 * cfg.omega).collect(),
+    };
+    let rbd_prior =
+        RbdPrior::new(prior.clone(), Output::Torque).map_err(ExperimentError::control)?;
+    let train_ticks = ((cfg.train_s / scale) / DT).round() as usize;
+
+    let run_one = |law: Law, hz: Option<f64>| -> Result<Run, ExperimentError> {
+        let g = if matches!(law, Law::ComputedTorque(_)) {
+            gains.clone()
+        } else {
+            torque_gains.clone()
+        };
+        let config = ControllerConfig {
+            period_s: DT,
+            gains: g,
+            fallback_gains: None,
+            limits: vec![cfg.torque_limit; n],
+            max_model_output: None,
+            schedule: Schedule {
+                update_hz: hz,
+                background_hz: Some(1.0),
+                ..Schedule::default()
+            },
+        };
+        let fallback: Box<dyn InverseModel> = Box::new(
+            RbdModel::new(prior.clone(), Output::Torque).map_err(ExperimentError::control)?,
+        );
+        let ctl = Controller::new(
+            config,
+            law,
+            Some(fallback),
+            Box::new(CostClock::new(Costs {
+                control_ns: 20_000,
+                update_ns: 50_000,
+                background_ns: 200_000,
+            })),
+        )
+        .map_err(ExperimentError::control)?;
+        let pcfg = PlantConfig {
+            coulomb: CoulombModel::default(),
+            ..PlantConfig::default()
+        };
+        let mut plant = Plant::new(plant_model.clone(), pcfg).map_err(ExperimentError::sim)?;
+        plant
+            .reset(traj.sample(0).0, traj.sample(0).1)
+            .map_err(ExperimentError::sim)?;
+        let sensors = Sensors::new(&plant_model, DT, SensorConfig::default())
+            .map_err(ExperimentError::sim)?;
+        let mut lp = Loop::new(plant, sensors, ctl, &plant_model);
+        let len = traj.len();
+        let cycle = |lp: &mut Loop<'_>, start: usize| -> Result<Vec<f64>, ExperimentError> {
+            let mut sq = vec![0.0; n];
+            lp.run(&traj, start, len, false, |_, qd, q, _| {
+                for i in 0..n {
+                    sq[i] += (qd[i] - q[i]).powi(2);
+                }
+            })?;
+            Ok(per_joint_deg(&sq, len))
+        };
+        let first = cycle(&mut lp, 0)?;
+        lp.run(&traj, len, train_ticks, false, |_, _, _, _| {})?;
+        let last = cycle(&mut lp, (len + train_ticks) % len)?;
+        Ok(Run { first, last })
+    };
+
+    let lwpr = |with_prior: bool| -> Result<Law, ExperimentError> {
+        let mut l = Lwpr::new(lwpr_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
+        if with_prior {
+            l.set_shared_prior(lwpr_prior(&rbd_prior));
+        }
+        Ok(Law::Feedforward(Box::new(LwprModel::new(l))))
+    };
+    let gp_cfg = invdyn_sogp::GpConfig {
+        capacity: Some(cfg.capacity),
+        ..invdyn_sogp::GpConfig::default()
+    };
+    let sogp = |with_prior: bool| -> Result<Law, ExperimentError> {
+        let mut s =
+            invdyn_sogp::Sogp::new(gp_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
+        if with_prior {
+            s.set_prior(Some(gp_prior(&rbd_prior)));
+        }
+        Ok(Law::Feedforward(Box::new(SogpModel::new(s))))
+    };
+    let spgp = |with_prior: bool| -> Result<Law, ExperimentError> {
+        let mut s =
+            invdyn_sogp::Spgp::new(gp_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
+        if with_prior {
+            s.set_prior(Some(gp_prior(&rbd_prior)));
+        }
+        Ok(Law::Feedforward(Box::new(SpgpModel::new(s))))
+    };
+    let ct = run_one(
+        Law::ComputedTorque(Box::new(
+            RbdModel::new(ct_model, Output::Torque).map_err(ExperimentError::control)?,
+        )),
+        None,
+    )?;
+    let l = run_one(lwpr(true)?, Some(cfg.lwpr_hz))?;
+    let l_full = run_one(lwpr(true)?, Some(1000.0))?;
+    let sp = run_one(spgp(true)?, Some(cfg.gp_hz))?;
+    let sp_full = run_one(spgp(true)?, Some(1000.0))?;
+    let so = run_one(sogp(true)?, Some(cfg.gp_hz))?;
+    let so_full = run_one(sogp(true)?, Some(1000.0))?;
+    let l_none = run_one(lwpr(false)?, Some(cfg.lwpr_hz))?;
+    let so_none = run_one(sogp(false)?, Some(cfg.gp_hz))?;
+
+    let t = cfg.train_s;
+    let (thesis, caption): (Vec<[f64; 7]>, &str) = if gravity {
+        (
+            vec![
+                [2.57, 4.78, 3.62, 0.95, 0.80, 0.75, 2.25],
+                [0.80, 0.95, 0.80, 0.22, 0.41, 0.44, 0.60],
+                [0.48, 6.66, 5.29, 0.05, 0.12, 0.27, 2.15],
+                [0.75, 0.84, 0.75, 0.25, 0.30, 0.40, 0.55],
+                [0.50, 6.75, 5.43, 0.10, 0.14, 0.30, 2.20],
+                [0.77, 0.83, 0.76, 0.25, 0.32, 0.39, 0.55],
+            ],
+            "Table 5.2: RMS tracking error with partial knowledge (gravity prior) (deg)",
+        )
+    } else {
+        (
+            vec![
+                [1.25, 2.26, 1.74, 0.65, 0.75, 0.80, 1.24],
+                [0.75, 0.94, 0.82, 0.25, 0.38, 0.45, 0.60],
+                [1.10, 1.75, 1.55, 0.60, 0.68, 0.75, 1.07],
+                [0.70, 0.85, 0.78, 0.22, 0.32, 0.45, 0.55],
+                [1.21, 1.88, 1.60, 0.63, 0.70, 0.82, 1.14],
+                [0.72, 0.84, 0.80, 0.22, 0.32, 0.47, 0.56],
+            ],
+            "Table 5.1: RMS tracking error with full knowledge (RBD prior) (deg)",
+        )
+    };
+    let with_avg = |v: &[f64]| -> Vec<Option<f64>> {
+        let mut o: Vec<Option<f64>> = v.iter().map(|x| Some(*x)).collect();
+        o.push(Some(v.iter().sum::<f64>() / v.len() as f64));
+        o
+    };
+    let row = |label: String, v: &[f64], th: Option<&[f64; 7]>| Row {
+        label,
+        ours: with_avg(v),
+        thesis: th.map_or(vec![None; 7], |t| t.iter().map(|x| Some(*x)).collect()),
+        sd: Vec::new(),
+    };
+    let lh = cfg.lwpr_hz;
+    let gh = cfg.gp_hz;
+    let rows = vec![
+        row("CT (erroneous model)".into(), &ct.last, None),
+        row(
+            format!("LWPR, Initial ({lh} Hz)"),
+            &l.first,
+            Some(&thesis[0]),
+        ),
+        row(format!("LWPR, {t}s ({lh} Hz)"), &l.last, Some(&thesis[1])),
+        row(
+            format!("SPGP, Initial ({gh} Hz)"),
+            &sp.first,
+            Some(&thesis[2]),
+        ),
+        row(format!("SPGP, {t}s ({gh} Hz)"), &sp.last, Some(&thesis[3])),
+        row(
+            format!("SOGP, Initial ({gh} Hz)"),
+            &so.first,
+            Some(&thesis[4]),
+        ),
+        row(format!("SOGP, {t}s ({gh} Hz)"), &so.last, Some(&thesis[5])),
+        row(format!("LWPR, {t}s (1 kHz)"), &l_full.last, None),
+        row(format!("SPGP, {t}s (1 kHz)"), &sp_full.last, None),
+        row(format!("SOGP, {t}s (1 kHz)"), &so_full.last, None),
+        row("LWPR, no prior, Initial".into(), &l_none.first, None),
+        row("SOGP, no prior, Initial".into(), &so_none.first, None),
+    ];
+    let table = Table {
+        caption: caption.into(),
+        columns: (1..=n)
+            .map(|j| format!("joint {j}"))
+            .chain(std::iter::once("Avg".to_string()))
+            .collect(),
+        rows,
+    };
+    let mut notes = vec![
+        format!(
+            "prior: {} model with +{} % on every inertial and friction parameter; plant: the PUMA 560 with RTB friction",
+            if gravity {
+                "gravity-only"
+            } else {
+                "rigid-body"
+            },
+            cfg.prior_error * 100.0
+        ),
+        format!(
+            "asterisk: rays of {} m, strokes of {} s, around the tool position at centre_q; learners as feedforward u = PD + f(x_d), learning throughout",
+            cfg.radius, cfg.stroke_time
+        ),
+    ];
+    if opts.quick {
+        notes.push(format!(
+            "quick mode: training time divided by {}",
+            cfg.quick_divisor
+        ));
+    }
+    let summary = json!({
+        "experiment": cfg.name,
+        "seed": opts.seed,
+        "quick": opts.quick,
+        "settings": serde_json::to_value(&cfg).map_err(ExperimentError::io)?,
+        "table": table,
+        "not_reproduced": table.disagreements(),
+        "notes": notes,
+        "timing": { "wall_s": wall.elapsed().as_secs_f64() },
+    });
+    Ok(Outcome {
+        table,
+        summary,
+        log_path: None,
+    })
+}
