@@ -6,7 +6,7 @@ use nalgebra::DMatrix;
 use crate::crba::{add_armature, crba_unchecked};
 use crate::error::{DynamicsError, Result, check_len, check_vec};
 use crate::model::Model;
-use crate::rne::rne_unchecked;
+use crate::rne::rne_zero_acceleration_unchecked;
 use crate::terms::refuse_gravity_only;
 use crate::workspace::Workspace;
 
@@ -74,10 +74,7 @@ pub(crate) fn bias_unchecked(
     qd: &[f64],
     out: &mut [f64],
 ) {
-    let zeros = std::mem::take(&mut ws.zeros);
-    let g = model.gravity_base;
-    rne_unchecked(model, ws, q, qd, zeros.as_slice(), &g, out);
-    ws.zeros = zeros;
+    rne_zero_acceleration_unchecked(model, ws, q, Some(qd), &model.gravity_base, out);
 }
 
 /// Solves `M(q) x = rhs` in place (with the armature on the diagonal when `armature`),

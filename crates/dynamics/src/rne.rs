@@ -167,3 +167,28 @@ fn backward_pass(model: &Model, ws: &mut Workspace, tau: &mut [f64]) {
         m_next = m;
     }
 }
+
+/// RNE with zero joint acceleration, and zero velocity when `qd` is `None`: the bias
+/// `C(q, qd) qd + G(q)` (or `C qd` with zero gravity), or the gravity load `G(q)`.
+/// Borrows the workspace's zero vector; inputs already checked.
+#[inline]
+pub(crate) fn rne_zero_acceleration_unchecked(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: Option<&[f64]>,
+    g_base: &Vector3<f64>,
+    out: &mut [f64],
+) {
+    let zeros = std::mem::take(&mut ws.zeros);
+    rne_unchecked(
+        model,
+        ws,
+        q,
+        qd.unwrap_or(zeros.as_slice()),
+        zeros.as_slice(),
+        g_base,
+        out,
+    );
+    ws.zeros = zeros;
+}

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, Vector3};
 use crate::crba::crba_unchecked;
 use crate::error::{DynamicsError, Result, check_len, check_shape, check_vec};
 use crate::model::Model;
-use crate::rne::rne_unchecked;
+use crate::rne::{rne_unchecked, rne_zero_acceleration_unchecked};
 use crate::workspace::Workspace;
 
 /// Full inverse dynamics as the Robotics Toolbox's default `rne`: rigid body (2.23) plus
@@ -30,9 +30,7 @@ pub fn inverse_dynamics(
     check_len("tau", tau.len(), n)?;
     let g = model.gravity_base;
     if model.is_gravity_only() {
-        let zeros = std::mem::take(&mut ws.zeros);
-        rne_unchecked(model, ws, q, zeros.as_slice(), zeros.as_slice(), &g, tau);
-        ws.zeros = zeros;
+        rne_zero_acceleration_unchecked(model, ws, q, None, &g, tau);
         return Ok(());
     }
     rne_unchecked(model, ws, q, qd, qdd, &g, tau);
@@ -53,10 +51,7 @@ pub fn gravity_torque(
     let n = model.dof();
     check_vec("q", q, n)?;
     check_len("g", g_out.len(), n)?;
-    let zeros = std::mem::take(&mut ws.zeros);
-    let g = model.gravity_base;
-    rne_unchecked(model, ws, q, zeros.as_slice(), zeros.as_slice(), &g, g_out);
-    ws.zeros = zeros;
+    rne_zero_acceleration_unchecked(model, ws, q, None, &model.gravity_base, g_out);
     Ok(())
 }
 
@@ -73,9 +68,7 @@ pub fn coriolis_torque(
     check_vec("q", q, n)?;
     check_vec("qd", qd, n)?;
     check_len("c", c_out.len(), n)?;
-    let zeros = std::mem::take(&mut ws.zeros);
-    rne_unchecked(model, ws, q, qd, zeros.as_slice(), &Vector3::zeros(), c_out);
-    ws.zeros = zeros;
+    rne_zero_acceleration_unchecked(model, ws, q, Some(qd), &Vector3::zeros(), c_out);
     Ok(())
 }
 
