@@ -17,7 +17,7 @@ use invdyn_controller::{
     Gains, Law, LwprModel, Output, RbdModel, Schedule, TickReport,
 };
 use invdyn_dynamics::ik::{IkOptions, IkTarget, inverse_kinematics};
-use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics, mass_matrix_full};
+use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
 use invdyn_sim::trajectory::{
     Babbling, Figure8, IkConversion, JointTrajectory, PeForm, PersistentExcitation,
@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::closed_loop::{Errors, Loop};
+use super::setup::{torque_gains, with_inertial_error};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 /// The TOML definition of a chapter-4 experiment.
@@ -213,19 +214,7 @@ impl Ctx {
         if !self.cfg.perturbation.friction {
             m = m.without_friction();
         }
-        if error != 0.0 {
-            let mut spec = m.into_spec();
-            for j in &mut spec.joints {
-                let i = j.inertial;
-                // every mass, centre of mass and inertia off by `error`
-                j.inertial = Inertial {
-                    mass: i.mass * (1.0 + error),
-                    com: i.com * (1.0 + error),
-                    inertia: i.inertia * (1.0 + error),
-                };
-            }
-            m = Model::from_spec(spec).map_err(ExperimentError::dynamics)?;
-        }
+        m = with_inertial_error(&m, error)?;
         if payload != 0.0 {
             m = m
                 .with_point_payload(payload, Vector3::zeros())
@@ -496,14 +485,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     // Gains: CT/ACT acceleration gains; PD/FF torque gains scaled by each joint's inertia.
     let c = &cfg.control;
     let gains_ct = Gains::from_natural_frequency(n, c.omega, c.zeta);
-    let mut ws = Workspace::new(&nominal);
-    let mut m = nalgebra::DMatrix::zeros(n, n);
-    mass_matrix_full(&nominal, &mut ws, &cfg.trajectory.ik_seed, &mut m)
-        .map_err(ExperimentError::dynamics)?;
-    let gains_pd = Gains {
-        kp: (0..n).map(|i| m[(i, i)] * c.omega * c.omega).collect(),
-        kd: (0..n).map(|i| m[(i, i)] * 2.0 * c.zeta * c.omega).collect(),
-    };
+    let gains_pd = torque_gains(&nominal, &cfg.trajectory.ik_seed, c.omega, c.zeta)?;
     let progress = opts.progress.then(|| {
         let p = indicatif::ProgressBar::new_spinner();
         p.set_style(

@@ -17,7 +17,7 @@ use invdyn_controller::{
     Controller, ControllerConfig, CostClock, Costs, Gains, InverseModel, Law, LwprModel, Output,
     RbdModel, RbdPrior, Schedule, SogpModel, SpgpModel, gp_prior, lwpr_prior,
 };
-use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
+use invdyn_dynamics::{Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
 use invdyn_sim::trajectory::{Asterisk, IkConversion, to_joint_space};
 use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::closed_loop::Loop;
+use super::setup::{torque_gains, with_inertial_error};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 const DT: f64 = 1e-3;
@@ -78,14 +79,8 @@ fn per_joint_deg(sq: &[f64], n: usize) -> Vec<f64> {
 }
 
 fn prior_model(nominal: &Model, error: f64, gravity: bool) -> Result<Model, ExperimentError> {
-    let mut spec = nominal.clone().into_spec();
+    let mut spec = with_inertial_error(nominal, error)?.into_spec();
     for j in &mut spec.joints {
-        let i = j.inertial;
-        j.inertial = Inertial {
-            mass: i.mass * (1.0 + error),
-            com: i.com * (1.0 + error),
-            inertia: i.inertia * (1.0 + error),
-        };
         j.drive.viscous *= 1.0 + error;
         j.drive.coulomb = [
             j.drive.coulomb[0] * (1.0 + error),
@@ -138,13 +133,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let gains = Gains::from_natural_frequency(n, cfg.omega, 1.0);
     // Torque gains of the feedforward laws: the same error dynamics per joint, scaled by
     // the joint's inertia at the centre (as in chapter 4).
-    let mut mm = nalgebra::DMatrix::zeros(n, n);
-    invdyn_dynamics::mass_matrix_full(&plant_model, &mut ws, &cfg.centre_q, &mut mm)
-        .map_err(ExperimentError::dynamics)?;
-    let torque_gains = Gains {
-        kp: (0..n).map(|i| mm[(i, i)] * cfg.omega * cfg.omega).collect(),
-        kd: (0..n).map(|i| mm[(i, i)] * 2.0 * cfg.omega).collect(),
-    };
+    let torque_gains = torque_gains(&plant_model, &cfg.centre_q, cfg.omega, 1.0)?;
     let rbd_prior =
         RbdPrior::new(prior.clone(), Output::Torque).map_err(ExperimentError::control)?;
     let train_ticks = ((cfg.train_s / scale) / DT).round() as usize;

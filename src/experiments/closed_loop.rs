@@ -16,8 +16,6 @@ pub struct Errors {
     pub pos_sq: f64,
     /// Sum of squared orientation errors, rad^2.
     pub ori_sq: f64,
-    /// Sum of squared joint errors over all joints, rad^2.
-    pub joint_sq: f64,
     /// Samples.
     pub n: usize,
 }
@@ -30,10 +28,6 @@ impl Errors {
     /// RMS orientation error, deg.
     pub fn rms_deg(&self) -> f64 {
         (self.ori_sq / self.n.max(1) as f64).sqrt().to_degrees()
-    }
-    /// RMS joint error (all joints), rad.
-    pub fn rms_joint(&self) -> f64 {
-        (self.joint_sq / self.n.max(1) as f64).sqrt()
     }
 }
 
@@ -103,11 +97,6 @@ impl<'a> Loop<'a> {
                     .map_err(ExperimentError::dynamics)?;
                 e.pos_sq += (want.translation.vector - got.translation.vector).norm_squared();
                 e.ori_sq += want.rotation.angle_to(&got.rotation).powi(2);
-                e.joint_sq += q
-                    .iter()
-                    .zip(self.plant.q())
-                    .map(|(a, b)| (a - b).powi(2))
-                    .sum::<f64>();
                 e.n += 1;
             }
             self.controller

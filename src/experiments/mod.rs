@@ -13,6 +13,7 @@ pub mod ch4;
 pub mod ch5;
 pub mod closed_loop;
 pub mod report;
+pub mod setup;
 
 use std::path::{Path, PathBuf};
 

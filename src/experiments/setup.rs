@@ -1,0 +1,42 @@
+//! Pieces of experiment set-up shared by the chapters: parameter errors and gains.
+
+use invdyn_controller::Gains;
+use invdyn_dynamics::{Inertial, Model, Workspace, mass_matrix_full};
+
+use super::ExperimentError;
+
+/// `model` with every link mass, centre of mass and inertia multiplied by `1 + error`.
+pub fn with_inertial_error(model: &Model, error: f64) -> Result<Model, ExperimentError> {
+    if error == 0.0 {
+        return Ok(model.clone());
+    }
+    let mut spec = model.clone().into_spec();
+    for j in &mut spec.joints {
+        let i = j.inertial;
+        j.inertial = Inertial {
+            mass: i.mass * (1.0 + error),
+            com: i.com * (1.0 + error),
+            inertia: i.inertia * (1.0 + error),
+        };
+    }
+    Model::from_spec(spec).map_err(ExperimentError::dynamics)
+}
+
+/// Torque gains giving each joint the error dynamics of natural frequency `omega` and
+/// damping `zeta` for its own inertia at `q` (the diagonal of the full `M(q)`):
+/// `K_p = m_ii omega^2`, `K_d = 2 zeta omega m_ii`.
+pub fn torque_gains(
+    model: &Model,
+    q: &[f64],
+    omega: f64,
+    zeta: f64,
+) -> Result<Gains, ExperimentError> {
+    let n = model.dof();
+    let mut ws = Workspace::new(model);
+    let mut m = nalgebra::DMatrix::zeros(n, n);
+    mass_matrix_full(model, &mut ws, q, &mut m).map_err(ExperimentError::dynamics)?;
+    Ok(Gains {
+        kp: (0..n).map(|i| m[(i, i)] * omega * omega).collect(),
+        kd: (0..n).map(|i| m[(i, i)] * 2.0 * zeta * omega).collect(),
+    })
+}
