@@ -8,6 +8,8 @@
 //!   Jacobian, IK, model edits), single samples `(n,)` or batches `(N, n)`.
 //! * [`learners`]: `Lwpr`, `Sogp`, `Spgp`, `Gpr`, with a `Robot` as optional prior.
 //! * [`log::read_log`]: an MCAP log written by `invdyn_sim::McapLog` as numpy arrays.
+//! * [`experiments`]: the thesis' experiments (`invdyn.experiments()`, `invdyn.run(...)`
+//!   through `experiments::run_experiment`), run with the GIL released.
 //!
 //! Errors: every core error, and every bad argument (wrong shape, NaN, unknown
 //! parameter), raises `invdyn.InvdynError`, a subclass of `ValueError`, with the core's
@@ -17,6 +19,7 @@
 
 mod convert;
 mod error;
+pub mod experiments;
 pub mod learners;
 pub mod log;
 pub mod robot;
@@ -37,5 +40,7 @@ fn _invdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<learners::PySpgp>()?;
     m.add_class::<learners::PyGpr>()?;
     m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
+    m.add_function(wrap_pyfunction!(experiments::experiments, m)?)?;
+    m.add_function(wrap_pyfunction!(experiments::run_experiment, m)?)?;
     Ok(())
 }

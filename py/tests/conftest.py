@@ -41,3 +41,17 @@ def puma():
 def assert_close(got, want, tol=1e-9):
     """1e-9 absolute plus 1e-9 relative, as the Rust reference tests."""
     np.testing.assert_allclose(got, want, rtol=tol, atol=tol)
+
+
+@pytest.fixture(scope="session")
+def ch4_run(tmp_path_factory):
+    """Simulation I in quick mode (about half a second in release), with its outputs
+    (summary.json, table.md, run.mcap) in a temporary folder."""
+    out = tmp_path_factory.mktemp("ch4-sim1")
+    return invdyn.run("ch4-sim1", quick=True, out=out), out
+
+
+@pytest.fixture(scope="session")
+def ch5_run():
+    """Table 5.1 in quick mode (a few seconds in release), without outputs."""
+    return invdyn.run("ch5-full-prior", quick=True)

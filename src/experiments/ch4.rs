@@ -9,6 +9,14 @@
 //! state and applied torque) and is evaluated with learning off. Errors are RMS over
 //! one cycle of the tool position (mm) and orientation (deg). Timing of learning runs
 //! on the deterministic cost-model clock, so results repeat bit for bit.
+//!
+//! The summary's `signals` (see the module `experiments`) hold one evaluated cycle per
+//! row, on the time axis of the trajectory's phase (`time` 0 is its first sample):
+//! `joints/desired`, `path/desired` and, per row label, `joints/<label>` and
+//! `path/<label>` (tool position). Which cycle: Simulation I the 0.25 Hz column (Figure
+//! 4.1), Simulations II-IV the last condition (+1 kg, +5 %: Figures 4.3, 4.5, 4.6), the
+//! generalisation runs the LWPR controller under every condition on the training
+//! trajectory (the faster ones have other time axes).
 
 use std::time::Instant;
 
@@ -27,6 +35,7 @@ use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
 use nalgebra::{Unit, Vector3};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
+use serde_json::{Map, Value};
 
 use super::closed_loop::{Errors, Loop};
 use super::setup::{torque_gains, with_inertial_error};
@@ -187,6 +196,169 @@ struct Ctx {
     ticks_total: u64,
     progress: Option<indicatif::ProgressBar>,
     log: Option<EvalLog>,
+    /// The trace of the last evaluation.
+    trace: Option<CycleTrace>,
+    /// The traces kept for the summary's `signals`, by row label.
+    kept: Vec<(String, CycleTrace)>,
+}
+
+/// At most this many samples per trace in the summary's `signals`.
+pub(crate) const MAX_SIGNAL_SAMPLES: usize = 2000;
+
+/// One cycle of a periodic trajectory, decimated to at most [`MAX_SIGNAL_SAMPLES`] and
+/// indexed by the trajectory's phase (slot `i` is sample `i * stride` of the cycle), so
+/// that cycles run from any phase share one time axis. Shared by chapters 4 and 5.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct CycleTrace {
+    n: usize,
+    len: usize,
+    stride: usize,
+    desired: Vec<f64>,
+    measured: Vec<f64>,
+    /// Desired and actual tool positions, 3 per slot (empty when not recorded).
+    path_desired: Vec<f64>,
+    path_measured: Vec<f64>,
+}
+
+impl CycleTrace {
+    /// A trace of a trajectory of `len` samples per cycle and `n` joints.
+    pub(crate) fn new(len: usize, n: usize) -> Self {
+        let stride = len.div_ceil(MAX_SIGNAL_SAMPLES).max(1);
+        let slots = len.div_ceil(stride);
+        Self {
+            n,
+            len,
+            stride,
+            desired: vec![f64::NAN; slots * n],
+            measured: vec![f64::NAN; slots * n],
+            path_desired: Vec::new(),
+            path_measured: Vec::new(),
+        }
+    }
+
+    fn slots(&self) -> usize {
+        self.len.div_ceil(self.stride)
+    }
+
+    /// The slot of the trajectory's sample `index` (any cycle), if it is kept.
+    pub(crate) fn slot(&self, index: usize) -> Option<usize> {
+        let phase = index % self.len.max(1);
+        phase
+            .is_multiple_of(self.stride)
+            .then_some(phase / self.stride)
+    }
+
+    /// Desired and measured joint angles of a slot.
+    pub(crate) fn set_joints(&mut self, slot: usize, desired: &[f64], measured: &[f64]) {
+        let n = self.n;
+        self.desired[slot * n..(slot + 1) * n].copy_from_slice(desired);
+        self.measured[slot * n..(slot + 1) * n].copy_from_slice(measured);
+    }
+
+    /// Desired and actual tool positions of a slot.
+    fn set_path(&mut self, slot: usize, desired: &Vector3<f64>, measured: &Vector3<f64>) {
+        if self.path_desired.is_empty() {
+            self.path_desired = vec![f64::NAN; 3 * self.slots()];
+            self.path_measured = vec![f64::NAN; 3 * self.slots()];
+        }
+        self.path_desired[3 * slot..3 * slot + 3].copy_from_slice(desired.as_slice());
+        self.path_measured[3 * slot..3 * slot + 3].copy_from_slice(measured.as_slice());
+    }
+
+    /// Whether `other` covers the same trajectory (same time axis and desired values).
+    fn same_axis(&self, other: &Self) -> bool {
+        self.len == other.len && self.n == other.n && self.desired == other.desired
+    }
+}
+
+/// `(N, width)` row-major values as a JSON array of rows.
+fn json_rows(data: &[f64], width: usize) -> Value {
+    Value::Array(
+        data.chunks(width.max(1))
+            .map(|r| Value::Array(r.iter().map(|v| json_number(*v)).collect()))
+            .collect(),
+    )
+}
+
+fn json_number(v: f64) -> Value {
+    serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
+}
+
+/// The summary's `signals` of labelled traces of one trajectory (the first trace's;
+/// traces of other trajectories are left out): `time`, `joints/desired`,
+/// `joints/<label>` and, where recorded, `path/desired`, `path/<label>`.
+pub(crate) fn trace_signals(kept: &[(String, CycleTrace)], dt: f64) -> Map<String, Value> {
+    let mut s = Map::new();
+    let Some((_, first)) = kept.first() else {
+        return s;
+    };
+    let time: Vec<Value> = (0..first.slots())
+        .map(|i| json_number((i * first.stride) as f64 * dt))
+        .collect();
+    s.insert("time".into(), Value::Array(time));
+    s.insert("joints/desired".into(), json_rows(&first.desired, first.n));
+    if !first.path_desired.is_empty() {
+        s.insert("path/desired".into(), json_rows(&first.path_desired, 3));
+    }
+    for (label, t) in kept.iter().filter(|(_, t)| t.same_axis(first)) {
+        s.insert(format!("joints/{label}"), json_rows(&t.measured, t.n));
+        if !t.path_measured.is_empty() {
+            s.insert(format!("path/{label}"), json_rows(&t.path_measured, 3));
+        }
+    }
+    s
+}
+
+/// Per-cycle RMS joint errors, deg: accumulates every tick of a run and closes a cycle
+/// every `len` ticks (from the run's first tick; a trailing partial cycle is dropped).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CycleErrors {
+    len: usize,
+    sq: Vec<f64>,
+    count: usize,
+    /// One entry per complete cycle: the RMS error of every joint, deg.
+    pub(crate) cycles: Vec<Vec<f64>>,
+}
+
+impl CycleErrors {
+    /// Cycles of `len` ticks, `n` joints.
+    pub(crate) fn new(len: usize, n: usize) -> Self {
+        Self {
+            len,
+            sq: vec![0.0; n],
+            count: 0,
+            cycles: Vec::new(),
+        }
+    }
+
+    /// One tick's desired and measured joint angles.
+    pub(crate) fn push(&mut self, desired: &[f64], measured: &[f64]) {
+        for ((s, d), m) in self.sq.iter_mut().zip(desired).zip(measured) {
+            *s += (d - m).powi(2);
+        }
+        self.count += 1;
+        if self.count == self.len {
+            let n = self.len as f64;
+            self.cycles.push(
+                self.sq
+                    .iter()
+                    .map(|s| (s / n).sqrt().to_degrees())
+                    .collect(),
+            );
+            self.sq.iter_mut().for_each(|s| *s = 0.0);
+            self.count = 0;
+        }
+    }
+
+    /// The cycles as a JSON array `(C, n)`.
+    pub(crate) fn to_json(&self) -> Value {
+        Value::Array(
+            self.cycles
+                .iter()
+                .map(|c| Value::Array(c.iter().map(|v| json_number(*v)).collect()))
+                .collect(),
+        )
+    }
 }
 
 /// The MCAP log of every evaluation of a run (`--out`): `/desired` and `/measured` joint
@@ -281,7 +453,7 @@ impl Ctx {
         Ok(Loop::new(plant, sensors, ctl, plant_model))
     }
 
-    /// Evaluates one cycle of `traj` after `settle` cycles (learning off).
+    /// Advances the progress display.
     fn step_progress(&self, what: &str, ticks: usize) {
         if let Some(p) = &self.progress {
             p.set_message(what.to_string());
@@ -305,7 +477,25 @@ impl Ctx {
         let start = (lp.ticks as usize) % len;
         let mut log_err = None;
         let log = &mut self.log;
+        // The signals' trace: the state the controller acted on (as the errors use).
+        let kin = lp.kinematics;
+        let mut trace = CycleTrace::new(len, kin.dof());
+        let mut ws = Workspace::new(kin);
+        let mut before = lp.plant.q().to_vec();
+        let mut fk_err = None;
+        let mut k = 0;
         let e = lp.run(traj, start, len, true, |_, q_des, q, u| {
+            if let Some(slot) = trace.slot(start + k) {
+                trace.set_joints(slot, q_des, &before);
+                let want = forward_kinematics(kin, &mut ws, q_des).map(|p| p.translation.vector);
+                let got = forward_kinematics(kin, &mut ws, &before).map(|p| p.translation.vector);
+                match (want, got) {
+                    (Ok(w), Ok(g)) => trace.set_path(slot, &w, &g),
+                    (Err(e), _) | (_, Err(e)) => fk_err = Some(e),
+                }
+            }
+            before.copy_from_slice(q);
+            k += 1;
             if let Some(l) = log.as_mut() {
                 l.t += DT;
                 let t = l.t;
@@ -322,9 +512,20 @@ impl Ctx {
         if let Some(e) = log_err {
             return Err(ExperimentError::sim(e));
         }
+        if let Some(e) = fk_err {
+            return Err(ExperimentError::dynamics(e));
+        }
+        self.trace = Some(trace);
         self.ticks_total += ((settle + 1) * len) as u64;
         self.step_progress("evaluating", (settle + 1) * len);
         Ok(e)
+    }
+
+    /// Keeps the last evaluation's trace for the summary's `signals` as row `label`.
+    fn keep(&mut self, label: impl Into<String>) {
+        if let Some(t) = self.trace.take() {
+            self.kept.push((label.into(), t));
+        }
     }
 
     fn train(
@@ -530,6 +731,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         ticks_total: 0,
         progress,
         log,
+        trace: None,
+        kept: Vec::new(),
     };
     let mut notes: Vec<String> = vec![format!(
         "LWPR learns online inside its own feedforward controller (PD with the same gains plus the LWPR output, updates at {} Hz from the measured state and applied torque), not under a separate low-gain PD; gains are our choice (error dynamics at {} rad/s), the thesis gives none",
@@ -578,6 +781,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "simulated_ticks": ctx.ticks_total,
         "notes": notes,
         "log": log_path.as_ref().map(|p| p.display().to_string()),
+        "signals": trace_signals(&ctx.kept, DT),
         "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
     });
     Ok(Outcome {
@@ -607,8 +811,13 @@ fn sim1(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         notes.push("the figure-8 from the thesis' start point needs the elbow past its joint limit (q3 < -225 deg); joint limits are not enforced, as in the thesis' MATLAB simulation".into());
     }
     let plant = ctx.plant_model(0.0, 0.0)?;
-    let pd = [ctx.pd(&plant, &slow)?, ctx.pd(&plant, &fast)?];
-    let ct = [ctx.ct(&plant, &slow)?, ctx.ct(&plant, &fast)?];
+    // Signals: the 0.25 Hz evaluations (Figure 4.1), labelled by their rows.
+    let pd_slow = ctx.pd(&plant, &slow)?;
+    ctx.keep("PD");
+    let pd = [pd_slow, ctx.pd(&plant, &fast)?];
+    let ct_slow = ctx.ct(&plant, &slow)?;
+    ctx.keep("CT");
+    let ct = [ct_slow, ctx.ct(&plant, &fast)?];
     let train = ctx.cfg.durations.train.clone();
     if train.len() != 2 {
         return Err(ExperimentError::Config(
@@ -618,11 +827,15 @@ fn sim1(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
     let g = ctx.gains_pd.clone();
     let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
     let mut lp = ctx.new_loop(&plant, ctl, &slow)?;
+    let label180 = format!("LWPR, 180s (0.3 Hz: +{}s)", ctx.cfg.durations.extra);
     let initial = ctx.evaluate(&mut lp, &slow, 0)?;
+    ctx.keep("LWPR Initial");
     ctx.train(&mut lp, &slow, train[0])?;
     let after60 = ctx.evaluate(&mut lp, &slow, 0)?;
+    ctx.keep("LWPR, 60s");
     ctx.train(&mut lp, &slow, train[1] - train[0])?;
     let after180 = ctx.evaluate(&mut lp, &slow, 0)?;
+    ctx.keep(label180.clone());
     // Switch to the faster trajectory (both start at the start point).
     lp.ticks = 0;
     let initial_fast = ctx.evaluate(&mut lp, &fast, 0)?;
@@ -671,7 +884,7 @@ fn sim1(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
                 [Some(2.71), Some(1.31), None, None],
             ),
             row(
-                &format!("LWPR, 180s (0.3 Hz: +{}s)", ctx.cfg.durations.extra),
+                &label180,
                 pair(&after180),
                 pair(&after_fast),
                 [Some(1.95), Some(0.25), Some(2.20), Some(0.42)],
@@ -722,11 +935,27 @@ fn sim23(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentErro
         "LWPR pre-trained {pretrain} s on the nominal plant, then trained under each condition"
     ));
     let mut cols = Vec::new();
-    for &(payload, error) in &conditions {
+    // Signals: the last condition's evaluations (Figures 4.3 and 4.5).
+    let labels = [
+        "PD".to_string(),
+        "CT".to_string(),
+        format!("ACT, {}s", ctx.cfg.durations.act),
+        format!("LWPR, +{}s", ctx.cfg.durations.extra),
+    ];
+    for (ci, &(payload, error)) in conditions.iter().enumerate() {
+        let last = ci + 1 == conditions.len();
+        let keep = |ctx: &mut Ctx, r: usize| {
+            if last {
+                ctx.keep(labels[r].clone());
+            }
+        };
         let plant = ctx.plant_model(payload, error)?;
         let pd = ctx.pd(&plant, &traj)?;
+        keep(ctx, 0);
         let ct = ctx.ct(&plant, &traj)?;
+        keep(ctx, 1);
         let act = ctx.act(&plant, &traj, AdaptiveFriction::None)?;
+        keep(ctx, 2);
         // LWPR: pre-train again (deterministic, identical model), then train under the condition.
         let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
         let mut lp = ctx.new_loop(&nominal_plant, ctl, &traj)?;
@@ -752,10 +981,9 @@ fn sim23(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentErro
             ctx.train(&mut lp, &traj, extra)?;
             ctx.evaluate(&mut lp, &traj, 0)?
         };
+        keep(ctx, 3);
         cols.push((pd, ct, act, lwpr));
     }
-    let extra = ctx.cfg.durations.extra;
-    let act_s = ctx.cfg.durations.act;
     let row = |label: String, f: &dyn Fn(&Condition) -> Errors, thesis: [f64; 4]| Row {
         label,
         ours: cols.iter().flat_map(|c| pair(&f(c))).collect(),
@@ -789,10 +1017,10 @@ fn sim23(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentErro
         caption: caption.into(),
         columns: columns.into_iter().map(String::from).collect(),
         rows: vec![
-            row("PD".into(), &|c| c.0, t[0]),
-            row("CT".into(), &|c| c.1, t[1]),
-            row(format!("ACT, {act_s}s"), &|c| c.2, t[2]),
-            row(format!("LWPR, +{extra}s"), &|c| c.3, t[3]),
+            row(labels[0].clone(), &|c| c.0, t[0]),
+            row(labels[1].clone(), &|c| c.1, t[1]),
+            row(labels[2].clone(), &|c| c.2, t[2]),
+            row(labels[3].clone(), &|c| c.3, t[3]),
         ],
     })
 }
@@ -813,18 +1041,39 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         .babbling
         .clone()
         .ok_or_else(|| ExperimentError::Config("[babbling] is needed".into()))?;
+    let d = &ctx.cfg.durations;
+    let labels = [
+        "PD".to_string(),
+        "CT".to_string(),
+        format!("ACT, partial friction, {}s", d.act),
+        format!("ACT, full friction, {}s", d.act),
+        format!("LWPR, {train}s"),
+        format!("LWPR, motor babbling, {after_babbling}s"),
+    ];
     let mut cols = Vec::new();
-    for &e in &errors {
+    // Signals: the last condition's evaluations (Figure 4.6).
+    for (ci, &e) in errors.iter().enumerate() {
+        let last = ci + 1 == errors.len();
+        let keep = |ctx: &mut Ctx, r: usize| {
+            if last {
+                ctx.keep(labels[r].clone());
+            }
+        };
         let plant = ctx.plant_model(0.0, e)?;
         let pd = ctx.pd(&plant, &traj)?;
+        keep(ctx, 0);
         let ct = ctx.ct(&plant, &traj)?;
+        keep(ctx, 1);
         let act_partial = ctx.act(&plant, &traj, AdaptiveFriction::CoulombOnly)?;
+        keep(ctx, 2);
         let act_full = ctx.act(&plant, &traj, AdaptiveFriction::Full)?;
+        keep(ctx, 3);
         // LWPR from scratch on the PE trajectory.
         let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
         let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
         ctx.train(&mut lp, &traj, train)?;
         let lwpr = ctx.evaluate(&mut lp, &traj, 0)?;
+        keep(ctx, 4);
         // LWPR initialised by motor babbling under PD tracking, then trained on PE.
         let n = ctx.nominal.dof();
         let b = Babbling {
@@ -850,7 +1099,8 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
         ctx.train(&mut lp, &traj, after_babbling)?;
         let lwpr_mb = ctx.evaluate(&mut lp, &traj, 0)?;
-        if notes.is_empty() {
+        keep(ctx, 5);
+        if !notes.iter().any(|n| n.starts_with("motor babbling")) {
             notes.push(format!(
                 "motor babbling: {bticks} samples at 1 kHz ({} learner updates at {} Hz)",
                 (bticks as f64 * ctx.cfg.control.update_hz * DT) as usize,
@@ -859,15 +1109,6 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         }
         cols.push([pd, ct, act_partial, act_full, lwpr, lwpr_mb]);
     }
-    let d = &ctx.cfg.durations;
-    let labels = [
-        "PD".to_string(),
-        "CT".to_string(),
-        format!("ACT, partial friction, {}s", d.act),
-        format!("ACT, full friction, {}s", d.act),
-        format!("LWPR, {train}s"),
-        format!("LWPR, motor babbling, {after_babbling}s"),
-    ];
     let thesis = [
         [4.12, 0.95, 4.12, 0.95],
         [2.45, 0.55, 3.10, 0.80],
@@ -960,6 +1201,10 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
         let ctl = ctx.controller(&g, law)?;
         let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
         let lw = ctx.evaluate(&mut lp, &traj, 1)?;
+        // Signals: the conditions on the training trajectory (the same time axis).
+        if k == k_c[0] {
+            ctx.keep(label.clone());
+        }
         let Law::Feedforward(back) = lp.controller.law_mut() else {
             unreachable!()
         };

@@ -10,6 +10,11 @@
 //! the cycle after the training time, learning on throughout. Each learner is also run
 //! with updates at the full 1 kHz (the thesis' rates were 400 Hz for LWPR and 100 Hz for
 //! the GPs, limited by its hardware).
+//!
+//! The summary's `signals` (see the module `experiments`): `time` and `joints/desired`
+//! of one asterisk cycle (on the time axis of its phase), `joints/<label>` of the cycle
+//! behind every row of the table (Figures 5.4-5.7), and `cycles/<run>` with the RMS error
+//! of every complete cycle of each run, per joint, deg.
 
 use std::time::Instant;
 
@@ -24,11 +29,13 @@ use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
+use super::ch4::{CycleErrors, CycleTrace, trace_signals};
 use super::closed_loop::Loop;
 use super::setup::{torque_gains, with_inertial_error};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
-const DT: f64 = 1e-3;
+/// The control period, s (1 kHz).
+pub(crate) const DT: f64 = 1e-3;
 
 /// The TOML definition of a chapter-5 experiment.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -70,6 +77,11 @@ pub struct Ch5Config {
 struct Run {
     first: Vec<f64>,
     last: Vec<f64>,
+    /// The first and last cycles, for the signals.
+    first_trace: CycleTrace,
+    last_trace: CycleTrace,
+    /// Per-cycle errors of the whole run.
+    cycles: CycleErrors,
 }
 
 fn per_joint_deg(sq: &[f64], n: usize) -> Vec<f64> {
@@ -78,7 +90,13 @@ fn per_joint_deg(sq: &[f64], n: usize) -> Vec<f64> {
         .collect()
 }
 
-fn prior_model(nominal: &Model, error: f64, gravity: bool) -> Result<Model, ExperimentError> {
+/// `nominal` with `1 + error` on every inertial and friction parameter; gravity only if
+/// `gravity` (the chapter-5 priors).
+pub(crate) fn prior_model(
+    nominal: &Model,
+    error: f64,
+    gravity: bool,
+) -> Result<Model, ExperimentError> {
     let mut spec = with_inertial_error(nominal, error)?.into_spec();
     for j in &mut spec.joints {
         j.drive.viscous *= 1.0 + error;
@@ -182,19 +200,38 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             .map_err(ExperimentError::sim)?;
         let mut lp = Loop::new(plant, sensors, ctl, &plant_model);
         let len = traj.len();
-        let cycle = |lp: &mut Loop<'_>, start: usize| -> Result<Vec<f64>, ExperimentError> {
+        let mut cycles = CycleErrors::new(len, n);
+        let cycle = |lp: &mut Loop<'_>,
+                     start: usize,
+                     cycles: &mut CycleErrors|
+         -> Result<(Vec<f64>, CycleTrace), ExperimentError> {
             let mut sq = vec![0.0; n];
+            let mut trace = CycleTrace::new(len, n);
+            let mut k = 0;
             lp.run(&traj, start, len, false, |_, qd, q, _| {
                 for i in 0..n {
                     sq[i] += (qd[i] - q[i]).powi(2);
                 }
+                if let Some(slot) = trace.slot(start + k) {
+                    trace.set_joints(slot, qd, q);
+                }
+                cycles.push(qd, q);
+                k += 1;
             })?;
-            Ok(per_joint_deg(&sq, len))
+            Ok((per_joint_deg(&sq, len), trace))
         };
-        let first = cycle(&mut lp, 0)?;
-        lp.run(&traj, len, train_ticks, false, |_, _, _, _| {})?;
-        let last = cycle(&mut lp, (len + train_ticks) % len)?;
-        Ok(Run { first, last })
+        let (first, first_trace) = cycle(&mut lp, 0, &mut cycles)?;
+        lp.run(&traj, len, train_ticks, false, |_, qd, q, _| {
+            cycles.push(qd, q)
+        })?;
+        let (last, last_trace) = cycle(&mut lp, (len + train_ticks) % len, &mut cycles)?;
+        Ok(Run {
+            first,
+            last,
+            first_trace,
+            last_trace,
+            cycles,
+        })
     };
 
     let lwpr = |with_prior: bool| -> Result<Law, ExperimentError> {
@@ -304,6 +341,41 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         row("LWPR, no prior, Initial".into(), &l_none.first, None),
         row("SOGP, no prior, Initial".into(), &so_none.first, None),
     ];
+    // Signals: the cycle behind every row, and the per-cycle errors of every run.
+    let behind_rows = [
+        &ct.last_trace,
+        &l.first_trace,
+        &l.last_trace,
+        &sp.first_trace,
+        &sp.last_trace,
+        &so.first_trace,
+        &so.last_trace,
+        &l_full.last_trace,
+        &sp_full.last_trace,
+        &so_full.last_trace,
+        &l_none.first_trace,
+        &so_none.first_trace,
+    ];
+    let kept: Vec<(String, CycleTrace)> = rows
+        .iter()
+        .zip(behind_rows)
+        .map(|(r, t)| (r.label.clone(), t.clone()))
+        .collect();
+    let mut signals = trace_signals(&kept, DT);
+    let runs = [
+        ("CT (erroneous model)".to_string(), &ct),
+        (format!("LWPR ({lh} Hz)"), &l),
+        ("LWPR (1 kHz)".to_string(), &l_full),
+        (format!("SPGP ({gh} Hz)"), &sp),
+        ("SPGP (1 kHz)".to_string(), &sp_full),
+        (format!("SOGP ({gh} Hz)"), &so),
+        ("SOGP (1 kHz)".to_string(), &so_full),
+        (format!("LWPR, no prior ({lh} Hz)"), &l_none),
+        (format!("SOGP, no prior ({gh} Hz)"), &so_none),
+    ];
+    for (name, r) in runs {
+        signals.insert(format!("cycles/{name}"), r.cycles.to_json());
+    }
     let table = Table {
         caption: caption.into(),
         columns: (1..=n)
@@ -341,6 +413,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "table": table,
         "not_reproduced": table.disagreements(),
         "notes": notes,
+        "signals": signals,
         "timing": { "wall_s": wall.elapsed().as_secs_f64() },
     });
     Ok(Outcome {

@@ -69,6 +69,11 @@ impl<'a> Loop<'a> {
         }
     }
 
+    /// What the controller saw on the last tick.
+    pub fn measured(&self) -> &Measurement {
+        &self.m
+    }
+
     /// Runs `ticks` periods following `traj` from its sample `offset`; accumulates the
     /// task-space errors when `measure` is set. `on_tick` sees every applied command.
     pub fn run(

@@ -8,9 +8,32 @@
 //! part. With `--out DIR` a run writes `summary.json` (every number of the table, the
 //! settings, the seed, the tick statistics; wall-clock figures only under `timing`),
 //! `table.md` and an MCAP log of its last evaluation.
+//!
+//! # Signals
+//!
+//! Besides the table, a summary may carry `signals`: a JSON object of named arrays for
+//! plotting (Python's `invdyn.run(...).signals` turns each into a numpy array). Names:
+//!
+//! * `time`: `(N,)` seconds, the sample times of the traces below (one evaluated window).
+//! * `joints/desired`, `joints/<label>`: `(N, n)` desired and measured joint angles, rad.
+//! * `path/desired`, `path/<label>`: `(N, 3)` desired and actual end-effector (or wrist
+//!   centre) positions in the base frame, m.
+//! * `cycles/<label>`: `(C, n)` RMS joint error of every cycle of the trajectory, per
+//!   joint, deg (the thesis' per-cycle error curves).
+//! * `task_cycles/<label>`: `(C, 3)` RMS task-space error of every cycle along x, y, z, mm.
+//! * `prediction_time/points`: `(K,)` training points processed; `prediction_time/<learner>`:
+//!   `(K,)` microseconds per prediction. These are wall-clock figures: the one
+//!   experiment that writes them (`ch5-prediction-time`) keeps its verdicts under
+//!   `timing`, and its determinism is checked with `timing` and `signals` removed.
+//!
+//! `<label>` is a row label of the table (or a run's name, e.g. `LWPR RBD`).
 
 pub mod ch4;
 pub mod ch5;
+pub mod ch5_timing;
+pub mod ch6;
+pub mod ch6_runs;
+pub mod claims;
 pub mod closed_loop;
 pub mod report;
 pub mod setup;
@@ -150,6 +173,41 @@ pub const EXPERIMENTS: &[Experiment] = &[
         config: include_str!("../../experiments/ch5-gravity-prior.toml"),
     },
     Experiment {
+        name: "ch5-prediction-time",
+        description: "Figure 5.8: time of one prediction vs training points processed (2k..14k) for LWPR, SPGP and SOGP (M = 35)",
+        config: include_str!("../../experiments/ch5-prediction-time.toml"),
+    },
+    Experiment {
+        name: "ch6-ff-vs-ct",
+        description: "Table 6.1: CRS A460 under voltage control, FF (offline derivatives) vs CT (filtered differences)",
+        config: include_str!("../../experiments/ch6-ff-vs-ct.toml"),
+    },
+    Experiment {
+        name: "ch6-init",
+        description: "Tables 6.2, 6.3: LWPR and SOGP initialised by RBD, gravity and motor babbling, 50 figure-8 cycles",
+        config: include_str!("../../experiments/ch6-init.toml"),
+    },
+    Experiment {
+        name: "ch6-pd",
+        description: "Section 6.3.3: PD vs RBD-initialised LWPR and SOGP, first and last cycle paths",
+        config: include_str!("../../experiments/ch6-pd.toml"),
+    },
+    Experiment {
+        name: "ch6-payload",
+        description: "Tables 6.4, 6.5: unknown 1.1 and 1.6 kg payloads, then the 1.6 kg-trained models unloaded",
+        config: include_str!("../../experiments/ch6-payload.toml"),
+    },
+    Experiment {
+        name: "ch6-fast",
+        description: "Tables 6.6, 6.7: T_c = 5 s after learning at T_c = 8 s, RBD and gravity initialisations",
+        config: include_str!("../../experiments/ch6-fast.toml"),
+    },
+    Experiment {
+        name: "thesis-claims",
+        description: "Runs chapters 4-6 and states, claim by claim, whether our simulation reproduces the thesis' summaries",
+        config: include_str!("../../experiments/thesis-claims.toml"),
+    },
+    Experiment {
         name: "ch4-generalisation",
         description: "Section 4.3: LWPR trained at 0.25 Hz, evaluated at higher speed, heavier payloads, larger parameter errors",
         config: include_str!("../../experiments/ch4-generalisation.toml"),
@@ -186,14 +244,20 @@ pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     Ok(outcome)
 }
 
-/// Chapter-5 definitions carry a `prior` key; the others are chapter 4's.
+/// A definition's `kind` key picks its runner (`prediction-time`); without one,
+/// chapter-5 definitions carry a `prior` key and the others are chapter 4's.
 fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let value: toml::Value =
         toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
-    if value.get("prior").is_some() {
-        ch5::run(text, opts)
-    } else {
-        ch4::run(text, opts)
+    match value.get("kind").and_then(|k| k.as_str()) {
+        Some("prediction-time") => ch5_timing::run(text, opts),
+        Some("ch6") => ch6::run(text, opts),
+        Some("claims") => claims::run(text, opts),
+        Some(other) => Err(ExperimentError::Config(format!(
+            "kind `{other}` is not one of: prediction-time, ch6, claims"
+        ))),
+        None if value.get("prior").is_some() => ch5::run(text, opts),
+        None => ch4::run(text, opts),
     }
 }
 
@@ -255,7 +319,8 @@ fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError>
 
 fn write_outputs(dir: &Path, o: &Outcome) -> Result<(), ExperimentError> {
     std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
-    let summary = serde_json::to_string_pretty(&o.summary).map_err(ExperimentError::io)?;
+    // Compact: the signals make a pretty-printed summary several megabytes.
+    let summary = serde_json::to_string(&o.summary).map_err(ExperimentError::io)?;
     std::fs::write(dir.join("summary.json"), summary).map_err(ExperimentError::io)?;
     let mut md = o.table.to_markdown();
     if let Some(notes) = o.summary["notes"].as_array() {

@@ -40,3 +40,41 @@ pub fn torque_gains(
         kd: (0..n).map(|i| m[(i, i)] * 2.0 * zeta * omega).collect(),
     })
 }
+
+/// `model` with every inertial parameter (as [`with_inertial_error`]), every friction
+/// coefficient (viscous and both Coulomb levels) and every rotor inertia multiplied by
+/// `1 + error`: the erroneous models of chapters 5 and 6. Motor electrical constants are
+/// kept (they come from the manufacturer's sheet in the thesis).
+pub fn with_parameter_error(model: &Model, error: f64) -> Result<Model, ExperimentError> {
+    let mut spec = with_inertial_error(model, error)?.into_spec();
+    for j in &mut spec.joints {
+        j.drive.viscous *= 1.0 + error;
+        j.drive.motor_inertia *= 1.0 + error;
+        j.drive.coulomb = [
+            j.drive.coulomb[0] * (1.0 + error),
+            j.drive.coulomb[1] * (1.0 + error),
+        ];
+    }
+    Model::from_spec(spec).map_err(ExperimentError::dynamics)
+}
+
+/// Voltage gains for a motor-driven arm: the torque gains of [`torque_gains`] divided by
+/// each motor's stall torque per volt `g_r k_m / r_a`, so that the loop has about the
+/// same error dynamics as torque control (the back-EMF adds damping on top).
+pub fn voltage_gains(
+    model: &Model,
+    q: &[f64],
+    omega: f64,
+    zeta: f64,
+) -> Result<Gains, ExperimentError> {
+    let mut g = torque_gains(model, q, omega, zeta)?;
+    for (i, j) in model.joints().iter().enumerate() {
+        let m = j.motor.ok_or_else(|| {
+            ExperimentError::Config(format!("joint {i} has no motor: voltage control needs one"))
+        })?;
+        let per_volt = m.torque_per_volt(&j.drive);
+        g.kp[i] /= per_volt;
+        g.kd[i] /= per_volt;
+    }
+    Ok(g)
+}

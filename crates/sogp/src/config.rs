@@ -78,6 +78,37 @@ pub struct GpConfig {
     /// What SOGP's online hyperparameter learning minimises on the BVs and window:
     /// `"vfe"` (default), `"fitc"`, `"dtc"` or `"exact"` (see [`LearnObjective`]).
     pub learn_objective: LearnObjective,
+    /// SOGP: swap learned hyperparameters in only if they are better than those in use
+    /// on the *current* BVs and window (default `true`).
+    ///
+    /// An online optimisation runs on the data present when it started and is spread
+    /// over many steps (one evaluation each, outputs in turn), so it can finish minutes
+    /// later, when that data no longer describes what the model sees: in a controller at
+    /// 1 Hz with three outputs, 200 evaluations take 10 minutes, and hyperparameters
+    /// fitted to a few seconds of a slow trajectory were swapped in while the arm ran a
+    /// fast one (noise variance `4e-5` instead of `~0.1`, lengthscales of 25-500, and on
+    /// the current data an objective of `1e5`-`1e6` against `~1e2` for the
+    /// hyperparameters in use), which destabilised the closed loop. NCG's own test
+    /// ("the objective improved") compares against its start point on its own snapshot.
+    /// With this check, when NCG stops, the learning objective of the new and of the
+    /// current hyperparameters is evaluated on the data the rebuilt posterior will be
+    /// computed from (two more learning steps, one evaluation each), and the swap happens
+    /// only if the new value is lower; otherwise the next optimisation starts from the
+    /// hyperparameters in use on fresh data. `false`: swap whenever NCG improved on its
+    /// start point (the behaviour before this option).
+    pub validate_swap: bool,
+    /// SOGP: restart a running hyperparameter optimisation on the current data when the
+    /// BVs plus window hold this many times the points it started on (default `2`;
+    /// `0` never; otherwise greater than 1).
+    ///
+    /// Learning may start as soon as 8 samples exist; an optimisation of the `D + 2`
+    /// hyperparameters on so few points overfits them (the noise collapses to the floor)
+    /// and, spread over hundreds of steps, occupies the learner long after the data
+    /// has grown. Data grow only until the BV set and window are full (`M + W` points),
+    /// so this only restarts the first few optimisations (at about 2x, 4x, ... the
+    /// starting points), each from the hyperparameters in use (or chosen again from the
+    /// larger data set, for the first run) and costs a handful of evaluations.
+    pub restart_growth: f64,
     /// Seed for everything random (SPGP's initial pseudo-inputs, subsets).
     pub seed: u64,
 }
@@ -104,6 +135,8 @@ impl Default for GpConfig {
             jitter: None,
             learn_every: 10,
             learn_objective: LearnObjective::Vfe,
+            validate_swap: true,
+            restart_growth: 2.0,
             seed: 0,
         }
     }
@@ -183,6 +216,17 @@ impl GpConfig {
                 reason: format!("must be non-negative and finite, got {}", self.novelty),
             });
         }
+        if !(self.restart_growth == 0.0
+            || self.restart_growth > 1.0 && self.restart_growth.is_finite())
+        {
+            return Err(GpError::InvalidConfig {
+                field: "restart_growth",
+                reason: format!(
+                    "must be 0 or a finite value above 1, got {}",
+                    self.restart_growth
+                ),
+            });
+        }
         if let Some(j) = self.jitter
             && !(j >= 0.0 && j.is_finite())
         {
@@ -246,5 +290,18 @@ mod tests {
             Err(GpError::InvalidConfig { field, .. }) => assert_eq!(field, "noise_variance"),
             other => panic!("{other:?}"),
         }
+        // A growth factor of 1 would restart the optimisation at every step.
+        for bad in [1.0, 0.5, -2.0, f64::INFINITY] {
+            let cfg = GpConfig {
+                restart_growth: bad,
+                ..GpConfig::default()
+            };
+            match cfg.validate() {
+                Err(GpError::InvalidConfig { field, .. }) => assert_eq!(field, "restart_growth"),
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+        let cfg = GpConfig::from_toml_str("validate_swap = false\nrestart_growth = 0.0").unwrap();
+        assert!(!cfg.validate_swap && cfg.restart_growth == 0.0 && cfg.validate().is_ok());
     }
 }

@@ -14,6 +14,25 @@
 //! BVs and window ([`SparseOnlineGp::swap_hyperparameters`]). The next `step` starts a
 //! new optimisation on fresh data, so the hyperparameters track the data as it grows.
 //!
+//! An optimisation works on a snapshot of the data taken when it starts, and spread over
+//! hundreds of steps (one per output per `learn_step`, round robin) it can finish long
+//! after that snapshot stopped describing the data: in a control loop at 1 Hz with three
+//! outputs, 200 evaluations take 10 minutes. Two safeguards (both on by default) keep a
+//! stale or overfitted result out of the model:
+//!
+//! - **Restart on growth** ([`GpConfig::restart_growth`]): while the data the SOGP keeps
+//!   is still growing (the first `M + W` samples), a running optimisation is restarted on
+//!   the current data once the BVs plus window hold `restart_growth` times the points it
+//!   started on. Without it, the first optimisation starts as soon as 8 samples exist
+//!   and fits `D + 2` hyperparameters to them (noise at the floor, lengthscales of
+//!   hundreds), then spends minutes polishing that.
+//! - **Validated swap** ([`GpConfig::validate_swap`]): when NCG stops, the objective of
+//!   the new hyperparameters and of those in use are both evaluated on the *current* BVs
+//!   and window, the data the rebuilt posterior will be computed from (one evaluation per
+//!   step, two extra steps), and the new ones are swapped in only if they are better
+//!   there. The comparison NCG itself makes is against its own start point on its own
+//!   (old) snapshot, which says nothing about the data the model has now.
+//!
 //! Log-hyperparameters are confined to `|theta| <= 15` (outside, the objective reports
 //! "not evaluable" and NCG backs off). Everything is preallocated: steps do not allocate.
 
@@ -21,7 +40,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::GpConfig;
 use crate::evidence::EvidenceWorkspace;
-use crate::init::initial_hyperparameters;
+use crate::init::initial_hyperparameters_into;
 use crate::kernel::Hyperparameters;
 use crate::ncg::{Ncg, NcgOptions, NcgStatus};
 use crate::online::SparseOnlineGp;
@@ -66,18 +85,62 @@ const MAX_LOG: f64 = 15.0;
 /// Smallest data set worth optimising on.
 const MIN_POINTS: usize = 8;
 
+fn default_true() -> bool {
+    true
+}
+
+/// The objective (without gradient) of `hp` on the first `n` points of `x`, `y`, the
+/// first `nz` of which are the inducing inputs; `f64::MAX` if it cannot be evaluated
+/// (finite, so that the learner state stays serialisable as JSON).
+#[allow(clippy::too_many_arguments)]
+fn objective_value(
+    kind: Option<SparseObjective>,
+    evidence: Option<&mut EvidenceWorkspace>,
+    sparse: Option<&mut SparseWorkspace>,
+    hp: &Hyperparameters,
+    x: &[f64],
+    y: &[f64],
+    n: usize,
+    nz: usize,
+    jitter: f64,
+) -> f64 {
+    let d = hp.n_in;
+    let r = match (kind, evidence, sparse) {
+        (None, Some(ev), _) => ev.nlml(hp, x, y, n, None),
+        (Some(k), _, Some(sp)) => sp.nlml(k, hp, &x[..nz * d], nz, x, y, n, jitter, None, None),
+        _ => return f64::MAX,
+    };
+    match r {
+        Ok(v) if v.is_finite() => v,
+        _ => f64::MAX,
+    }
+}
+
 /// What a learning step did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LearnStatus {
     /// Fewer than 8 distinct samples: nothing to learn from yet.
     NotEnoughData,
-    /// An optimisation is in progress (one evaluation done).
+    /// An optimisation, or the validation of its result, is in progress (one evaluation
+    /// done).
     Running,
     /// An optimisation finished and its hyperparameters were swapped in.
     Swapped,
     /// An optimisation finished without improving the evidence (or the rebuild failed):
     /// the hyperparameters stay.
     Kept,
+}
+
+/// Which part of the validated swap comes next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+enum Check {
+    /// No swap pending.
+    #[default]
+    Idle,
+    /// NCG has stopped: collect the current data and evaluate the new hyperparameters.
+    New,
+    /// Evaluate the hyperparameters in use on the same data and decide.
+    Current,
 }
 
 /// Resumable NCG on the evidence of the BVs plus the window of one SOGP.
@@ -99,6 +162,25 @@ pub struct HyperLearner {
     runs: u64,
     swaps: u64,
     last: Option<OptimiseReport>,
+    /// See [`GpConfig::validate_swap`].
+    #[serde(default = "default_true")]
+    validate_swap: bool,
+    /// See [`GpConfig::restart_growth`] (0: never).
+    #[serde(default)]
+    restart_growth: f64,
+    /// BVs plus window samples when the running optimisation started.
+    #[serde(default)]
+    start_points: usize,
+    /// The validated swap in progress.
+    #[serde(default)]
+    check: Check,
+    /// Objective of the new hyperparameters on the current data (stage `Current`).
+    #[serde(default)]
+    check_new: f64,
+    /// The last validation: objective of the new and of the hyperparameters in use on
+    /// the data at the time of the swap.
+    #[serde(default)]
+    last_check: Option<(f64, f64)>,
     #[serde(skip)]
     evidence: Option<EvidenceWorkspace>,
     #[serde(skip)]
@@ -136,9 +218,32 @@ impl HyperLearner {
             runs: 0,
             swaps: 0,
             last: None,
+            validate_swap: true,
+            restart_growth: 0.0,
+            start_points: 0,
+            check: Check::Idle,
+            check_new: f64::MAX,
+            last_check: None,
             evidence,
             sparse,
         }
+    }
+
+    /// Sets the safeguards against stale results (see [`GpConfig::validate_swap`] and
+    /// [`GpConfig::restart_growth`]; `restart_growth = 0` never restarts). A new learner
+    /// validates its swaps and never restarts.
+    pub fn with_safeguards(mut self, validate_swap: bool, restart_growth: f64) -> Self {
+        self.validate_swap = validate_swap;
+        self.restart_growth = restart_growth;
+        self
+    }
+
+    /// The last validated swap decision: the objective of the new and of the
+    /// hyperparameters then in use, both on the BVs and window at that time (the new
+    /// ones were swapped in if and only if the first is smaller; `f64::MAX` stands for
+    /// "not evaluable").
+    pub fn last_check(&self) -> Option<(f64, f64)> {
+        self.last_check
     }
 
     fn workspaces(
@@ -168,9 +273,9 @@ impl HyperLearner {
         }
     }
 
-    /// Whether an optimisation is in progress.
+    /// Whether an optimisation (or the validation of its result) is in progress.
     pub fn is_running(&self) -> bool {
-        self.running
+        self.running || self.check != Check::Idle
     }
 
     /// Optimisations completed.
@@ -205,19 +310,37 @@ impl HyperLearner {
     /// running, else advances it by one evidence evaluation; when it finishes, swaps
     /// the result into `gp` if the evidence improved.
     pub fn step(&mut self, gp: &mut SparseOnlineGp) -> LearnStatus {
+        match self.check {
+            Check::New => {
+                self.evaluate_new(gp);
+                return LearnStatus::Running;
+            }
+            Check::Current => return self.decide(gp),
+            Check::Idle => {}
+        }
+        if self.running && self.restart_growth > 0.0 {
+            // BVs plus window (counting window samples that are BVs twice, so no scan
+            // is needed; `start_points` is measured the same way), against what they
+            // hold when full: once an optimisation started on full memory, no restart.
+            let available = gp.len() + gp.window().len();
+            let full = gp.capacity() + gp.window().capacity();
+            let target = (self.restart_growth * self.start_points as f64).min(full as f64);
+            if self.start_points < full && available as f64 >= target {
+                self.running = false;
+            }
+        }
         if !self.running {
             if self.collect(gp) < MIN_POINTS {
                 return LearnStatus::NotEnoughData;
             }
+            self.start_points = gp.len() + gp.window().len();
             self.trial.assign(gp.hyperparameters());
-            if let Some(cfg) = self.auto_init.take() {
-                let d = self.trial.n_in;
-                let n = self.n_data;
-                if let Ok(hp) =
-                    initial_hyperparameters(&cfg, &self.data_x[..n * d], &self.data_y[..n], n, d)
-                {
-                    self.trial = hp;
-                }
+            // The data-driven start is kept until a run finishes, so that a restarted
+            // first run chooses it again from its larger data set.
+            if let Some(cfg) = &self.auto_init {
+                let (d, n) = (self.trial.n_in, self.n_data);
+                let (x, y) = (&self.data_x[..n * d], &self.data_y[..n]);
+                initial_hyperparameters_into(cfg, x, y, n, d, &mut self.trial);
             }
             self.trial.to_params(&mut self.params);
             self.ncg.reset(&self.params);
@@ -231,22 +354,85 @@ impl HyperLearner {
     }
 
     /// Ends the running optimisation now and swaps its best point in, as if it had
-    /// finished (the explicit call of the issue). Returns `Kept` if nothing was running.
+    /// finished (the explicit call of the issue; with `validate_swap`, only if it is
+    /// better on the current data, both evaluations done now). Returns `Kept` if nothing
+    /// was running.
     pub fn apply_now(&mut self, gp: &mut SparseOnlineGp) -> LearnStatus {
-        if !self.running {
-            return LearnStatus::Kept;
+        if self.check == Check::Idle {
+            if !self.running {
+                return LearnStatus::Kept;
+            }
+            let status = self.ncg.status();
+            let s = self.finish(gp, status);
+            if self.check == Check::Idle {
+                return s;
+            }
         }
-        let status = self.ncg.status();
-        self.finish(gp, status)
+        if self.check == Check::New {
+            self.evaluate_new(gp);
+        }
+        self.decide(gp)
     }
 
-    fn advance(&mut self) -> NcgStatus {
+    /// Validation, first step: the current BVs and window, and the objective of the new
+    /// hyperparameters (`self.trial`) on them.
+    fn evaluate_new(&mut self, gp: &SparseOnlineGp) {
+        self.ensure_workspaces();
+        let n = self.collect(gp);
+        self.check_new = objective_value(
+            self.objective.sparse(),
+            self.evidence.as_mut(),
+            self.sparse.as_mut(),
+            &self.trial,
+            &self.data_x,
+            &self.data_y,
+            n,
+            self.n_bv,
+            self.jitter,
+        );
+        self.check = Check::Current;
+    }
+
+    /// Validation, second step: the objective of the hyperparameters in use on the same
+    /// data; swaps the new ones in if they are better.
+    fn decide(&mut self, gp: &mut SparseOnlineGp) -> LearnStatus {
+        self.check = Check::Idle;
+        self.ensure_workspaces();
+        let current = objective_value(
+            self.objective.sparse(),
+            self.evidence.as_mut(),
+            self.sparse.as_mut(),
+            gp.hyperparameters(),
+            &self.data_x,
+            &self.data_y,
+            self.n_data,
+            self.n_bv,
+            self.jitter,
+        );
+        let new = self.check_new;
+        self.last_check = Some((new, current));
+        let better = new < current;
+        if better && gp.swap_hyperparameters(&self.trial) {
+            self.swaps += 1;
+            LearnStatus::Swapped
+        } else {
+            LearnStatus::Kept
+        }
+    }
+
+    /// Creates the workspaces if they are missing (after deserialisation).
+    fn ensure_workspaces(&mut self) {
         let d = self.trial.n_in;
         if self.evidence.is_none() && self.sparse.is_none() {
             let m = self.data_y.len() - (self.data_x.len() / d - self.data_y.len());
             (self.evidence, self.sparse) =
                 Self::workspaces(self.objective, self.data_y.len(), m, d);
         }
+    }
+
+    fn advance(&mut self) -> NcgStatus {
+        let d = self.trial.n_in;
+        self.ensure_workspaces();
         let trial = &mut self.trial;
         let (x, y, n, nz) = (&self.data_x, &self.data_y, self.n_data, self.n_bv);
         let jitter = self.jitter;
@@ -269,9 +455,12 @@ impl HyperLearner {
         self.ncg.step(&mut objective)
     }
 
+    /// NCG has stopped: records the run and swaps its result in, or, with
+    /// `validate_swap`, schedules the validation (the next two steps).
     fn finish(&mut self, gp: &mut SparseOnlineGp, status: NcgStatus) -> LearnStatus {
         self.running = false;
         self.runs += 1;
+        self.auto_init = None;
         let improved = self.ncg.best_value() < self.ncg.initial_value();
         self.last = Some(OptimiseReport {
             initial_nlml: self.ncg.initial_value(),
@@ -288,6 +477,10 @@ impl HyperLearner {
         let changed = self.trial != *gp.hyperparameters();
         if !(improved || changed) {
             return LearnStatus::Kept;
+        }
+        if self.validate_swap {
+            self.check = Check::New;
+            return LearnStatus::Running;
         }
         if gp.swap_hyperparameters(&self.trial) {
             self.swaps += 1;

@@ -12,7 +12,8 @@
 //!   Hyperparameters are learned online ([`Sogp::learn_step`]) by NCG on the BV set plus
 //!   a bounded window of recent samples, with the sparse model's own likelihood (see
 //!   [`hyperlearn`] for why not the exact evidence), and swapped in with a posterior
-//!   rebuild when an optimisation finishes.
+//!   rebuild when an optimisation finishes, if they are better than those in use on the
+//!   current data ([`GpConfig::validate_swap`], [`GpConfig::restart_growth`]).
 //! - [`Spgp`]: SPGP / FITC (thesis 3.2.4): pseudo-inputs and hyperparameters learned
 //!   jointly by NCG on the FITC likelihood in its stable Cholesky form, noise bounded
 //!   below; prediction `O(M D)` / `O(M^2)`; an incremental mode (rank-one posterior

@@ -102,6 +102,7 @@ impl Sogp {
                         config.ncg_options(),
                         auto.clone(),
                     )
+                    .with_safeguards(config.validate_swap, config.restart_growth)
                 })
                 .collect()
         } else {
@@ -238,7 +239,9 @@ impl Sogp {
 
     /// One bounded step of online hyperparameter learning: advances the optimisation of
     /// one output (round robin) by at most one evidence evaluation on its BVs and window
-    /// (`O((M + W)^3)`), swapping the result in when it finishes. Allocation-free.
+    /// (`O((M + W)^3)`), swapping the result in when it finishes (with
+    /// [`GpConfig::validate_swap`], two steps later and only if it is better than the
+    /// hyperparameters in use on the current BVs and window). Allocation-free.
     /// Returns `None` if learning is off (`optimise = false`).
     pub fn learn_step(&mut self) -> Option<(usize, LearnStatus)> {
         if self.learners.is_empty() {
@@ -277,7 +280,8 @@ impl Sogp {
                         self.config.learn_objective,
                         self.config.ncg_options(),
                         None,
-                    );
+                    )
+                    .with_safeguards(self.config.validate_swap, self.config.restart_growth);
                 }
             }
         }

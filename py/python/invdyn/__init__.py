@@ -9,10 +9,15 @@ algorithm lives in Python.
 * :class:`Lwpr`, :class:`Sogp`, :class:`Spgp`, :class:`Gpr` -- learners with ``update``,
   ``predict``, ``save`` / ``load`` and an optional ``prior=robot``.
 * :func:`read_log` -- an MCAP log as a dict of numpy arrays.
+* :func:`experiments`, :func:`run` -- the thesis' experiments: ``run(name, quick=True)``
+  returns a :class:`RunResult` with the table, the JSON summary and the signals as numpy
+  arrays; :mod:`invdyn.plot` draws the thesis' figures from it (needs matplotlib).
 
 Every method takes one sample (shape ``(n,)``) or a batch (``(N, n)``, rows are samples).
 Every error raises :class:`InvdynError`, a subclass of ``ValueError``.
 """
+
+from typing import TYPE_CHECKING, Any
 
 from ._invdyn import (
     Gpr,
@@ -22,16 +27,34 @@ from ._invdyn import (
     Sogp,
     Spgp,
     __version__,
+    experiments,
     read_log,
 )
+from ._run import RunResult, Table, run
+
+if TYPE_CHECKING:
+    from . import plot as plot
 
 __all__ = [
     "Gpr",
     "InvdynError",
     "Lwpr",
     "Robot",
+    "RunResult",
     "Sogp",
     "Spgp",
+    "Table",
     "__version__",
+    "experiments",
     "read_log",
+    "run",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # `invdyn.plot` imports matplotlib, so it loads on first use only.
+    if name == "plot":
+        import importlib
+
+        return importlib.import_module(".plot", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

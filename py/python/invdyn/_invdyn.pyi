@@ -6,7 +6,18 @@ from typing import Any, Dict, List, Literal, Optional, Tuple, Union, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Gpr", "InvdynError", "Lwpr", "Robot", "Sogp", "Spgp", "__version__", "read_log"]
+__all__ = [
+    "Gpr",
+    "InvdynError",
+    "Lwpr",
+    "Robot",
+    "Sogp",
+    "Spgp",
+    "__version__",
+    "experiments",
+    "read_log",
+    "run_experiment",
+]
 __version__: str
 
 _ArrayLike = npt.ArrayLike
@@ -228,3 +239,18 @@ class Gpr(_Gp):
 
 def read_log(path: _PathLike) -> Dict[str, Dict[str, _Array]]:
     """An MCAP log as ``{topic: {"t": (N,), field: (N, k)}}``; nulls become NaN."""
+
+def experiments() -> Dict[str, str]:
+    """``{name: description}`` of every shipped experiment (thesis tables and figures)."""
+
+def run_experiment(
+    name: str,
+    quick: bool,
+    seed: int,
+    config: Optional[_PathLike],
+    out: Optional[_PathLike],
+    seeds: int,
+) -> Dict[str, Any]:
+    """Runs an experiment with the GIL released: ``{"table": {caption, columns, rows},
+    "summary": dict, "signals": {name: array}, "log_path": str | None}``. Use
+    :func:`invdyn.run`, which wraps the result in a :class:`invdyn.RunResult`."""

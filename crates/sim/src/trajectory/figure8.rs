@@ -10,6 +10,12 @@
 //! ```
 //!
 //! so the path starts at `(x_i, y_i, z_i)` and repeats every `2 pi / K_c` seconds.
+//!
+//! Note: as printed, with `x ~ sin(K_c t)` and `y ~ cos(2 K_c t) = 1 - 2 sin^2(K_c t)`,
+//! the curve is not a figure-eight but a parabolic arch `y - y_i = -l8 ((x - x_i)/(w8/2))^2`
+//! traversed back and forth (a true 1:2 Lissajous eight would have `sin(2 K_c t)` for
+//! `y`). We implement the equations as printed, since they are all the thesis states
+//! of what it ran; the extents (`w8` by `l8`) match its description either way.
 //! (6.1) is the same curve with `K_c = 2 pi / T_c`, `w8 = 0.2`, `l8 = 0.4` and start
 //! `(-0.47, 0.2, 0.29)`: `x = 0.1 sin(2 pi t/T_c) - 0.47, y = 0.2 cos(4 pi t/T_c), z = 0.29`.
 

@@ -1,0 +1,192 @@
+"""``invdyn.run``: a thesis experiment run by the Rust core, and its result.
+
+The run itself (simulation, learning, the table's numbers, the signals) happens in Rust
+with the GIL released; this module only wraps what comes back.
+"""
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Union, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _invdyn
+
+__all__ = ["RunResult", "Table", "run"]
+
+_PathLike = Union[str, "os.PathLike[str]"]
+Row = Dict[str, Any]
+
+
+def _cell(v: Optional[float], sd: Optional[float] = None) -> str:
+    if v is None:
+        return "/"
+    return f"{v:.2f}" if sd is None else f"{v:.2f}+-{sd:.2f}"
+
+
+class Table(Sequence[Row]):
+    """An experiment's table in the thesis' layout, ours beside the thesis' numbers.
+
+    A sequence of rows; each row is a dict ``{"label": str, "ours": {column: value},
+    "thesis": {column: value}, "sd": {column: value}}`` (a value is ``None`` where the
+    thesis has ``/`` or nothing; ``sd`` is the standard deviation over seeds, ``None``
+    for a single seed). ``table["PD"]`` finds a row by its label.
+    """
+
+    def __init__(self, caption: str, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]):
+        self.caption: str = caption
+        self.columns: List[str] = list(columns)
+        self.rows: List[Row] = []
+        for r in rows:
+            sd = list(r.get("sd") or [])
+            sd += [None] * (len(self.columns) - len(sd))
+            self.rows.append(
+                {
+                    "label": r["label"],
+                    "ours": dict(zip(self.columns, r["ours"])),
+                    "thesis": dict(zip(self.columns, r["thesis"])),
+                    "sd": dict(zip(self.columns, sd)),
+                }
+            )
+
+    @classmethod
+    def from_json(cls, table: Mapping[str, Any]) -> "Table":
+        """From the JSON form (``summary["table"]``: caption, columns, rows with lists)."""
+        return cls(table["caption"], table["columns"], table["rows"])
+
+    @property
+    def labels(self) -> List[str]:
+        """The row labels, in order."""
+        return [r["label"] for r in self.rows]
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    @overload
+    def __getitem__(self, key: Union[int, str]) -> Row: ...
+    @overload
+    def __getitem__(self, key: slice) -> List[Row]: ...
+    def __getitem__(self, key: Union[int, str, slice]) -> Union[Row, List[Row]]:
+        if isinstance(key, str):
+            for r in self.rows:
+                if r["label"] == key:
+                    return r
+            raise KeyError(f"no row labelled {key!r} (rows: {', '.join(self.labels)})")
+        return self.rows[key]
+
+    def __iter__(self) -> Iterator[Row]:
+        return iter(self.rows)
+
+    def __str__(self) -> str:
+        """Plain text: each column as ``ours (thesis)``, as ``invdyn run`` prints it."""
+        width = max([8] + [len(r["label"]) for r in self.rows])
+        lines = [self.caption]
+        lines.append(" " * width + "".join(f" | {c:>18}" for c in self.columns))
+        lines.append(" " * width + "".join(f" | {'ours (thesis)':>18}" for _ in self.columns))
+        for r in self.rows:
+            cells = "".join(
+                f" | {_cell(r['ours'][c], r['sd'][c]) + ' (' + _cell(r['thesis'][c]) + ')':>18}"
+                for c in self.columns
+            )
+            lines.append(f"{r['label']:<{width}}{cells}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"<Table {self.caption!r}: {len(self.rows)} rows x {len(self.columns)} columns>"
+
+
+class RunResult:
+    """What :func:`run` returns.
+
+    * ``table``: the :class:`Table` (ours beside the thesis').
+    * ``summary``: the JSON summary as a dict (what ``summary.json`` holds).
+    * ``signals``: ``{name: numpy array}`` from ``summary["signals"]`` for plotting:
+      ``time`` (N,), ``joints/desired`` and ``joints/<label>`` (N, n) rad,
+      ``path/desired`` and ``path/<label>`` (N, 3) m, ``cycles/<label>`` (C, n) deg,
+      ``prediction_time/points`` and ``prediction_time/<learner>`` (K,) us.
+    * ``log_path``: the MCAP log the run wrote (with ``out=``), or ``None``.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        table: Table,
+        summary: Dict[str, Any],
+        signals: Dict[str, npt.NDArray[np.float64]],
+        log_path: Optional[str] = None,
+    ):
+        self.name = name
+        self.table = table
+        self.summary = summary
+        self.signals = signals
+        self.log_path = log_path
+
+    @classmethod
+    def from_summary(cls, summary: Mapping[str, Any], log_path: Optional[str] = None) -> "RunResult":
+        """From a summary dict (e.g. a ``summary.json`` written by ``invdyn run --out``)."""
+        signals: Dict[str, npt.NDArray[np.float64]] = {}
+        for group in (summary.get("signals"), (summary.get("timing") or {}).get("signals")):
+            for k, v in (group or {}).items():
+                signals[k] = np.asarray(v, dtype=float)  # null -> NaN
+        return cls(
+            str(summary.get("experiment", "")),
+            Table.from_json(summary["table"]),
+            dict(summary),
+            signals,
+            log_path if log_path is not None else summary.get("log"),
+        )
+
+    @classmethod
+    def load(cls, path: _PathLike) -> "RunResult":
+        """From ``summary.json`` (or the folder holding it) written by ``invdyn run --out``."""
+        p = Path(path)
+        if p.is_dir():
+            p = p / "summary.json"
+        try:
+            with open(p) as f:
+                summary = json.load(f)
+        except (OSError, ValueError) as e:
+            raise _invdyn.InvdynError(f"cannot read the summary {p}: {e}") from e
+        if not isinstance(summary, dict) or "table" not in summary:
+            raise _invdyn.InvdynError(f"{p} is not an experiment summary (no `table`)")
+        return cls.from_summary(summary)
+
+    def group(self, kind: str) -> Dict[str, npt.NDArray[np.float64]]:
+        """The signals ``<kind>/<label>`` as ``{label: array}``, in the table's row order
+        (``desired`` excluded), e.g. ``group("joints")``."""
+        prefix = kind.rstrip("/") + "/"
+        found = {k[len(prefix):]: v for k, v in self.signals.items() if k.startswith(prefix)}
+        found.pop("desired", None)
+        order = {label: i for i, label in enumerate(self.table.labels)}
+        return dict(sorted(found.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
+
+    def __repr__(self) -> str:
+        return (
+            f"<RunResult {self.name!r}: {len(self.table)} rows, {len(self.signals)} signals, "
+            f"log {self.log_path!r}>"
+        )
+
+
+def run(
+    name: str,
+    quick: bool = False,
+    seed: int = 0,
+    config: Optional[_PathLike] = None,
+    out: Optional[_PathLike] = None,
+    *,
+    seeds: int = 1,
+) -> RunResult:
+    """Runs the shipped experiment ``name`` (see :func:`invdyn.experiments`), as
+    ``invdyn run NAME`` does, with the GIL released.
+
+    ``quick`` shortens every duration (seconds instead of minutes); ``seed`` feeds every
+    random part; ``config`` is an edited copy of the experiment's TOML definition; with
+    ``out`` the run writes ``summary.json``, ``table.md`` and (chapter 4) ``run.mcap``
+    into that folder; ``seeds > 1`` repeats over consecutive seeds in parallel and
+    reports mean +- sd. Raises :class:`invdyn.InvdynError` (a ``ValueError``) for an
+    unknown name, a bad argument or a failed run.
+    """
+    r = _invdyn.run_experiment(name, quick, seed, config, out, seeds)
+    return RunResult(name, Table.from_json(r["table"]), r["summary"], r["signals"], r["log_path"])

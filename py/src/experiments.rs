@@ -1,0 +1,175 @@
+//! `invdyn.experiments()` and `invdyn.run(...)`: the thesis' experiments of the umbrella
+//! crate (`invdyn::experiments`), run with the GIL released; the result's table, JSON
+//! summary and signals (numpy arrays) go back to Python, where `invdyn._run` wraps them.
+
+use std::path::PathBuf;
+
+use numpy::IntoPyArray;
+use numpy::ndarray::{Array1, Array2};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyString};
+use serde_json::Value;
+
+use invdyn::experiments::{EXPERIMENTS, RunOptions};
+
+use crate::convert::{from_json, to_py};
+use crate::error::{OrRaise, raise};
+
+/// `{name: description}` of every shipped experiment, in the order `invdyn list` shows.
+#[pyfunction]
+pub fn experiments(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    for e in EXPERIMENTS {
+        d.set_item(e.name, e.description)?;
+    }
+    Ok(d)
+}
+
+/// The name of `obj`'s type, for messages.
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".into())
+}
+
+/// A non-negative integer argument (`bool` is refused).
+fn count(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<u64> {
+    if obj.is_instance_of::<PyBool>() {
+        return Err(raise(format!(
+            "`{what}` must be a non-negative integer, got a bool"
+        )));
+    }
+    obj.extract::<u64>().map_err(|_| {
+        let shown = obj
+            .repr()
+            .map(|r| r.to_string())
+            .unwrap_or_else(|_| type_name(obj));
+        raise(format!(
+            "`{what}` must be a non-negative integer, got {shown} ({})",
+            type_name(obj)
+        ))
+    })
+}
+
+/// `None` or a path (`str` or `os.PathLike`).
+fn path(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<PathBuf>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    obj.extract::<PathBuf>().map(Some).map_err(|_| {
+        raise(format!(
+            "`{what}` must be None or a path (str or os.PathLike), got {}",
+            type_name(obj)
+        ))
+    })
+}
+
+/// One signal of the summary as a numpy array: an array of numbers becomes `(N,)`, an
+/// array of equally long arrays `(N, k)`; `null` becomes NaN.
+fn signal<'py>(py: Python<'py>, name: &str, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    let bad = |why: &str| raise(format!("signal `{name}`: {why}"));
+    let number = |x: &Value| match x {
+        Value::Null => Some(f64::NAN),
+        Value::Number(n) => n.as_f64(),
+        _ => None,
+    };
+    let Value::Array(items) = v else {
+        return Err(bad("not an array"));
+    };
+    if let Some(Value::Array(first)) = items.first() {
+        let width = first.len();
+        let mut data = Vec::with_capacity(items.len() * width);
+        for (i, row) in items.iter().enumerate() {
+            let Value::Array(row) = row else {
+                return Err(bad(&format!("row {i} is not an array")));
+            };
+            if row.len() != width {
+                return Err(bad(&format!(
+                    "row {i} has {} values, row 0 has {width}",
+                    row.len()
+                )));
+            }
+            for x in row {
+                data.push(number(x).ok_or_else(|| bad(&format!("row {i}: not a number")))?);
+            }
+        }
+        let a =
+            Array2::from_shape_vec((items.len(), width), data).map_err(|e| bad(&e.to_string()))?;
+        return Ok(a.into_pyarray(py).into_any());
+    }
+    let data = items
+        .iter()
+        .map(number)
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| bad("holds a value that is not a number"))?;
+    Ok(Array1::from(data).into_pyarray(py).into_any())
+}
+
+/// The summary's `signals` (and any under `timing.signals`) as `{name: array}`.
+fn signals<'py>(py: Python<'py>, summary: &Value) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for group in [&summary["signals"], &summary["timing"]["signals"]] {
+        if let Value::Object(m) = group {
+            for (name, v) in m {
+                d.set_item(name, signal(py, name, v)?)?;
+            }
+        }
+    }
+    Ok(d)
+}
+
+/// Runs a shipped experiment (`invdyn run NAME`) with the GIL released and returns
+/// `{"table": {caption, columns, rows}, "summary": dict, "signals": {name: array},
+/// "log_path": str | None}`. Every argument is checked here, so that a wrong type raises
+/// `InvdynError` (a `ValueError`) like the core's own errors.
+#[pyfunction]
+#[pyo3(signature = (name, quick, seed, config, out, seeds))]
+pub fn run_experiment<'py>(
+    py: Python<'py>,
+    name: &Bound<'py, PyAny>,
+    quick: &Bound<'py, PyAny>,
+    seed: &Bound<'py, PyAny>,
+    config: &Bound<'py, PyAny>,
+    out: &Bound<'py, PyAny>,
+    seeds: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let name = name
+        .cast::<PyString>()
+        .map_err(|_| {
+            raise(format!(
+                "`name` must be an experiment name (str), got {}",
+                type_name(name)
+            ))
+        })?
+        .to_string();
+    let quick = quick
+        .extract::<bool>()
+        .map_err(|_| raise(format!("`quick` must be a bool, got {}", type_name(quick))))?;
+    let seed = count("seed", seed)?;
+    let seeds = count("seeds", seeds)?;
+    if seeds == 0 {
+        return Err(raise("`seeds` must be at least 1"));
+    }
+    let opts = RunOptions {
+        quick,
+        seed,
+        out: path("out", out)?,
+        config: path("config", config)?,
+        progress: false,
+        seeds: usize::try_from(seeds)
+            .map_err(|_| raise(format!("`seeds` {seeds} is too large")))?,
+    };
+    let outcome = py
+        .detach(move || invdyn::experiments::run(&name, &opts))
+        .or_raise()?;
+    let d = PyDict::new(py);
+    d.set_item("table", to_py(py, &outcome.table)?)?;
+    d.set_item("summary", from_json(py, &outcome.summary)?)?;
+    d.set_item("signals", signals(py, &outcome.summary)?)?;
+    d.set_item(
+        "log_path",
+        outcome.log_path.map(|p| p.display().to_string()),
+    )?;
+    Ok(d)
+}

@@ -1,0 +1,753 @@
+//! Chapter 6 of the thesis (Tables 6.1-6.7): the CRS A460, joints 1-3 with the wrist
+//! locked, controlled at the wrist centre through motor voltages (the DC-motor plant of
+//! (2.27)-(2.29)) with quantised encoders and a 1 ms loop, tracking the figure-8 of
+//! (6.1) in the horizontal plane.
+//!
+//! The thesis ran FF and LWPR on the real arm and SOGP in simulation; here everything
+//! is simulated. The "true" arm is the shipped `crs_a460` model (its dynamic parameters
+//! are assumed values, see `shared/data/README.md`); the controllers' model is the same
+//! arm with a documented error (`model_error` on every inertial, friction and rotor
+//! parameter), standing in for the thesis' inaccurate identified model.
+//!
+//! * `ff-vs-ct` (Table 6.1): FF with offline desired derivatives against CT on
+//!   finite-difference, Butterworth-filtered measured velocity and acceleration.
+//! * `init` (Tables 6.2, 6.3, Figures 6.4, 6.5): LWPR (100 Hz) and SOGP (10 Hz updates,
+//!   hyperparameters at 1 Hz, 35 BVs) initialised by the RBD model, the gravity vector or
+//!   motor babbling, learning the map (6.2) `(q, qd, qdd_d) -> v_m` over 50 cycles.
+//! * `pd` (6.3.3, Figures 6.6, 6.7): PD against RBD-initialised learners, with the
+//!   wrist-centre paths of the first and last cycle.
+//! * `payload` (Tables 6.4, 6.5, Figures 6.8-6.12): unknown 1.1 kg and 1.6 kg payloads
+//!   at the flange, then the 1.6 kg-trained models with the payload removed.
+//! * `fast` (Tables 6.6, 6.7): `T_c = 5 s` after learning at `T_c = 8 s`.
+//!
+//! Errors: task-space RMS error of the wrist centre along x, y, z and their mean (the
+//! thesis' "Avg"), mm, over the first ("Initial") and last ("Final") cycle; per-cycle
+//! per-joint RMS joint errors (deg) go to the signals `cycles/<run>` and the MCAP log.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use invdyn_controller::Gains;
+use invdyn_dynamics::Model;
+use invdyn_dynamics::edit::ReducedTool;
+use invdyn_lwpr::LwprConfig;
+use invdyn_sim::SensorConfig;
+use invdyn_sim::trajectory::{Babbling, Figure8, IkConversion, Quantity, to_joint_space};
+use invdyn_sogp::GpConfig;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+use super::ch6_runs::{
+    Bench, Ctl, DT, Init, Learner, Phase, RunResult, RunSpec, Samples, tool_path,
+};
+use super::setup::{voltage_gains, with_parameter_error};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table};
+
+/// Motor-babbling settings of chapter 6.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BabblingConfig {
+    /// The region babbled: the figure-8's joint range widened by this, rad.
+    pub margin: f64,
+    /// Random points visited.
+    pub points: usize,
+    /// Move time between points, s.
+    pub move_time: f64,
+    /// Dwell time of the sinusoids about each point, s.
+    pub dwell_time: f64,
+    /// Sinusoid amplitude, rad (every joint).
+    pub amplitude: f64,
+    /// Sinusoid base frequency, Hz.
+    pub frequency: f64,
+}
+
+/// The TOML definition of a chapter-6 experiment.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ch6Config {
+    /// Always `ch6`.
+    pub kind: String,
+    /// Experiment name.
+    pub name: String,
+    /// `ff-vs-ct`, `init`, `pd`, `payload` or `fast`.
+    pub table: String,
+    /// Robot (the first three joints are kept, the wrist locked at zero).
+    pub robot: String,
+    /// `--quick` divides cycle counts and babbling points by this (at least 2 cycles).
+    pub quick_divisor: f64,
+    /// Relative error of every inertial, friction and rotor parameter of the controllers'
+    /// model.
+    pub model_error: f64,
+    /// IK seed of the figure-8's start.
+    pub ik_seed: Vec<f64>,
+    /// `T_c` of the figure-8, s (thesis: 8).
+    pub period: f64,
+    /// `T_c` of the fast figure-8, s (thesis: 5).
+    pub fast_period: f64,
+    /// Cycles of learning (thesis: 50).
+    pub cycles: usize,
+    /// Cycles on the fast figure-8.
+    pub fast_cycles: usize,
+    /// Cycles of the FF-vs-CT comparison (the last one is reported).
+    pub ffct_cycles: usize,
+    /// Natural frequency of the PD/FF error dynamics, rad/s.
+    pub omega: f64,
+    /// Damping ratio.
+    pub zeta: f64,
+    /// Natural frequency of CT's error dynamics, rad/s.
+    pub ct_omega: f64,
+    /// LWPR update rate, Hz (thesis: 100).
+    pub lwpr_hz: f64,
+    /// SOGP update rate, Hz (thesis: 10).
+    pub sogp_hz: f64,
+    /// SOGP hyperparameter rate, Hz (thesis: 1).
+    pub hyper_hz: f64,
+    /// SOGP basis vectors (thesis: 35).
+    pub capacity: usize,
+    /// Payload masses, kg (thesis: 1.1 and 1.6).
+    pub payloads: Vec<f64>,
+    /// Rated payload, kg (thesis: 2).
+    pub rated_payload: f64,
+    /// SOGP takes every this-many-th babbling point (thesis: 10).
+    pub sogp_babbling_every: usize,
+    /// Encoders and differentiation filters.
+    pub sensors: SensorConfig,
+    /// Motor babbling.
+    pub babbling: BabblingConfig,
+    /// LWPR parameters.
+    pub lwpr: toml::Value,
+    /// SOGP parameters (GpConfig fields; `capacity` is set from above).
+    #[serde(default)]
+    pub sogp: Option<toml::Value>,
+}
+
+fn cfg_err(e: impl std::fmt::Display) -> ExperimentError {
+    ExperimentError::Config(e.to_string())
+}
+
+/// Thesis values, x/y/z/Avg in mm, by table and row label.
+#[allow(clippy::approx_constant)] // 6.28 mm is a measurement, not 2 pi
+fn thesis_task(table: &str, row: &str) -> Option<[f64; 4]> {
+    let t: &[(&str, [f64; 4])] = match table {
+        "6.2" => &[
+            ("RBD Initial", [5.21, 19.45, 0.51, 8.39]),
+            ("RBD Final", [4.17, 14.33, 0.35, 6.28]),
+            ("Grav Initial", [6.55, 19.91, 0.78, 9.08]),
+            ("Grav Final", [4.21, 15.12, 0.37, 6.57]),
+            ("MB Initial", [4.78, 16.54, 0.52, 7.28]),
+            ("MB Final", [4.20, 14.25, 0.33, 6.26]),
+        ],
+        "6.3" => &[
+            ("RBD Initial", [5.17, 19.33, 0.49, 8.33]),
+            ("RBD Final", [4.05, 11.57, 0.31, 5.31]),
+            ("Grav Initial", [8.54, 21.34, 1.52, 10.47]),
+            ("Grav Final", [4.01, 12.01, 0.32, 5.45]),
+            ("MB Initial", [4.51, 15.50, 0.39, 6.80]),
+            ("MB Final", [4.00, 11.78, 0.31, 5.36]),
+        ],
+        "6.4" => &[
+            ("No Load Initial", [5.12, 19.33, 0.49, 8.31]),
+            ("No Load Final", [4.01, 13.21, 0.34, 5.85]),
+            ("55% Initial", [5.29, 19.47, 0.89, 8.55]),
+            ("55% Final", [4.08, 13.74, 0.44, 6.08]),
+            ("80% Initial", [5.62, 20.05, 0.99, 8.89]),
+            ("80% Final", [4.2, 14.06, 0.45, 6.23]),
+        ],
+        "6.5" => &[
+            ("No Load Initial", [5.31, 19.42, 0.53, 8.42]),
+            ("No Load Final", [3.65, 11.03, 0.32, 5.00]),
+            ("55% Initial", [5.19, 18.47, 0.89, 8.55]),
+            ("55% Final", [3.81, 11.14, 0.34, 5.09]),
+            ("80% Initial", [5.95, 21.05, 1.02, 9.34]),
+            ("80% Final", [3.61, 10.95, 0.30, 4.95]),
+        ],
+        "6.6" => &[
+            ("RBD Initial", [6.72, 20.05, 0.65, 9.14]),
+            ("RBD Final", [4.12, 18.45, 0.34, 7.63]),
+            ("Grav Initial", [8.11, 29.95, 0.89, 12.98]),
+            ("Grav Final", [4.23, 19.06, 0.44, 7.91]),
+        ],
+        "6.7" => &[
+            ("RBD Initial", [6.61, 19.25, 0.52, 8.79]),
+            ("RBD Final", [4.12, 12.94, 0.40, 5.82]),
+            ("Grav Initial", [7.83, 28.17, 0.82, 12.27]),
+            ("Grav Final", [4.20, 13.06, 0.41, 5.89]),
+        ],
+        _ => &[],
+    };
+    t.iter().find(|(l, _)| *l == row).map(|(_, v)| *v)
+}
+
+fn task_row(label: String, v: [f64; 4], thesis: Option<[f64; 4]>) -> Row {
+    Row {
+        label,
+        ours: v.iter().map(|x| Some(*x)).collect(),
+        thesis: thesis.map_or(vec![None; 4], |t| t.iter().map(|x| Some(*x)).collect()),
+        sd: Vec::new(),
+    }
+}
+
+fn task_table(caption: &str, rows: Vec<Row>) -> Table {
+    Table {
+        caption: caption.into(),
+        columns: ["x", "y", "z", "Avg"].map(String::from).to_vec(),
+        rows,
+    }
+}
+
+/// Rows `<stem> Initial` / `<stem> Final` of phase `p` of a run.
+fn initial_final(
+    prefix: &str,
+    stem: &str,
+    r: &RunResult,
+    p: usize,
+    thesis_table: &str,
+) -> [Row; 2] {
+    let th = |s: &str| thesis_task(thesis_table, s);
+    [
+        task_row(
+            format!("{prefix}{stem} Initial"),
+            r.task_row(r.first_of(p)),
+            th(&format!("{stem} Initial")),
+        ),
+        task_row(
+            format!("{prefix}{stem} Final"),
+            r.task_row(r.last_of(p)),
+            th(&format!("{stem} Final")),
+        ),
+    ]
+}
+
+/// How fast a learner (re-)adapts in phase `p`: the cycles until the mean joint error
+/// first covers half of the way from the phase's first cycle to its final level (the
+/// mean of its last three cycles). A half-way mark is robust to the cycle-to-cycle
+/// scatter of LWPR that a "within 10 % of final" mark is not.
+pub fn settling_cycles(r: &RunResult, p: usize) -> usize {
+    let (a, b) = (r.first_of(p), r.last_of(p));
+    let tail: Vec<f64> = (b.saturating_sub(2).max(a)..=b)
+        .map(|k| r.joint_mean(k))
+        .collect();
+    let level = tail.iter().sum::<f64>() / tail.len() as f64;
+    let mark = level + 0.5 * (r.joint_mean(a) - level);
+    (a..=b)
+        .find(|&k| r.joint_mean(k) <= mark)
+        .map_or(b - a + 1, |k| k - a)
+}
+
+fn learner_name(l: Learner) -> &'static str {
+    match l {
+        Learner::Lwpr => "LWPR",
+        Learner::Sogp => "SOGP",
+    }
+}
+
+fn init_name(i: Init) -> &'static str {
+    match i {
+        Init::Rbd => "RBD",
+        Init::Gravity => "Grav",
+        Init::Babbling => "MB",
+    }
+}
+
+fn learned(l: Learner, i: Init, phases: Vec<Phase>, paths: bool) -> RunSpec {
+    RunSpec {
+        label: format!("{} {}", learner_name(l), init_name(i)),
+        ctl: Ctl::Learned(l, i),
+        phases,
+        paths,
+    }
+}
+
+fn slow(cycles: usize, payload: f64) -> Phase {
+    Phase {
+        fast: false,
+        cycles,
+        payload,
+    }
+}
+
+/// Runs a chapter-6 experiment from its TOML text.
+pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let wall = Instant::now();
+    let cfg: Ch6Config = toml::from_str(text).map_err(cfg_err)?;
+    if cfg.quick_divisor.is_nan() || cfg.quick_divisor < 1.0 {
+        return Err(cfg_err("quick_divisor must be >= 1"));
+    }
+    if !(cfg.model_error.is_finite() && cfg.model_error > -1.0) {
+        return Err(cfg_err("model_error must be finite and > -1"));
+    }
+    if cfg.cycles == 0 || cfg.fast_cycles == 0 || cfg.ffct_cycles == 0 {
+        return Err(cfg_err("cycles, fast_cycles and ffct_cycles must be >= 1"));
+    }
+    let shorten = |c: usize| {
+        if opts.quick {
+            ((c as f64 / cfg.quick_divisor).round() as usize).max(2)
+        } else {
+            c
+        }
+    };
+    let cycles = shorten(cfg.cycles);
+    let fast_cycles = shorten(cfg.fast_cycles);
+    let full = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
+    if full.dof() < 3 {
+        return Err(cfg_err("chapter 6 needs a robot with at least 3 joints"));
+    }
+    let locked = vec![0.0; full.dof() - 3];
+    let plant = full
+        .reduced(3, &locked, ReducedTool::LinkFrame(3))
+        .map_err(ExperimentError::dynamics)?;
+    let flange_tool = full
+        .reduced(3, &locked, ReducedTool::Original)
+        .map_err(ExperimentError::dynamics)?;
+    // The flange in the wrist-centre frame: where the payloads sit.
+    let flange = (plant.tool().inverse() * flange_tool.tool())
+        .translation
+        .vector;
+    let model = with_parameter_error(&plant, cfg.model_error)?;
+    let conv = IkConversion::default();
+    let slow_traj = to_joint_space(
+        &plant,
+        &Figure8::thesis_ch6(cfg.period),
+        &cfg.ik_seed,
+        &conv,
+    )
+    .map_err(ExperimentError::sim)?;
+    let fast_traj = to_joint_space(
+        &plant,
+        &Figure8::thesis_ch6(cfg.fast_period),
+        &cfg.ik_seed,
+        &conv,
+    )
+    .map_err(ExperimentError::sim)?;
+    let centre: Vec<f64> = (0..3)
+        .map(|i| {
+            let c = slow_traj.column(Quantity::Position, i);
+            0.5 * (c.iter().cloned().fold(f64::MAX, f64::min)
+                + c.iter().cloned().fold(f64::MIN, f64::max))
+        })
+        .collect();
+    let lwpr = LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(cfg_err)?)
+        .map_err(cfg_err)?;
+    let mut gp = match &cfg.sogp {
+        Some(v) => {
+            GpConfig::from_toml_str(&toml::to_string(v).map_err(cfg_err)?).map_err(cfg_err)?
+        }
+        None => GpConfig::default(),
+    };
+    gp.capacity = Some(cfg.capacity);
+    let mut bench = Bench {
+        slow_path: tool_path(&plant, &slow_traj)?,
+        fast_path: tool_path(&plant, &fast_traj)?,
+        gains_v: voltage_gains(&model, &centre, cfg.omega, cfg.zeta)?,
+        gains_ct: Gains::from_natural_frequency(3, cfg.ct_omega, cfg.zeta),
+        sensors: cfg.sensors.clone(),
+        flange,
+        lwpr,
+        gp,
+        lwpr_hz: cfg.lwpr_hz,
+        sogp_hz: cfg.sogp_hz,
+        hyper_hz: cfg.hyper_hz,
+        babbling: None,
+        sogp_babbling_every: cfg.sogp_babbling_every,
+        plant,
+        model,
+        slow: slow_traj,
+        fast: fast_traj,
+    };
+    let mut notes = vec![
+        format!(
+            "plant: CRS A460 joints 1-3 (wrist locked at 0, tool at the wrist centre), motor-voltage input, RK4 at 1 kHz; controllers' model: the plant with +{} % on every inertial, friction and rotor-inertia parameter (the thesis' identified model was inaccurate by an unknown amount)",
+            cfg.model_error * 100.0
+        ),
+        format!(
+            "sensors: encoders quantised at 4 x lines x gear counts per revolution, velocity and acceleration by differences through 2nd-order Butterworth filters at {} Hz; gains: PD/FF/learners error dynamics at {} rad/s (voltage gains = torque gains / (g_r k_m / r_a)), CT at {} rad/s (our choices; the thesis gives none)",
+            cfg.sensors
+                .cutoff_hz
+                .map_or("no".to_string(), |c| c.to_string()),
+            cfg.omega,
+            cfg.ct_omega
+        ),
+        format!(
+            "learners learn (6.2) (q, qd, qdd_d) -> v_m from the measured state and the applied voltage: LWPR at {} Hz, SOGP at {} Hz with hyperparameter steps at {} Hz and {} BVs; LWPR is simulated here too (the thesis ran it on the real arm)",
+            cfg.lwpr_hz, cfg.sogp_hz, cfg.hyper_hz, cfg.capacity
+        ),
+    ];
+    if opts.quick {
+        notes.push(format!(
+            "quick mode: {cycles} cycles instead of {} (fast: {fast_cycles}), babbling points divided by {}",
+            cfg.cycles, cfg.quick_divisor
+        ));
+    }
+    let seed = opts.seed;
+    let mut signals = serde_json::Map::new();
+    let mut extra = serde_json::Map::new();
+    let (table, runs): (Table, Vec<RunResult>) = match cfg.table.as_str() {
+        "ff-vs-ct" => {
+            let c = cfg.ffct_cycles;
+            let specs = [("FF", Ctl::Ff), ("CT", Ctl::Ct)].map(|(l, ctl)| RunSpec {
+                label: l.into(),
+                ctl,
+                phases: vec![slow(c, 0.0)],
+                paths: false,
+            });
+            let runs = bench.run_all(&specs, seed)?;
+            let thesis = [[1.75, 0.88, 1.51, 1.38], [1.82, 1.05, 1.78, 1.55]];
+            let rows = runs
+                .iter()
+                .zip(thesis)
+                .map(|(r, t)| {
+                    let j = &r.joint_deg[r.joint_deg.len() - 1];
+                    let mut ours: Vec<Option<f64>> = j.iter().map(|x| Some(*x)).collect();
+                    ours.push(Some(j.iter().sum::<f64>() / 3.0));
+                    Row {
+                        label: r.label.clone(),
+                        ours,
+                        thesis: t.iter().map(|x| Some(*x)).collect(),
+                        sd: Vec::new(),
+                    }
+                })
+                .collect();
+            notes.push(format!("RMS joint error over cycle {c} of {c}"));
+            (
+                Table {
+                    caption: "Table 6.1: FF vs CT RMS joint-space error (deg)".into(),
+                    columns: ["joint 1", "joint 2", "joint 3", "Avg"]
+                        .map(String::from)
+                        .to_vec(),
+                    rows,
+                },
+                runs,
+            )
+        }
+        "init" => {
+            let data = babble(&bench, &cfg, opts.quick, seed)?;
+            notes.push(format!(
+                "motor babbling: {} points of the plant under FF control with the erroneous model ({} random points about the figure-8's joint range +- {} rad); LWPR trains on all, SOGP on every {}th ({} points)",
+                data.0.len(),
+                babbling_points(&cfg, opts.quick),
+                cfg.babbling.margin,
+                cfg.sogp_babbling_every,
+                data.0.len().div_ceil(cfg.sogp_babbling_every.max(1))
+            ));
+            extra.insert("babbling_points".into(), json!(data.0.len()));
+            bench.babbling = Some(Arc::new(data));
+            let mut specs = Vec::new();
+            for l in [Learner::Lwpr, Learner::Sogp] {
+                for i in [Init::Rbd, Init::Gravity, Init::Babbling] {
+                    specs.push(learned(l, i, vec![slow(cycles, 0.0)], false));
+                }
+            }
+            specs.push(RunSpec {
+                label: "FF".into(),
+                ctl: Ctl::Ff,
+                phases: vec![slow(2, 0.0)],
+                paths: false,
+            });
+            let runs = bench.run_all(&specs, seed)?;
+            let mut rows = Vec::new();
+            for (r, spec) in runs.iter().zip(&specs) {
+                match spec.ctl {
+                    Ctl::Learned(l, i) => {
+                        let t = if l == Learner::Lwpr { "6.2" } else { "6.3" };
+                        rows.extend(initial_final(
+                            &format!("{} ", learner_name(l)),
+                            init_name(i),
+                            r,
+                            0,
+                            t,
+                        ));
+                    }
+                    _ => rows.push(task_row("FF".into(), r.task_row(r.last_of(0)), None)),
+                }
+            }
+            (
+                task_table(
+                    "Tables 6.2 (LWPR) and 6.3 (SOGP): initialisation - task-space RMS error (mm)",
+                    rows,
+                ),
+                runs,
+            )
+        }
+        "pd" => {
+            let specs = vec![
+                RunSpec {
+                    label: "PD".into(),
+                    ctl: Ctl::Pd,
+                    phases: vec![slow(2, 0.0)],
+                    paths: true,
+                },
+                learned(Learner::Lwpr, Init::Rbd, vec![slow(cycles, 0.0)], true),
+                learned(Learner::Sogp, Init::Rbd, vec![slow(cycles, 0.0)], true),
+            ];
+            let runs = bench.run_all(&specs, seed)?;
+            let mut rows = vec![task_row(
+                "PD".into(),
+                runs[0].task_row(runs[0].last_of(0)),
+                None,
+            )];
+            for r in &runs[1..] {
+                rows.extend(initial_final(
+                    &format!("{} ", &r.label[..4]),
+                    "RBD",
+                    r,
+                    0,
+                    "",
+                ));
+            }
+            (
+                task_table(
+                    "Section 6.3.3 (Figures 6.6, 6.7): PD vs RBD-initialised learners - task-space RMS error (mm)",
+                    rows,
+                ),
+                runs,
+            )
+        }
+        "payload" => {
+            if cfg.payloads.len() != 2 {
+                return Err(cfg_err(
+                    "payloads needs two masses (thesis: 1.1 and 1.6 kg)",
+                ));
+            }
+            let (p1, p2) = (cfg.payloads[0], cfg.payloads[1]);
+            let mut specs = Vec::new();
+            for l in [Learner::Lwpr, Learner::Sogp] {
+                let mut a = learned(l, Init::Rbd, vec![slow(cycles, 0.0)], false);
+                a.label = format!("{} no load", learner_name(l));
+                let mut b = learned(l, Init::Rbd, vec![slow(cycles, p1)], false);
+                b.label = format!("{} {p1} kg", learner_name(l));
+                let mut c = learned(
+                    l,
+                    Init::Rbd,
+                    vec![slow(cycles, p2), slow(cycles, 0.0)],
+                    false,
+                );
+                c.label = format!("{} {p2} kg then removed", learner_name(l));
+                specs.extend([a, b, c]);
+            }
+            for p in [0.0, p1, p2] {
+                specs.push(RunSpec {
+                    label: format!("FF {p} kg"),
+                    ctl: Ctl::Ff,
+                    phases: vec![slow(2, p)],
+                    paths: false,
+                });
+            }
+            let runs = bench.run_all(&specs, seed)?;
+            let pct = |p: f64| format!("{:.0}%", 100.0 * p / cfg.rated_payload);
+            let mut rows = Vec::new();
+            let mut settle = serde_json::Map::new();
+            for (li, l) in [Learner::Lwpr, Learner::Sogp].into_iter().enumerate() {
+                let t = if l == Learner::Lwpr { "6.4" } else { "6.5" };
+                let pre = format!("{} ", learner_name(l));
+                let base = 3 * li;
+                rows.extend(initial_final(&pre, "No Load", &runs[base], 0, t));
+                rows.extend(initial_final(&pre, &pct(p1), &runs[base + 1], 0, t));
+                rows.extend(initial_final(&pre, &pct(p2), &runs[base + 2], 0, t));
+                let removed = &runs[base + 2];
+                rows.extend(initial_final(
+                    &pre,
+                    &format!("{} trained, removed", pct(p2)),
+                    removed,
+                    1,
+                    t,
+                ));
+                settle.insert(
+                    learner_name(l).into(),
+                    json!({
+                        "with_payload": settling_cycles(removed, 0),
+                        "after_removal": settling_cycles(removed, 1),
+                    }),
+                );
+                notes.push(format!(
+                    "{}: cycles to cover half of the way from the first to the final joint error: {} with the {p2} kg payload, {} after its removal",
+                    learner_name(l),
+                    settling_cycles(removed, 0),
+                    settling_cycles(removed, 1)
+                ));
+            }
+            for r in &runs[6..] {
+                rows.push(task_row(r.label.clone(), r.task_row(r.last_of(0)), None));
+            }
+            extra.insert("settling_cycles".into(), Value::Object(settle));
+            notes.push(format!(
+                "payloads: point masses at the flange ({:.4} m beyond the wrist centre), unknown to every model",
+                bench.flange.norm()
+            ));
+            (
+                task_table(
+                    "Tables 6.4 (LWPR) and 6.5 (SOGP): end-effector loading - task-space RMS error (mm)",
+                    rows,
+                ),
+                runs,
+            )
+        }
+        "fast" => {
+            let mut specs = Vec::new();
+            for l in [Learner::Lwpr, Learner::Sogp] {
+                for i in [Init::Rbd, Init::Gravity] {
+                    specs.push(learned(
+                        l,
+                        i,
+                        vec![
+                            slow(cycles, 0.0),
+                            Phase {
+                                fast: true,
+                                cycles: fast_cycles,
+                                payload: 0.0,
+                            },
+                        ],
+                        false,
+                    ));
+                }
+            }
+            specs.push(RunSpec {
+                label: "FF fast".into(),
+                ctl: Ctl::Ff,
+                phases: vec![Phase {
+                    fast: true,
+                    cycles: 2,
+                    payload: 0.0,
+                }],
+                paths: false,
+            });
+            let runs = bench.run_all(&specs, seed)?;
+            let mut rows = Vec::new();
+            for (r, spec) in runs.iter().zip(&specs) {
+                match spec.ctl {
+                    Ctl::Learned(l, i) => {
+                        let t = if l == Learner::Lwpr { "6.6" } else { "6.7" };
+                        rows.extend(initial_final(
+                            &format!("{} ", learner_name(l)),
+                            init_name(i),
+                            r,
+                            1,
+                            t,
+                        ));
+                    }
+                    _ => rows.push(task_row("FF".into(), r.task_row(r.last_of(0)), None)),
+                }
+            }
+            notes.push(format!(
+                "each learner first learns {cycles} cycles at T_c = {} s, then follows T_c = {} s for {fast_cycles} cycles (Initial/Final: first/last fast cycle)",
+                cfg.period, cfg.fast_period
+            ));
+            (
+                task_table(
+                    "Tables 6.6 (LWPR) and 6.7 (SOGP): fast trajectory - task-space RMS error (mm)",
+                    rows,
+                ),
+                runs,
+            )
+        }
+        other => {
+            return Err(cfg_err(format!(
+                "table `{other}` is not one of ff-vs-ct, init, pd, payload, fast"
+            )));
+        }
+    };
+    for r in &runs {
+        signals.insert(format!("cycles/{}", r.label), json!(r.joint_deg));
+        signals.insert(format!("task_cycles/{}", r.label), json!(r.task_mm));
+        if let Some((first, last)) = &r.paths {
+            signals.insert(format!("path/{} initial", r.label), json!(first));
+            signals.insert(format!("path/{} final", r.label), json!(last));
+        }
+    }
+    if runs.iter().any(|r| r.paths.is_some()) {
+        let desired: Vec<[f64; 3]> = bench
+            .slow_path
+            .iter()
+            .step_by(10)
+            .map(|p| [p.x, p.y, p.z])
+            .collect();
+        signals.insert("path/desired".into(), json!(desired));
+    }
+    let updates: serde_json::Map<String, Value> = runs
+        .iter()
+        .map(|r| (r.label.clone(), json!(r.updates)))
+        .collect();
+    let log_path = match &opts.out {
+        Some(dir) => Some(write_log(dir, &runs, cfg.period)?),
+        None => None,
+    };
+    let mut summary = json!({
+        "experiment": cfg.name,
+        "seed": opts.seed,
+        "quick": opts.quick,
+        "settings": serde_json::to_value(&cfg).map_err(ExperimentError::io)?,
+        "table": table,
+        "not_reproduced": table.disagreements(),
+        "notes": notes,
+        "updates": updates,
+        "signals": signals,
+        "log": log_path.as_ref().map(|p| p.display().to_string()),
+        "timing": { "wall_s": wall.elapsed().as_secs_f64() },
+    });
+    for (k, v) in extra {
+        summary[k] = v;
+    }
+    Ok(Outcome {
+        table,
+        summary,
+        log_path,
+    })
+}
+
+fn babbling_points(cfg: &Ch6Config, quick: bool) -> usize {
+    if quick {
+        ((cfg.babbling.points as f64 / cfg.quick_divisor).round() as usize).max(3)
+    } else {
+        cfg.babbling.points
+    }
+}
+
+/// Motor babbling about the figure-8's joint range, run on the plant.
+fn babble(
+    bench: &Bench,
+    cfg: &Ch6Config,
+    quick: bool,
+    seed: u64,
+) -> Result<Samples, ExperimentError> {
+    let b = &cfg.babbling;
+    let col = |i: usize| bench.slow.column(Quantity::Position, i);
+    let lower: Vec<f64> = (0..3)
+        .map(|i| col(i).iter().cloned().fold(f64::MAX, f64::min) - b.margin)
+        .collect();
+    let upper: Vec<f64> = (0..3)
+        .map(|i| col(i).iter().cloned().fold(f64::MIN, f64::max) + b.margin)
+        .collect();
+    let babbling = Babbling {
+        lower,
+        upper,
+        start: bench.slow.sample(0).0.to_vec(),
+        points: babbling_points(cfg, quick),
+        move_time: b.move_time,
+        dwell_time: b.dwell_time,
+        amplitude: vec![b.amplitude; 3],
+        frequency: b.frequency,
+        seed: seed.wrapping_add(1000),
+    };
+    let traj = babbling.tabulate(DT).map_err(ExperimentError::sim)?;
+    bench.babble(&traj, seed.wrapping_add(2000))
+}
+
+fn write_log(
+    dir: &std::path::Path,
+    runs: &[RunResult],
+    period: f64,
+) -> Result<std::path::PathBuf, ExperimentError> {
+    std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
+    let path = dir.join("run.mcap");
+    let mut log = invdyn_sim::McapLog::create(&path).map_err(ExperimentError::sim)?;
+    for r in runs {
+        let ch = log
+            .add_channel(&format!("/cycles/{}", r.label), &["joint_deg", "task_mm"])
+            .map_err(ExperimentError::sim)?;
+        for (k, (j, t)) in r.joint_deg.iter().zip(&r.task_mm).enumerate() {
+            log.write(ch, (k + 1) as f64 * period, &[j, t])
+                .map_err(ExperimentError::sim)?;
+        }
+    }
+    log.finish().map_err(ExperimentError::sim)?;
+    Ok(path)
+}

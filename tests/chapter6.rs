@@ -1,0 +1,213 @@
+//! Chapter 6 (CRS A460 under voltage control) and the claims report: every experiment
+//! runs in `--quick` mode, the orderings that are physics rather than tuning hold, the
+//! per-cycle curves reach the summary and the MCAP log, the same seed gives the same
+//! summary outside `timing`, and bad definitions are refused with a clear error.
+
+use invdyn::experiments::{Outcome, RunOptions, run};
+
+fn quick(name: &str) -> Outcome {
+    run(
+        name,
+        &RunOptions {
+            quick: true,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap()
+}
+
+fn cell(o: &Outcome, row: &str, col: usize) -> f64 {
+    o.table
+        .rows
+        .iter()
+        .find(|r| r.label.starts_with(row))
+        .unwrap_or_else(|| panic!("no row {row}"))
+        .ours[col]
+        .unwrap()
+}
+
+fn finite(o: &Outcome) {
+    for r in &o.table.rows {
+        for v in r.ours.iter().flatten() {
+            assert!(v.is_finite() && *v >= 0.0, "{}: {v}", r.label);
+        }
+    }
+}
+
+#[test]
+fn ff_vs_ct_and_pd() {
+    let t = quick("ch6-ff-vs-ct");
+    finite(&t);
+    assert_eq!(t.table.rows.len(), 2);
+    assert_eq!(t.table.columns.len(), 4);
+    let pd = quick("ch6-pd");
+    finite(&pd);
+    // PD has no gravity compensation: its z error dwarfs the RBD-initialised learners'.
+    assert!(cell(&pd, "PD", 2) > 3.0 * cell(&pd, "LWPR RBD Initial", 2));
+    assert!(cell(&pd, "PD", 2) > 3.0 * cell(&pd, "SOGP RBD Initial", 2));
+    // Paths of the first and last cycle, and the desired path, for Figures 6.6-6.7.
+    let s = &pd.summary["signals"];
+    for k in [
+        "path/desired",
+        "path/LWPR RBD initial",
+        "path/LWPR RBD final",
+        "path/PD initial",
+    ] {
+        let p = s[k].as_array().unwrap_or_else(|| panic!("no signal {k}"));
+        assert_eq!(p.len(), 800, "{k}: every 10th sample of 8 s");
+        assert_eq!(p[0].as_array().unwrap().len(), 3);
+    }
+    // The desired path is the figure-8 of (6.1): x in [-0.57, -0.37], z = 0.29.
+    let d = s["path/desired"].as_array().unwrap();
+    for p in d {
+        let p: Vec<f64> = p
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert!((-0.5701..=-0.3699).contains(&p[0]) && (p[2] - 0.29).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn initialisation_learns_and_writes_cycles() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(
+        "ch6-init",
+        &RunOptions {
+            quick: true,
+            out: Some(dir.path().to_path_buf()),
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    finite(&o);
+    assert_eq!(o.table.rows.len(), 13);
+    // The thesis' numbers stand beside ours.
+    assert_eq!(o.table.rows[0].thesis[3], Some(8.39));
+    for l in ["LWPR", "SOGP"] {
+        // Learning from the plant improves on the erroneous prior within a few cycles.
+        assert!(
+            cell(&o, &format!("{l} RBD Final"), 3) < cell(&o, &format!("{l} RBD Initial"), 3),
+            "{l}"
+        );
+        // The gravity vector alone starts worse than the whole model.
+        assert!(
+            cell(&o, &format!("{l} Grav Initial"), 3) > cell(&o, &format!("{l} RBD Initial"), 3)
+        );
+    }
+    assert!(o.summary["babbling_points"].as_u64().unwrap() > 1000);
+    let cycles = o.summary["signals"]["cycles/SOGP MB"].as_array().unwrap();
+    assert_eq!(cycles.len(), 5, "50 cycles / quick divisor 10");
+    assert_eq!(cycles[0].as_array().unwrap().len(), 3, "per joint");
+    // The same curves in the MCAP log.
+    let log = std::fs::read(o.log_path.unwrap()).unwrap();
+    let msgs: Vec<_> = mcap::MessageStream::new(&log)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .collect();
+    let per_run = msgs
+        .iter()
+        .filter(|m| m.channel.topic == "/cycles/SOGP MB")
+        .count();
+    assert_eq!(per_run, 5);
+}
+
+#[test]
+fn payload_hurts_the_fixed_model_and_removal_is_a_phase() {
+    let o = quick("ch6-payload");
+    finite(&o);
+    // The controllers' model is too light: an unknown payload adds to its error.
+    assert!(cell(&o, "FF 1.6 kg", 3) > cell(&o, "FF 0 kg", 3));
+    assert!(cell(&o, "LWPR 80% Initial", 2) > cell(&o, "LWPR No Load Initial", 2));
+    assert!(o.table.rows.iter().any(|r| r.label.contains("removed")));
+    let s = &o.summary["settling_cycles"];
+    assert!(s["LWPR"]["after_removal"].as_u64().is_some());
+    // 1.6 kg phase then the unloaded phase: twice the cycles.
+    assert_eq!(
+        o.summary["signals"]["cycles/LWPR 1.6 kg then removed"]
+            .as_array()
+            .unwrap()
+            .len(),
+        10
+    );
+}
+
+#[test]
+fn fast_trajectory_and_determinism() {
+    let strip = |mut v: serde_json::Value| {
+        v.as_object_mut().unwrap().remove("timing");
+        v
+    };
+    let a = quick("ch6-fast");
+    finite(&a);
+    assert_eq!(a.table.rows.len(), 9);
+    // Gravity-only initialisation lacks the velocity terms the fast cycle needs.
+    assert!(cell(&a, "LWPR Grav Initial", 3) > cell(&a, "LWPR RBD Initial", 3));
+    let b = quick("ch6-fast");
+    assert_eq!(strip(a.summary), strip(b.summary));
+}
+
+#[test]
+fn claims_report_evaluates_every_claim() {
+    let o = quick("thesis-claims");
+    let claims = o.summary["claims"].as_array().unwrap();
+    assert!(claims.len() >= 20, "{} claims", claims.len());
+    for c in claims {
+        assert!(
+            c["reproduced"].is_boolean(),
+            "claim {} was not evaluated: {}",
+            c["id"],
+            c["evidence"]
+        );
+        assert!(!c["evidence"].as_str().unwrap().is_empty());
+    }
+    // Verdicts are 0 or 1 against the thesis' 1.
+    for r in &o.table.rows {
+        assert_eq!(r.thesis, vec![Some(1.0)]);
+    }
+}
+
+#[test]
+fn bad_definitions_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = invdyn::experiments::EXPERIMENTS
+        .iter()
+        .find(|e| e.name == "ch6-init")
+        .unwrap()
+        .config;
+    for (edit, expect) in [
+        (
+            base.replace("table = \"init\"", "table = \"nope\""),
+            "table `nope`",
+        ),
+        (
+            base.replace("quick_divisor = 10.0", "quick_divisor = 0.5"),
+            "quick_divisor",
+        ),
+        (
+            base.replace("robot = \"crs_a460\"", "robot = \"no_such_robot\""),
+            "no_such_robot",
+        ),
+        (format!("{base}\nunknown_key = 1\n"), "unknown_key"),
+        (
+            "kind = \"claims\"\nname = \"c\"\nexperiments = [\"nope\"]\n".to_string(),
+            "`nope`",
+        ),
+    ] {
+        let p = dir.path().join("bad.toml");
+        std::fs::write(&p, &edit).unwrap();
+        let e = run(
+            "ch6-init",
+            &RunOptions {
+                quick: true,
+                config: Some(p),
+                ..RunOptions::default()
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains(expect), "{e} should mention {expect}");
+    }
+}
