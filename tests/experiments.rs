@@ -116,7 +116,11 @@ fn out_dir_and_seeds() {
 fn chapter_5_quick_runs() {
     for name in ["ch5-full-prior", "ch5-gravity-prior"] {
         let o = quick(name);
-        assert_eq!(o.table.rows.len(), 12);
+        assert_eq!(
+            o.table.rows.len(),
+            14,
+            "12 rows of the thesis' runs + 2 of LWPR (alt)"
+        );
         assert!(
             o.table.rows.iter().all(|r| r
                 .ours

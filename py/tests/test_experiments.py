@@ -106,7 +106,7 @@ def test_same_seed_same_result_and_config_file(ch4_run):
 def test_ch5_result(ch5_run):
     r = ch5_run
     t = r.table
-    assert t.caption.startswith("Table 5.1") and t.columns[-1] == "Avg" and len(t) == 12
+    assert t.caption.startswith("Table 5.1") and t.columns[-1] == "Avg" and len(t) == 14
     sig = r.signals
     n = len(sig["time"])
     assert 100 < n <= 2000

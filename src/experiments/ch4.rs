@@ -38,7 +38,7 @@ use serde_json::json;
 use serde_json::{Map, Value};
 
 use super::closed_loop::{Errors, Loop};
-use super::setup::{torque_gains, with_inertial_error};
+use super::setup::{resolve_lwpr_norm, torque_gains, with_inertial_error};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 /// The TOML definition of a chapter-4 experiment.
@@ -544,10 +544,13 @@ impl Ctx {
         Ok(())
     }
 
-    fn fresh_lwpr(&self) -> Result<Box<LwprModel>, ExperimentError> {
+    /// An untrained LWPR for the task `traj` (which resolves `norm_in = "std"`).
+    fn fresh_lwpr(&self, traj: &JointTrajectory) -> Result<Box<LwprModel>, ExperimentError> {
         let n = self.nominal.dof();
+        let mut cfg = self.lwpr_cfg.clone();
+        resolve_lwpr_norm(&mut cfg, traj)?;
         Ok(Box::new(LwprModel::new(
-            Lwpr::new(self.lwpr_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?,
+            Lwpr::new(cfg, 3 * n, n).map_err(ExperimentError::learner)?,
         )))
     }
 
@@ -825,7 +828,7 @@ fn sim1(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         ));
     }
     let g = ctx.gains_pd.clone();
-    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&slow)?))?;
     let mut lp = ctx.new_loop(&plant, ctl, &slow)?;
     let label180 = format!("LWPR, 180s (0.3 Hz: +{}s)", ctx.cfg.durations.extra);
     let initial = ctx.evaluate(&mut lp, &slow, 0)?;
@@ -957,7 +960,7 @@ fn sim23(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentErro
         let act = ctx.act(&plant, &traj, AdaptiveFriction::None)?;
         keep(ctx, 2);
         // LWPR: pre-train again (deterministic, identical model), then train under the condition.
-        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&traj)?))?;
         let mut lp = ctx.new_loop(&nominal_plant, ctl, &traj)?;
         ctx.train(&mut lp, &traj, pretrain)?;
         lp.plant
@@ -1069,7 +1072,7 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         let act_full = ctx.act(&plant, &traj, AdaptiveFriction::Full)?;
         keep(ctx, 3);
         // LWPR from scratch on the PE trajectory.
-        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&traj)?))?;
         let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
         ctx.train(&mut lp, &traj, train)?;
         let lwpr = ctx.evaluate(&mut lp, &traj, 0)?;
@@ -1088,7 +1091,7 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
             seed: ctx.seed,
         };
         let btraj = b.tabulate(DT).map_err(ExperimentError::sim)?;
-        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&traj)?))?;
         let mut lp = ctx.new_loop(&plant, ctl, &btraj)?;
         // PD-tracked babbling: the learner trains from the data while the controller
         // acts; LWPR predicts ~0 at first, so the command is the PD's.
@@ -1146,7 +1149,7 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
     let nominal_plant = ctx.plant_model(0.0, 0.0)?;
     let g = ctx.gains_pd.clone();
     let pretrain = ctx.cfg.durations.train.last().copied().unwrap_or(180.0);
-    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr()?))?;
+    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&train_traj)?))?;
     let mut lp = ctx.new_loop(&nominal_plant, ctl, &train_traj)?;
     ctx.train(&mut lp, &train_traj, pretrain)?;
     let Law::Feedforward(model) = lp.controller.law_mut() else {

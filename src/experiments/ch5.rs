@@ -31,7 +31,7 @@ use serde_json::json;
 
 use super::ch4::{CycleErrors, CycleTrace, trace_signals};
 use super::closed_loop::Loop;
-use super::setup::{torque_gains, with_inertial_error};
+use super::setup::{resolve_lwpr_norm, torque_gains, with_inertial_error};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 /// The control period, s (1 kHz).
@@ -72,6 +72,11 @@ pub struct Ch5Config {
     pub torque_limit: f64,
     /// LWPR parameters.
     pub lwpr: toml::Value,
+    /// A second LWPR configuration run beside the first at the thesis rate (rows
+    /// `LWPR (alt), ...`), e.g. inputs divided by the desired trajectory's standard
+    /// deviations (`norm_in = "std"`) with a matching `init_D`.
+    #[serde(default)]
+    pub lwpr_alt: Option<toml::Value>,
 }
 
 struct Run {
@@ -127,7 +132,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let n = plant_model.dof();
     let prior = prior_model(&plant_model, cfg.prior_error, gravity)?;
     let ct_model = prior_model(&plant_model, cfg.prior_error, false)?;
-    let lwpr_cfg =
+    let mut lwpr_cfg =
         LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(ExperimentError::io)?)
             .map_err(|e| ExperimentError::Config(e.to_string()))?;
     let scale = if opts.quick {
@@ -148,6 +153,17 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     };
     let traj = to_joint_space(&plant_model, &star, &cfg.centre_q, &IkConversion::default())
         .map_err(ExperimentError::sim)?;
+    resolve_lwpr_norm(&mut lwpr_cfg, &traj)?;
+    let lwpr_alt_cfg = match &cfg.lwpr_alt {
+        Some(v) => {
+            let mut c =
+                LwprConfig::from_toml_str(&toml::to_string(v).map_err(ExperimentError::io)?)
+                    .map_err(|e| ExperimentError::Config(format!("lwpr_alt: {e}")))?;
+            resolve_lwpr_norm(&mut c, &traj)?;
+            Some(c)
+        }
+        None => None,
+    };
     let gains = Gains::from_natural_frequency(n, cfg.omega, 1.0);
     // Torque gains of the feedforward laws: the same error dynamics per joint, scaled by
     // the joint's inertia at the centre (as in chapter 4).
@@ -234,13 +250,14 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         })
     };
 
-    let lwpr = |with_prior: bool| -> Result<Law, ExperimentError> {
-        let mut l = Lwpr::new(lwpr_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
+    let lwpr_with = |c: &LwprConfig, with_prior: bool| -> Result<Law, ExperimentError> {
+        let mut l = Lwpr::new(c.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
         if with_prior {
             l.set_shared_prior(lwpr_prior(&rbd_prior));
         }
         Ok(Law::Feedforward(Box::new(LwprModel::new(l))))
     };
+    let lwpr = |with_prior: bool| lwpr_with(&lwpr_cfg, with_prior);
     let gp_cfg = invdyn_sogp::GpConfig {
         capacity: Some(cfg.capacity),
         ..invdyn_sogp::GpConfig::default()
@@ -274,6 +291,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let so = run_one(sogp(true)?, Some(cfg.gp_hz))?;
     let so_full = run_one(sogp(true)?, Some(1000.0))?;
     let l_none = run_one(lwpr(false)?, Some(cfg.lwpr_hz))?;
+    let l_alt = match &lwpr_alt_cfg {
+        Some(c) => Some(run_one(lwpr_with(c, true)?, Some(cfg.lwpr_hz))?),
+        None => None,
+    };
     let so_none = run_one(sogp(false)?, Some(cfg.gp_hz))?;
 
     let t = cfg.train_s;
@@ -315,7 +336,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     };
     let lh = cfg.lwpr_hz;
     let gh = cfg.gp_hz;
-    let rows = vec![
+    let mut rows = vec![
         row("CT (erroneous model)".into(), &ct.last, None),
         row(
             format!("LWPR, Initial ({lh} Hz)"),
@@ -342,7 +363,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         row("SOGP, no prior, Initial".into(), &so_none.first, None),
     ];
     // Signals: the cycle behind every row, and the per-cycle errors of every run.
-    let behind_rows = [
+    let mut behind_rows = vec![
         &ct.last_trace,
         &l.first_trace,
         &l.last_trace,
@@ -356,13 +377,23 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         &l_none.first_trace,
         &so_none.first_trace,
     ];
+    if let Some(a) = &l_alt {
+        rows.push(row(
+            format!("LWPR (alt), Initial ({lh} Hz)"),
+            &a.first,
+            None,
+        ));
+        rows.push(row(format!("LWPR (alt), {t}s ({lh} Hz)"), &a.last, None));
+        behind_rows.push(&a.first_trace);
+        behind_rows.push(&a.last_trace);
+    }
     let kept: Vec<(String, CycleTrace)> = rows
         .iter()
         .zip(behind_rows)
         .map(|(r, t)| (r.label.clone(), t.clone()))
         .collect();
     let mut signals = trace_signals(&kept, DT);
-    let runs = [
+    let mut runs = vec![
         ("CT (erroneous model)".to_string(), &ct),
         (format!("LWPR ({lh} Hz)"), &l),
         ("LWPR (1 kHz)".to_string(), &l_full),
@@ -373,6 +404,9 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         (format!("LWPR, no prior ({lh} Hz)"), &l_none),
         (format!("SOGP, no prior ({gh} Hz)"), &so_none),
     ];
+    if let Some(a) = &l_alt {
+        runs.push((format!("LWPR (alt) ({lh} Hz)"), a));
+    }
     for (name, r) in runs {
         signals.insert(format!("cycles/{name}"), r.cycles.to_json());
     }
@@ -399,6 +433,11 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             cfg.radius, cfg.stroke_time
         ),
     ];
+    if l_alt.is_some() {
+        notes.push(
+            "LWPR (alt): the [lwpr_alt] settings (shipped: inputs divided by the desired trajectory's standard deviations, init_D = 5); with the thesis' init_D = 0.05 on raw inputs every receptive field spans most of the trajectory (qdd dominates the distance), so its linear models are used far from their centres".into(),
+        );
+    }
     if opts.quick {
         notes.push(format!(
             "quick mode: training time divided by {}",

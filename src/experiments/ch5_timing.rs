@@ -79,7 +79,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::ch5::{DT, prior_model};
-use super::setup::torque_gains;
+use super::setup::{resolve_lwpr_norm, torque_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 /// The learners, in table order.
@@ -230,6 +230,8 @@ fn label(points: usize) -> String {
 
 /// Training points and held-out points of the data run, row-major.
 struct Data {
+    /// The desired trajectory (it resolves LWPR's `norm_in = "std"`, as in chapter 5).
+    desired: invdyn_sim::trajectory::JointTrajectory,
     x: Vec<f64>,
     y: Vec<f64>,
     test_x: Vec<f64>,
@@ -410,6 +412,7 @@ fn collect(
     let train_ticks = points * every;
     let cycle = traj.len();
     let mut data = Data {
+        desired: traj.clone(),
         x: Vec::with_capacity(points * 3 * n),
         y: Vec::with_capacity(points * n),
         test_x: Vec::with_capacity(cfg.queries * 3 * n),
@@ -481,7 +484,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         )));
     }
     let lwpr_text = toml::to_string(&cfg.lwpr).map_err(|e| bad(format!("[lwpr]: {e}")))?;
-    let lwpr_cfg =
+    let mut lwpr_cfg =
         LwprConfig::from_toml_str(&lwpr_text).map_err(|e| bad(format!("[lwpr]: {e}")))?;
     let ff_model = prior_model(&plant_model, cfg.prior_error, false)?;
     let prior = match cfg.prior.as_str() {
@@ -501,6 +504,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     });
     let last = *checkpoints.last().unwrap_or(&0);
     let data = collect(&cfg, &plant_model, &ff_model, last, every)?;
+    resolve_lwpr_norm(&mut lwpr_cfg, &data.desired)?;
 
     // The learners, as chapter 5 builds them.
     let rbd_prior = prior

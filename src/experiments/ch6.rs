@@ -40,7 +40,7 @@ use serde_json::{Value, json};
 use super::ch6_runs::{
     Bench, Ctl, DT, Init, Learner, Phase, RunResult, RunSpec, Samples, tool_path,
 };
-use super::setup::{voltage_gains, with_parameter_error};
+use super::setup::{resolve_lwpr_norm, voltage_gains, with_parameter_error};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 /// Motor-babbling settings of chapter 6.
@@ -326,8 +326,9 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                 + c.iter().cloned().fold(f64::MIN, f64::max))
         })
         .collect();
-    let lwpr = LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(cfg_err)?)
+    let mut lwpr = LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(cfg_err)?)
         .map_err(cfg_err)?;
+    resolve_lwpr_norm(&mut lwpr, &slow_traj)?;
     let mut gp = match &cfg.sogp {
         Some(v) => {
             GpConfig::from_toml_str(&toml::to_string(v).map_err(cfg_err)?).map_err(cfg_err)?

@@ -78,3 +78,38 @@ pub fn voltage_gains(
     }
     Ok(g)
 }
+
+/// Resolves `norm_in = "std"` of an LWPR configuration from the desired trajectory the
+/// learner will see: the standard deviation of every `[q, qd, qdd]` column (known before
+/// the run, unlike the measured data). `norm_out = "std"` has no such source and is an
+/// error (give numbers).
+pub fn resolve_lwpr_norm(
+    cfg: &mut invdyn_lwpr::LwprConfig,
+    traj: &invdyn_sim::trajectory::JointTrajectory,
+) -> Result<(), ExperimentError> {
+    use invdyn_sim::trajectory::Quantity;
+    if !cfg.needs_std() {
+        return Ok(());
+    }
+    let n = traj.dof();
+    let std = |c: Vec<f64>| {
+        let m = c.iter().sum::<f64>() / c.len().max(1) as f64;
+        (c.iter().map(|x| (x - m).powi(2)).sum::<f64>() / c.len().max(1) as f64).sqrt()
+    };
+    let input: Vec<f64> = [
+        Quantity::Position,
+        Quantity::Velocity,
+        Quantity::Acceleration,
+    ]
+    .into_iter()
+    .flat_map(|k| (0..n).map(move |i| (k, i)))
+    .map(|(k, i)| std(traj.column(k, i)))
+    .collect();
+    if matches!(cfg.norm_out, invdyn_lwpr::NormSpec::Keyword(_)) {
+        return Err(ExperimentError::Config(
+            "lwpr: norm_out = \"std\" cannot be resolved before the run; give numbers".into(),
+        ));
+    }
+    cfg.resolve_std(&input, &[]);
+    Ok(())
+}
