@@ -218,19 +218,19 @@ fn initial_final(
     ]
 }
 
+/// The mean joint error of the last three cycles of a run, deg: its converged level.
+pub fn final_level(r: &RunResult) -> f64 {
+    let b = r.joint_deg.len();
+    let tail: Vec<f64> = (b.saturating_sub(3)..b).map(|k| r.joint_mean(k)).collect();
+    tail.iter().sum::<f64>() / tail.len().max(1) as f64
+}
+
 /// How fast a learner (re-)adapts in phase `p`: the cycles until the mean joint error
-/// first covers half of the way from the phase's first cycle to its final level (the
-/// mean of its last three cycles). A half-way mark is robust to the cycle-to-cycle
-/// scatter of LWPR that a "within 10 % of final" mark is not.
-pub fn settling_cycles(r: &RunResult, p: usize) -> usize {
+/// first comes down to `target` (deg); the phase's length if it never does.
+pub fn settling_cycles(r: &RunResult, p: usize, target: f64) -> usize {
     let (a, b) = (r.first_of(p), r.last_of(p));
-    let tail: Vec<f64> = (b.saturating_sub(2).max(a)..=b)
-        .map(|k| r.joint_mean(k))
-        .collect();
-    let level = tail.iter().sum::<f64>() / tail.len() as f64;
-    let mark = level + 0.5 * (r.joint_mean(a) - level);
     (a..=b)
-        .find(|&k| r.joint_mean(k) <= mark)
+        .find(|&k| r.joint_mean(k) <= target)
         .map_or(b - a + 1, |k| k - a)
 }
 
@@ -552,18 +552,20 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     1,
                     t,
                 ));
+                // Re-adaptation: cycles until the error is back within 1.5x of the level the
+                // same learner reaches without any payload.
+                let target = 1.5 * final_level(&runs[base]);
+                let (with, after) = (
+                    settling_cycles(removed, 0, target),
+                    settling_cycles(removed, 1, target),
+                );
                 settle.insert(
                     learner_name(l).into(),
-                    json!({
-                        "with_payload": settling_cycles(removed, 0),
-                        "after_removal": settling_cycles(removed, 1),
-                    }),
+                    json!({ "with_payload": with, "after_removal": after, "target_deg": target }),
                 );
                 notes.push(format!(
-                    "{}: cycles to cover half of the way from the first to the final joint error: {} with the {p2} kg payload, {} after its removal",
+                    "{}: cycles until the mean joint error is within 1.5x of its no-load final level ({target:.3} deg): {with} of {cycles} with the {p2} kg payload, {after} of {cycles} after its removal ({cycles} = never)",
                     learner_name(l),
-                    settling_cycles(removed, 0),
-                    settling_cycles(removed, 1)
                 ));
             }
             for r in &runs[6..] {

@@ -234,6 +234,17 @@ pub fn evaluate(o: &Outcomes) -> Vec<Claim> {
         ],
     );
     b.less(
+        "5.4b",
+        "5.4 (our second LWPR setting)",
+        "after training, LWPR with std-normalised inputs (init_D = 5) outperforms CT with the erroneous model (full prior)",
+        &[(
+            "LWPR (alt) 90 s",
+            avg(o, f, "LWPR (alt), 90s"),
+            "CT",
+            avg(o, f, "CT"),
+        )],
+    );
+    b.less(
         "5.5",
         "5.4, Tables 5.1-5.2",
         "initial performance with the full RBD prior is better than with the gravity prior",
