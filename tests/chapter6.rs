@@ -211,3 +211,55 @@ fn bad_definitions_are_refused() {
         assert!(e.contains(expect), "{e} should mention {expect}");
     }
 }
+
+#[test]
+fn lissajous_shape_reaches_the_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = |name: &str| {
+        invdyn::experiments::EXPERIMENTS
+            .iter()
+            .find(|e| e.name == name)
+            .unwrap()
+            .config
+    };
+    let first = |o: &Outcome| -> Vec<f64> {
+        o.summary["signals"]["path/desired"][0]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let with = |name: &str, text: String| {
+        let p = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&p, text).unwrap();
+        run(
+            name,
+            &RunOptions {
+                quick: true,
+                config: Some(p),
+                ..RunOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    // Chapter 6: the eight starts at its crossing (-0.47, 0, 0.29); as printed, the arch
+    // starts at its apex (-0.47, 0.2, 0.29).
+    let eight = with(
+        "ch6-pd",
+        shipped("ch6-pd").replace("shape = \"as-printed\"", "shape = \"lissajous\""),
+    );
+    let p = first(&eight);
+    assert!((p[0] + 0.47).abs() < 1e-6 && p[1].abs() < 1e-6 && (p[2] - 0.29).abs() < 1e-6);
+    let arch = quick("ch6-pd");
+    assert!((first(&arch)[1] - 0.2).abs() < 1e-6);
+    // Chapter 4: the same key in [trajectory] moves the start down by l8/2.
+    let c4 = shipped("ch4-sim1");
+    let eight4 = with(
+        "ch4-sim1",
+        c4.replace("shape = \"as-printed\"", "shape = \"lissajous\""),
+    );
+    let arch4 = quick("ch4-sim1");
+    let dy = first(&arch4)[1] - first(&eight4)[1];
+    assert!(dy > 0.05, "start moved by {dy}");
+}

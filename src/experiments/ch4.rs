@@ -28,7 +28,7 @@ use invdyn_dynamics::ik::{IkOptions, IkTarget, inverse_kinematics};
 use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
 use invdyn_sim::trajectory::{
-    Babbling, Figure8, IkConversion, JointTrajectory, PeForm, PersistentExcitation,
+    Babbling, Figure8, Figure8Shape, IkConversion, JointTrajectory, PeForm, PersistentExcitation,
     WristOscillation, to_joint_space,
 };
 use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
@@ -90,6 +90,10 @@ pub struct TrajectoryConfig {
     /// Amplitude of the sinusoidal wrist orientation, deg.
     #[serde(default)]
     pub wrist_amplitude_deg: f64,
+    /// Figure-8: `as-printed` (default, eq. 4.1 as printed: a parabolic arch) or
+    /// `lissajous` (the eight the thesis' figures draw).
+    #[serde(default)]
+    pub shape: Figure8Shape,
     /// Seed configuration of the IK.
     pub ik_seed: Vec<f64>,
     /// Whether IK must respect the joint limits.
@@ -627,6 +631,7 @@ fn figure8(ctx: &Ctx, k_c: f64) -> Result<(JointTrajectory, f64), ExperimentErro
         start: Vector3::from(t.start),
         angular_frequency: k,
         orientation: None,
+        shape: t.shape,
     };
     if t.wrist_amplitude_deg != 0.0 {
         path = path.with_orientation(WristOscillation {

@@ -32,7 +32,9 @@ use invdyn_dynamics::Model;
 use invdyn_dynamics::edit::ReducedTool;
 use invdyn_lwpr::LwprConfig;
 use invdyn_sim::SensorConfig;
-use invdyn_sim::trajectory::{Babbling, Figure8, IkConversion, Quantity, to_joint_space};
+use invdyn_sim::trajectory::{
+    Babbling, Figure8, Figure8Shape, IkConversion, Quantity, to_joint_space,
+};
 use invdyn_sogp::GpConfig;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -82,6 +84,10 @@ pub struct Ch6Config {
     pub ik_seed: Vec<f64>,
     /// `T_c` of the figure-8, s (thesis: 8).
     pub period: f64,
+    /// The figure-8: `as-printed` (default: eq. 6.1 as printed, a parabolic arch) or
+    /// `lissajous` (the eight of the thesis' Figure 6.2, in the same box).
+    #[serde(default)]
+    pub shape: Figure8Shape,
     /// `T_c` of the fast figure-8, s (thesis: 5).
     pub fast_period: f64,
     /// Cycles of learning (thesis: 50).
@@ -307,14 +313,14 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let conv = IkConversion::default();
     let slow_traj = to_joint_space(
         &plant,
-        &Figure8::thesis_ch6(cfg.period),
+        &Figure8::thesis_ch6(cfg.period).with_shape(cfg.shape),
         &cfg.ik_seed,
         &conv,
     )
     .map_err(ExperimentError::sim)?;
     let fast_traj = to_joint_space(
         &plant,
-        &Figure8::thesis_ch6(cfg.fast_period),
+        &Figure8::thesis_ch6(cfg.fast_period).with_shape(cfg.shape),
         &cfg.ik_seed,
         &conv,
     )

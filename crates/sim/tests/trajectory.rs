@@ -66,6 +66,53 @@ fn figure8_follows_equation_4_1_and_6_1() {
 }
 
 #[test]
+fn printed_figure8_is_an_arch_and_lissajous_is_an_eight() {
+    let tc = 8.0;
+    let printed = Figure8::thesis_ch6(tc);
+    let eight = printed.with_shape(Figure8Shape::Lissajous);
+    // At T/12 and 5T/12 both curves are at the same x (sin = 1/2). The printed curve is
+    // a function of x (an arch traced back and forth): the same y. The eight has two
+    // branches there: y = +-(l/2) sin(60 deg) about its centre.
+    let (a, b) = (tc / 12.0, 5.0 * tc / 12.0);
+    for f in [&printed, &eight] {
+        assert!((f.position(a).x - f.position(b).x).abs() < 1e-12);
+    }
+    assert!((printed.position(a).y - printed.position(b).y).abs() < 1e-12);
+    let split = eight.position(a).y - eight.position(b).y;
+    assert!((split - 0.4 * (std::f64::consts::PI / 3.0).sin()).abs() < 1e-12);
+    // Same box: x in [-0.57, -0.37], y in [-0.2, 0.2]; the eight starts at its crossing.
+    let p0 = eight.position(0.0);
+    assert!((p0 - Vector3::new(-0.47, 0.0, 0.29)).norm() < 1e-12);
+    for k in 0..800 {
+        let p = eight.position(k as f64 * 0.01);
+        assert!(p.x >= -0.57 - 1e-12 && p.x <= -0.37 + 1e-12);
+        assert!(p.y >= -0.2 - 1e-12 && p.y <= 0.2 + 1e-12);
+    }
+    // Analytic derivatives against central differences of the position, both shapes.
+    let h = 1e-5;
+    for f in [&printed, &eight] {
+        for k in 0..40 {
+            let t = 0.2 * k as f64;
+            let v = (f.position(t + h) - f.position(t - h)) / (2.0 * h);
+            let a = (f.velocity(t + h) - f.velocity(t - h)) / (2.0 * h);
+            assert!((v - f.velocity(t)).norm() < 1e-8, "velocity at {t}");
+            assert!((a - f.acceleration(t)).norm() < 1e-7, "acceleration at {t}");
+        }
+    }
+    // The eight is reachable at the CRS wrist centre within the joint limits.
+    let model = crs_wrist();
+    let traj = to_joint_space(
+        &model,
+        &eight,
+        &[0.0, deg(58.0), deg(70.0)],
+        &IkConversion::default(),
+    )
+    .unwrap();
+    traj.check_limits(&model).unwrap();
+    assert!(path_error(&model, &traj, &eight).0 < 1e-6);
+}
+
+#[test]
 fn crs_figure8_is_reachable_within_limits_at_the_wrist_centre() {
     let model = crs_wrist();
     let path = Figure8::thesis_ch6(8.0);

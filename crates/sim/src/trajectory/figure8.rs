@@ -14,8 +14,15 @@
 //! Note: as printed, with `x ~ sin(K_c t)` and `y ~ cos(2 K_c t) = 1 - 2 sin^2(K_c t)`,
 //! the curve is not a figure-eight but a parabolic arch `y - y_i = -l8 ((x - x_i)/(w8/2))^2`
 //! traversed back and forth (a true 1:2 Lissajous eight would have `sin(2 K_c t)` for
-//! `y`). We implement the equations as printed, since they are all the thesis states
-//! of what it ran; the extents (`w8` by `l8`) match its description either way.
+//! `y`). The default, [`Figure8Shape::AsPrinted`], implements the equations as printed,
+//! since they are all the thesis states of what it ran; [`Figure8Shape::Lissajous`] is
+//! the eight its figures draw, in the same `w8` by `l8` box:
+//!
+//! ```text
+//! x = w8/2 sin(K_c t) + x_i,   y = l8/2 sin(2 K_c t) + y_i - l8/2,   z = z_i
+//! ```
+//!
+//! starting at the crossing `(x_i, y_i - l8/2, z_i)`.
 //! (6.1) is the same curve with `K_c = 2 pi / T_c`, `w8 = 0.2`, `l8 = 0.4` and start
 //! `(-0.47, 0.2, 0.29)`: `x = 0.1 sin(2 pi t/T_c) - 0.47, y = 0.2 cos(4 pi t/T_c), z = 0.29`.
 
@@ -53,6 +60,18 @@ impl WristOscillation {
     }
 }
 
+/// Which curve a [`Figure8`] traces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Figure8Shape {
+    /// (4.1)/(6.1) as printed: `y ~ cos(2 K_c t)`, a parabolic arch traversed back and
+    /// forth.
+    #[default]
+    AsPrinted,
+    /// A 1:2 Lissajous figure-eight, `y ~ sin(2 K_c t)`, in the same box.
+    Lissajous,
+}
+
 /// The figure-8 path (4.1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Figure8 {
@@ -66,6 +85,9 @@ pub struct Figure8 {
     pub angular_frequency: f64,
     /// Optional wrist orientation (full-pose IK); `None` for position only.
     pub orientation: Option<WristOscillation>,
+    /// The curve (default: as printed).
+    #[serde(default)]
+    pub shape: Figure8Shape,
 }
 
 impl Figure8 {
@@ -77,6 +99,7 @@ impl Figure8 {
             start: Vector3::new(-0.47, 0.2, 0.29),
             angular_frequency: 2.0 * std::f64::consts::PI / t_c,
             orientation: None,
+            shape: Figure8Shape::AsPrinted,
         }
     }
 
@@ -89,7 +112,14 @@ impl Figure8 {
             start,
             angular_frequency: k_c,
             orientation: None,
+            shape: Figure8Shape::AsPrinted,
         }
+    }
+
+    /// The same path traced as `shape`.
+    pub fn with_shape(mut self, shape: Figure8Shape) -> Self {
+        self.shape = shape;
+        self
     }
 
     /// The same path with a wrist oscillation.
@@ -102,25 +132,40 @@ impl Figure8 {
 impl TaskPath for Figure8 {
     fn position(&self, t: f64) -> Vector3<f64> {
         let k = self.angular_frequency;
+        let (s2, c2) = (2.0 * k * t).sin_cos();
+        let y = match self.shape {
+            Figure8Shape::AsPrinted => c2,
+            Figure8Shape::Lissajous => s2,
+        };
         Vector3::new(
             0.5 * self.width * (k * t).sin() + self.start.x,
-            0.5 * self.length * (2.0 * k * t).cos() + self.start.y - 0.5 * self.length,
+            0.5 * self.length * y + self.start.y - 0.5 * self.length,
             self.start.z,
         )
     }
     fn velocity(&self, t: f64) -> Vector3<f64> {
         let k = self.angular_frequency;
+        let (s2, c2) = (2.0 * k * t).sin_cos();
+        let dy = match self.shape {
+            Figure8Shape::AsPrinted => -s2,
+            Figure8Shape::Lissajous => c2,
+        };
         Vector3::new(
             0.5 * self.width * k * (k * t).cos(),
-            -self.length * k * (2.0 * k * t).sin(),
+            self.length * k * dy,
             0.0,
         )
     }
     fn acceleration(&self, t: f64) -> Vector3<f64> {
         let k = self.angular_frequency;
+        let (s2, c2) = (2.0 * k * t).sin_cos();
+        let ddy = match self.shape {
+            Figure8Shape::AsPrinted => -c2,
+            Figure8Shape::Lissajous => -s2,
+        };
         Vector3::new(
             -0.5 * self.width * k * k * (k * t).sin(),
-            -2.0 * self.length * k * k * (2.0 * k * t).cos(),
+            2.0 * self.length * k * k * ddy,
             0.0,
         )
     }

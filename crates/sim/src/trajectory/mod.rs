@@ -15,7 +15,7 @@ mod task;
 
 pub use asterisk::Asterisk;
 pub use babbling::Babbling;
-pub use figure8::{Figure8, WristOscillation};
+pub use figure8::{Figure8, Figure8Shape, WristOscillation};
 pub use pe::{PeForm, PersistentExcitation};
 pub use task::{Derivatives, IkConversion, TaskPath, to_joint_space};
 
