@@ -19,8 +19,8 @@
 use std::time::Instant;
 
 use invdyn_controller::{
-    Controller, ControllerConfig, CostClock, Costs, Gains, InverseModel, Law, LwprModel, Output,
-    RbdModel, RbdPrior, Schedule, SogpModel, SpgpModel, gp_prior, lwpr_prior,
+    Controller, ControllerConfig, Gains, InverseModel, Law, LwprModel, Output, RbdModel, RbdPrior,
+    Schedule, SogpModel, SpgpModel, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::{Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
@@ -31,7 +31,7 @@ use serde_json::json;
 
 use super::ch4::{CycleErrors, CycleTrace, trace_signals};
 use super::closed_loop::Loop;
-use super::setup::{resolve_lwpr_norm, torque_gains, with_inertial_error};
+use super::setup::{learning_clock, resolve_lwpr_norm, torque_gains, with_parameter_error};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 /// The control period, s (1 kHz).
@@ -102,15 +102,7 @@ pub(crate) fn prior_model(
     error: f64,
     gravity: bool,
 ) -> Result<Model, ExperimentError> {
-    let mut spec = with_inertial_error(nominal, error)?.into_spec();
-    for j in &mut spec.joints {
-        j.drive.viscous *= 1.0 + error;
-        j.drive.coulomb = [
-            j.drive.coulomb[0] * (1.0 + error),
-            j.drive.coulomb[1] * (1.0 + error),
-        ];
-    }
-    let m = Model::from_spec(spec).map_err(ExperimentError::dynamics)?;
+    let m = with_parameter_error(nominal, error, false)?;
     Ok(if gravity { m.gravity_only() } else { m })
 }
 
@@ -193,17 +185,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         let fallback: Box<dyn InverseModel> = Box::new(
             RbdModel::new(prior.clone(), Output::Torque).map_err(ExperimentError::control)?,
         );
-        let ctl = Controller::new(
-            config,
-            law,
-            Some(fallback),
-            Box::new(CostClock::new(Costs {
-                control_ns: 20_000,
-                update_ns: 50_000,
-                background_ns: 200_000,
-            })),
-        )
-        .map_err(ExperimentError::control)?;
+        let ctl = Controller::new(config, law, Some(fallback), learning_clock())
+            .map_err(ExperimentError::control)?;
         let pcfg = PlantConfig {
             coulomb: CoulombModel::default(),
             ..PlantConfig::default()

@@ -68,8 +68,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use invdyn_controller::{
-    Controller, ControllerConfig, CostClock, Costs, InverseModel, Law, LwprModel, Output, RbdModel,
-    RbdPrior, Schedule, SogpModel, SpgpModel, gp_prior, lwpr_prior,
+    Controller, ControllerConfig, InverseModel, Law, LwprModel, Output, RbdModel, RbdPrior,
+    Schedule, SogpModel, SpgpModel, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::{Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
@@ -79,7 +79,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::ch5::{DT, prior_model};
-use super::setup::{resolve_lwpr_norm, torque_gains};
+use super::setup::{learning_clock, resolve_lwpr_norm, torque_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 /// The learners, in table order.
@@ -390,11 +390,7 @@ fn collect(
         config,
         Law::Feedforward(model(ff_model)?),
         Some(model(ff_model)?),
-        Box::new(CostClock::new(Costs {
-            control_ns: 20_000,
-            update_ns: 50_000,
-            background_ns: 200_000,
-        })),
+        learning_clock(),
     )
     .map_err(ExperimentError::control)?;
     let pcfg = PlantConfig {

@@ -33,7 +33,7 @@ use invdyn_dynamics::edit::ReducedTool;
 use invdyn_lwpr::LwprConfig;
 use invdyn_sim::SensorConfig;
 use invdyn_sim::trajectory::{
-    Babbling, Figure8, Figure8Shape, IkConversion, Quantity, to_joint_space,
+    Babbling, Figure8, Figure8Shape, IkConversion, JointTrajectory, Quantity, to_joint_space,
 };
 use invdyn_sogp::GpConfig;
 use serde::{Deserialize, Serialize};
@@ -309,7 +309,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let flange = (plant.tool().inverse() * flange_tool.tool())
         .translation
         .vector;
-    let model = with_parameter_error(&plant, cfg.model_error)?;
+    let model = with_parameter_error(&plant, cfg.model_error, true)?;
     let conv = IkConversion::default();
     let slow_traj = to_joint_space(
         &plant,
@@ -325,13 +325,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         &conv,
     )
     .map_err(ExperimentError::sim)?;
-    let centre: Vec<f64> = (0..3)
-        .map(|i| {
-            let c = slow_traj.column(Quantity::Position, i);
-            0.5 * (c.iter().cloned().fold(f64::MAX, f64::min)
-                + c.iter().cloned().fold(f64::MIN, f64::max))
-        })
-        .collect();
+    let (lo, hi) = joint_range(&slow_traj);
+    let centre: Vec<f64> = lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect();
     let mut lwpr = LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(cfg_err)?)
         .map_err(cfg_err)?;
     resolve_lwpr_norm(&mut lwpr, &slow_traj)?;
@@ -492,9 +487,9 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                 runs[0].task_row(runs[0].last_of(0)),
                 None,
             )];
-            for r in &runs[1..] {
+            for (r, l) in runs[1..].iter().zip([Learner::Lwpr, Learner::Sogp]) {
                 rows.extend(initial_final(
-                    &format!("{} ", &r.label[..4]),
+                    &format!("{} ", learner_name(l)),
                     "RBD",
                     r,
                     0,
@@ -710,6 +705,19 @@ fn babbling_points(cfg: &Ch6Config, quick: bool) -> usize {
     }
 }
 
+/// The smallest and largest angle of every joint over a trajectory.
+fn joint_range(traj: &JointTrajectory) -> (Vec<f64>, Vec<f64>) {
+    (0..traj.dof())
+        .map(|i| {
+            let c = traj.column(Quantity::Position, i);
+            (
+                c.iter().cloned().fold(f64::MAX, f64::min),
+                c.iter().cloned().fold(f64::MIN, f64::max),
+            )
+        })
+        .unzip()
+}
+
 /// Motor babbling about the figure-8's joint range, run on the plant.
 fn babble(
     bench: &Bench,
@@ -718,13 +726,9 @@ fn babble(
     seed: u64,
 ) -> Result<Samples, ExperimentError> {
     let b = &cfg.babbling;
-    let col = |i: usize| bench.slow.column(Quantity::Position, i);
-    let lower: Vec<f64> = (0..3)
-        .map(|i| col(i).iter().cloned().fold(f64::MAX, f64::min) - b.margin)
-        .collect();
-    let upper: Vec<f64> = (0..3)
-        .map(|i| col(i).iter().cloned().fold(f64::MIN, f64::max) + b.margin)
-        .collect();
+    let (lo, hi) = joint_range(&bench.slow);
+    let lower: Vec<f64> = lo.iter().map(|v| v - b.margin).collect();
+    let upper: Vec<f64> = hi.iter().map(|v| v + b.margin).collect();
     let babbling = Babbling {
         lower,
         upper,

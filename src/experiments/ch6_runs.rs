@@ -9,8 +9,8 @@
 use std::sync::Arc;
 
 use invdyn_controller::{
-    Controller, ControllerConfig, CostClock, Costs, Gains, InverseModel, Law, LwprModel, Output,
-    RbdModel, RbdPrior, Schedule, SogpModel, TrainingAcceleration, gp_prior, lwpr_prior,
+    Controller, ControllerConfig, Gains, InverseModel, Law, LwprModel, Output, RbdModel, RbdPrior,
+    Schedule, SogpModel, TrainingAcceleration, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
@@ -20,7 +20,9 @@ use invdyn_sogp::{GpConfig, Sogp};
 use nalgebra::{DMatrix, Vector3};
 
 use super::ExperimentError;
+use super::ch4::CycleErrors;
 use super::closed_loop::Loop;
+use super::setup::learning_clock;
 
 /// The control period of the CRS loop, s (1 ms, the Wincon minimum).
 pub const DT: f64 = 1e-3;
@@ -316,17 +318,7 @@ impl Bench {
                 ..Schedule::default()
             },
         };
-        Controller::new(
-            config,
-            law,
-            fallback,
-            Box::new(CostClock::new(Costs {
-                control_ns: 20_000,
-                update_ns: 50_000,
-                background_ns: 200_000,
-            })),
-        )
-        .map_err(control)
+        Controller::new(config, law, fallback, learning_clock()).map_err(control)
     }
 
     fn payload(&self, mass: f64) -> Inertial {
@@ -397,17 +389,15 @@ impl Bench {
                 (&self.slow, &self.slow_path)
             };
             let len = traj.len();
+            let mut joints = CycleErrors::new(len, n);
             for _ in 0..phase.cycles {
                 let record = spec.paths && (cycle_no == 0 || cycle_no + 1 == total);
-                let mut joint_sq = vec![0.0; n];
                 let mut task_sq = [0.0; 3];
                 let mut k = 0usize;
                 let mut err: Option<ExperimentError> = None;
                 let mut trace = Vec::new();
                 lp.run(traj, 0, len, false, |_, qd, q, _| {
-                    for i in 0..n {
-                        joint_sq[i] += (qd[i] - q[i]).powi(2);
-                    }
+                    joints.push(qd, q);
                     match forward_kinematics(&self.plant, &mut ws, q) {
                         Ok(t) => {
                             // The plant has stepped: compare with the next desired sample.
@@ -435,16 +425,11 @@ impl Bench {
                         last_path = trace;
                     }
                 }
-                out.joint_deg.push(
-                    joint_sq
-                        .iter()
-                        .map(|s| (s / len as f64).sqrt().to_degrees())
-                        .collect(),
-                );
                 out.task_mm
                     .push(task_sq.map(|s| 1e3 * (s / len as f64).sqrt()));
                 cycle_no += 1;
             }
+            out.joint_deg.extend(joints.cycles);
         }
         if spec.paths {
             out.paths = Some((first_path, last_path));
@@ -455,21 +440,12 @@ impl Bench {
 
     /// Runs several specs on parallel threads (each with its own seed stream).
     pub fn run_all(&self, specs: &[RunSpec], seed: u64) -> Result<Vec<RunResult>, ExperimentError> {
-        let results: Vec<Result<RunResult, ExperimentError>> = std::thread::scope(|s| {
-            let handles: Vec<_> = specs
-                .iter()
-                .enumerate()
-                .map(|(i, spec)| s.spawn(move || self.run(spec, seed.wrapping_add(i as u64))))
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| {
-                    h.join()
-                        .unwrap_or_else(|_| Err(ExperimentError::Config("a run panicked".into())))
-                })
-                .collect()
-        });
-        results.into_iter().collect()
+        let jobs: Vec<_> = specs
+            .iter()
+            .enumerate()
+            .map(|(i, spec)| move || self.run(spec, seed.wrapping_add(i as u64)))
+            .collect();
+        super::in_parallel("a run", jobs)
     }
 
     /// Motor babbling on the plant under FF control with the erroneous model: the

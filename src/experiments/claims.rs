@@ -525,27 +525,13 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     // Two at a time: the machine has two cores and the chapter-6 runs spread over both.
     let mut outcomes = Outcomes::new();
     for chunk in cfg.experiments.chunks(2) {
-        let results: Vec<(String, Result<Outcome, ExperimentError>)> = std::thread::scope(|s| {
-            let hs: Vec<_> = chunk
-                .iter()
-                .map(|name| {
-                    let sub = &sub;
-                    (name.clone(), s.spawn(move || super::run(name, sub)))
-                })
-                .collect();
-            hs.into_iter()
-                .map(|(n, h)| {
-                    (
-                        n,
-                        h.join().unwrap_or_else(|_| {
-                            Err(ExperimentError::Config("an experiment panicked".into()))
-                        }),
-                    )
-                })
-                .collect()
-        });
-        for (n, r) in results {
-            outcomes.insert(n, r?);
+        let sub = &sub;
+        let jobs: Vec<_> = chunk
+            .iter()
+            .map(|name| move || super::run(name, sub))
+            .collect();
+        for (name, o) in chunk.iter().zip(super::in_parallel("an experiment", jobs)?) {
+            outcomes.insert(name.clone(), o);
         }
     }
     let claims = evaluate(&outcomes);

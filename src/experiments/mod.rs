@@ -261,33 +261,41 @@ fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     }
 }
 
+/// Runs every job on its own scoped thread and returns their results in order, or the
+/// first error in that order; a job that panics is an error naming `what`.
+pub(crate) fn in_parallel<T: Send>(
+    what: &str,
+    jobs: Vec<impl FnOnce() -> Result<T, ExperimentError> + Send>,
+) -> Result<Vec<T>, ExperimentError> {
+    std::thread::scope(|s| {
+        let handles: Vec<_> = jobs.into_iter().map(|j| s.spawn(j)).collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(ExperimentError::Config(format!("{what} panicked"))))
+            })
+            .collect()
+    })
+}
+
 /// Runs `opts.seeds` copies with consecutive seeds on parallel threads and reports the
 /// mean and standard deviation of every cell.
 fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let k = opts.seeds;
-    let results: Vec<Result<Outcome, ExperimentError>> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..k)
-            .map(|i| {
-                let o = RunOptions {
-                    seed: opts.seed + i as u64,
-                    out: None,
-                    progress: false,
-                    seeds: 1,
-                    ..opts.clone()
-                };
-                s.spawn(move || dispatch(text, &o))
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join().unwrap_or_else(|_| {
-                    Err(ExperimentError::Config("a seed's run panicked".into()))
-                })
-            })
-            .collect()
-    });
-    let runs: Vec<Outcome> = results.into_iter().collect::<Result<_, _>>()?;
+    let jobs: Vec<_> = (0..k)
+        .map(|i| {
+            let o = RunOptions {
+                seed: opts.seed + i as u64,
+                out: None,
+                progress: false,
+                seeds: 1,
+                ..opts.clone()
+            };
+            move || dispatch(text, &o)
+        })
+        .collect();
+    let runs: Vec<Outcome> = in_parallel("a seed's run", jobs)?;
     let mut table = runs[0].table.clone();
     for (r, row) in table.rows.iter_mut().enumerate() {
         row.sd = vec![None; row.ours.len()];

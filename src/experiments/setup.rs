@@ -42,14 +42,21 @@ pub fn torque_gains(
 }
 
 /// `model` with every inertial parameter (as [`with_inertial_error`]), every friction
-/// coefficient (viscous and both Coulomb levels) and every rotor inertia multiplied by
-/// `1 + error`: the erroneous models of chapters 5 and 6. Motor electrical constants are
-/// kept (they come from the manufacturer's sheet in the thesis).
-pub fn with_parameter_error(model: &Model, error: f64) -> Result<Model, ExperimentError> {
+/// coefficient (viscous and both Coulomb levels) and, with `rotor_inertia`, every rotor
+/// inertia multiplied by `1 + error`: the erroneous models of chapter 5 (rotor inertias
+/// kept) and chapter 6 (rotor inertias too). Motor electrical constants are kept (they
+/// come from the manufacturer's sheet in the thesis).
+pub fn with_parameter_error(
+    model: &Model,
+    error: f64,
+    rotor_inertia: bool,
+) -> Result<Model, ExperimentError> {
     let mut spec = with_inertial_error(model, error)?.into_spec();
     for j in &mut spec.joints {
         j.drive.viscous *= 1.0 + error;
-        j.drive.motor_inertia *= 1.0 + error;
+        if rotor_inertia {
+            j.drive.motor_inertia *= 1.0 + error;
+        }
         j.drive.coulomb = [
             j.drive.coulomb[0] * (1.0 + error),
             j.drive.coulomb[1] * (1.0 + error),
@@ -92,10 +99,6 @@ pub fn resolve_lwpr_norm(
         return Ok(());
     }
     let n = traj.dof();
-    let std = |c: Vec<f64>| {
-        let m = c.iter().sum::<f64>() / c.len().max(1) as f64;
-        (c.iter().map(|x| (x - m).powi(2)).sum::<f64>() / c.len().max(1) as f64).sqrt()
-    };
     let input: Vec<f64> = [
         Quantity::Position,
         Quantity::Velocity,
@@ -103,7 +106,7 @@ pub fn resolve_lwpr_norm(
     ]
     .into_iter()
     .flat_map(|k| (0..n).map(move |i| (k, i)))
-    .map(|(k, i)| std(traj.column(k, i)))
+    .map(|(k, i)| crate::fit::data::std_columns(&traj.column(k, i), 1)[0])
     .collect();
     if matches!(cfg.norm_out, invdyn_lwpr::NormSpec::Keyword(_)) {
         return Err(ExperimentError::Config(
@@ -112,4 +115,18 @@ pub fn resolve_lwpr_norm(
     }
     cfg.resolve_std(&input, &[]);
     Ok(())
+}
+
+/// The deterministic clock of the chapter 5 and 6 controllers: 20 us per control law,
+/// 50 us per learner update and 200 us per background step (estimates of the learners'
+/// costs at M = 35), so that the scheduler's budget decisions, and with them the
+/// results, do not depend on the machine.
+pub fn learning_clock() -> Box<invdyn_controller::CostClock> {
+    Box::new(invdyn_controller::CostClock::new(
+        invdyn_controller::Costs {
+            control_ns: 20_000,
+            update_ns: 50_000,
+            background_ns: 200_000,
+        },
+    ))
 }

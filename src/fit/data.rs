@@ -53,7 +53,8 @@ impl Split {
     }
 }
 
-fn std_columns(v: &[f64], d: usize) -> Vec<f64> {
+/// Population standard deviation of every column of the row-major `v` with `d` columns.
+pub(crate) fn std_columns(v: &[f64], d: usize) -> Vec<f64> {
     let n = v.len() / d.max(1);
     (0..d)
         .map(|j| {
