@@ -145,8 +145,37 @@ fn fast_trajectory_and_determinism() {
     assert_eq!(a.table.rows.len(), 9);
     // Gravity-only initialisation lacks the velocity terms the fast cycle needs.
     assert!(cell(&a, "LWPR Grav Initial", 3) > cell(&a, "LWPR RBD Initial", 3));
-    let b = quick("ch6-fast");
-    assert_eq!(strip(a.summary), strip(b.summary));
+    let dir = tempfile::tempdir().unwrap();
+    let b = run(
+        "ch6-fast",
+        &RunOptions {
+            quick: true,
+            out: Some(dir.path().to_path_buf()),
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    let mut sb = strip(b.summary);
+    sb.as_object_mut().unwrap().remove("log");
+    let mut sa = strip(a.summary);
+    sa.as_object_mut().unwrap().remove("log");
+    assert_eq!(sa, sb);
+    // The log stamps every cycle with its end: 5 slow cycles of 8 s, then 5 fast of 5 s.
+    let log = std::fs::read(b.log_path.unwrap()).unwrap();
+    let ends: Vec<f64> = mcap::MessageStream::new(&log)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/cycles/LWPR RBD")
+        .map(|m| m.log_time as f64 * 1e-9)
+        .collect();
+    let want: Vec<f64> = (1..=5)
+        .map(|k| 8.0 * k as f64)
+        .chain((1..=5).map(|k| 40.0 + 5.0 * k as f64))
+        .collect();
+    assert_eq!(ends.len(), want.len());
+    for (e, w) in ends.iter().zip(&want) {
+        assert!((e - w).abs() < 1e-6, "cycle ends {ends:?}");
+    }
 }
 
 #[test]

@@ -671,7 +671,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         .map(|r| (r.label.clone(), json!(r.updates)))
         .collect();
     let log_path = match &opts.out {
-        Some(dir) => Some(write_log(dir, &runs, cfg.period)?),
+        Some(dir) => Some(write_log(dir, &runs)?),
         None => None,
     };
     let mut summary = json!({
@@ -747,7 +747,6 @@ fn babble(
 fn write_log(
     dir: &std::path::Path,
     runs: &[RunResult],
-    period: f64,
 ) -> Result<std::path::PathBuf, ExperimentError> {
     std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
     let path = dir.join("run.mcap");
@@ -756,9 +755,8 @@ fn write_log(
         let ch = log
             .add_channel(&format!("/cycles/{}", r.label), &["joint_deg", "task_mm"])
             .map_err(ExperimentError::sim)?;
-        for (k, (j, t)) in r.joint_deg.iter().zip(&r.task_mm).enumerate() {
-            log.write(ch, (k + 1) as f64 * period, &[j, t])
-                .map_err(ExperimentError::sim)?;
+        for ((j, t), end) in r.joint_deg.iter().zip(&r.task_mm).zip(&r.cycle_end_s) {
+            log.write(ch, *end, &[j, t]).map_err(ExperimentError::sim)?;
         }
     }
     log.finish().map_err(ExperimentError::sim)?;

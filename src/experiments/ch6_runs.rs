@@ -105,6 +105,8 @@ pub struct RunResult {
     pub paths: Option<(Path3, Path3)>,
     /// Training samples the learner processed.
     pub updates: u64,
+    /// Simulated time at the end of every cycle, s.
+    pub cycle_end_s: Vec<f64>,
 }
 
 impl RunResult {
@@ -369,6 +371,7 @@ impl Bench {
             phase_start: Vec::new(),
             paths: None,
             updates: 0,
+            cycle_end_s: Vec::new(),
         };
         let total: usize = spec.phases.iter().map(|p| p.cycles).sum();
         let mut first_path = Vec::new();
@@ -427,6 +430,7 @@ impl Bench {
                 }
                 out.task_mm
                     .push(task_sq.map(|s| 1e3 * (s / len as f64).sqrt()));
+                out.cycle_end_s.push(lp.plant.time());
                 cycle_no += 1;
             }
             out.joint_deg.extend(joints.cycles);
