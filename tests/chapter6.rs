@@ -206,6 +206,11 @@ fn bad_definitions_are_refused() {
         .find(|e| e.name == "ch6-init")
         .unwrap()
         .config;
+    let ch5 = invdyn::experiments::EXPERIMENTS
+        .iter()
+        .find(|e| e.name == "ch5-full-prior")
+        .unwrap()
+        .config;
     for (edit, expect) in [
         (
             base.replace("table = \"init\"", "table = \"nope\""),
@@ -223,6 +228,25 @@ fn bad_definitions_are_refused() {
         (
             "kind = \"claims\"\nname = \"c\"\nexperiments = [\"nope\"]\n".to_string(),
             "`nope`",
+        ),
+        (
+            base.replace("model_error = -0.15", "model_error = nan"),
+            "model_error",
+        ),
+        (
+            base.replace(
+                "ik_seed = [0.0, 1.0122909661567112, 1.2217304763960306]",
+                "ik_seed = [0.0]",
+            ),
+            "q_seed",
+        ),
+        (
+            base.replace("shape = \"as-printed\"", "shape = \"circle\""),
+            "circle",
+        ),
+        (
+            ch5.replace("norm_in = \"std\"", "norm_in = \"std\"\nnorm_out = \"std\""),
+            "norm_out",
         ),
     ] {
         let p = dir.path().join("bad.toml");
