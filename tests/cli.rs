@@ -1,5 +1,5 @@
 //! End-to-end tests of the `invdyn` binary: `invdyn dynamics` on temporary CSV files
-//! against the independent PUMA 560 reference (`../shared/data/puma560_reference.json`)
+//! against the independent PUMA 560 reference (`crates/dynamics/tests/data/puma560_reference.json`)
 //! and against the library, the header and shape of every quantity, forward dynamics
 //! inverting inverse dynamics, and clear failures (stderr `error: ...`, non-zero exit,
 //! no panic) on bad input.
@@ -132,7 +132,7 @@ fn json_rows(text: &str, key: &str, count: usize) -> Vec<Vec<f64>> {
 
 fn reference_text() -> String {
     let path = format!(
-        "{}/../shared/data/puma560_reference.json",
+        "{}/crates/dynamics/tests/data/puma560_reference.json",
         env!("CARGO_MANIFEST_DIR")
     );
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
@@ -445,6 +445,24 @@ fn stdin_input_and_default_urdf_tip() {
     let (at_tool0, at_link7) = (fk_z(Some("tool0")), fk_z(None));
     assert!((at_tool0 - 1.286).abs() < 1e-12, "{at_tool0}");
     assert!((at_tool0 - at_link7 - 0.045).abs() < 1e-12, "{at_link7}");
+}
+
+#[test]
+fn version_names_the_release_and_the_commit_of_a_checkout() {
+    let out = ok(&invdyn(&["--version"]));
+    let want = format!("invdyn {}", env!("CARGO_PKG_VERSION"));
+    assert!(out.starts_with(&want), "{out}");
+    // Built inside a git checkout (as these tests are), the line names HEAD's commit.
+    let head = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    if let Some(commit) = head.filter(|_| std::env::var("INVDYN_GIT_COMMIT").is_err()) {
+        assert_eq!(out.trim(), format!("{want} (git {commit})"));
+    }
 }
 
 #[test]

@@ -89,6 +89,12 @@ fn out_dir_and_seeds() {
     for key in ["experiment", "seed", "settings", "table", "ticks", "timing"] {
         assert!(summary.get(key).is_some(), "summary lacks {key}");
     }
+    // Provenance: the version, and the commit where the build had one.
+    assert_eq!(summary["invdyn"]["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(
+        summary["invdyn"]["git_commit"].as_str(),
+        option_env!("INVDYN_GIT_COMMIT")
+    );
     assert!(summary["ticks"]["p99_us"].as_f64().is_some());
     assert!(
         std::fs::read_to_string(dir.path().join("table.md"))

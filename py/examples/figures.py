@@ -5,8 +5,9 @@
 For example ``python py/examples/figures.py ch4-sim1 figs --quick`` writes
 ``figs/table.png``, ``figs/joints.png``, ``figs/paths_xy.png`` and ``figs/paths_zy.png``
 (the thesis' Figure 4.1), plus the run's ``summary.json``, ``table.md`` and log.
-``python py/examples/figures.py --list`` lists the experiments. Needs matplotlib
-(``pip install "invdyn[plot]"``).
+``python py/examples/figures.py --list`` lists the experiments. Needs matplotlib: install the
+wheel with its ``plot`` extra (``pip install "invdyn-*.whl[plot]"``) or, from a clone,
+``pip install "./py[plot]"``.
 """
 
 import argparse

@@ -32,7 +32,8 @@ pub use error::InvdynError;
 #[pymodule]
 fn _invdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
-    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("__version__", invdyn::VERSION)?;
+    m.add("__git_commit__", invdyn::GIT_COMMIT)?;
     m.add("InvdynError", py.get_type::<InvdynError>())?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<learners::PyLwpr>()?;

@@ -1,7 +1,6 @@
-"""Shared fixtures: the repository, the reference data in shared/data, the PUMA 560."""
+"""Fixtures: the repository, its reference data (crates/dynamics/tests/data), the PUMA 560."""
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -10,20 +9,13 @@ import pytest
 import invdyn
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-def shared_data() -> Path:
-    """`$INVDYN_SHARED_DATA`, or `shared/data/` beside the repository (as CI lays it out)."""
-    env = os.environ.get("INVDYN_SHARED_DATA")
-    path = Path(env) if env else REPO.parent / "shared" / "data"
-    if not path.is_dir():
-        raise FileNotFoundError(f"reference data not found at {path} (set INVDYN_SHARED_DATA)")
-    return path
+DATA = REPO / "crates" / "dynamics" / "tests" / "data"
 
 
 @pytest.fixture(scope="session")
 def data_dir() -> Path:
-    return shared_data()
+    """The independent reference values (provenance in their README.md)."""
+    return DATA
 
 
 @pytest.fixture(scope="session")

@@ -80,6 +80,9 @@ def test_ch4_outputs(ch4_run):
     with open(out / "summary.json") as f:
         written = json.load(f)
     assert written == r.summary
+    # provenance: the installed package's version and the commit it was built from
+    assert written["invdyn"] == {"version": invdyn.__version__, "git_commit": invdyn.__git_commit__}
+    assert invdyn.__git_commit__ is None or len(invdyn.__git_commit__) == 40
     assert "Table 4.1" in (out / "table.md").read_text()
     assert r.log_path == str(out / "run.mcap")
     log = invdyn.read_log(r.log_path)

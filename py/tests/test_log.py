@@ -119,3 +119,24 @@ def test_bad_logs_raise_value_error(tmp_path):
     notjson = write_mcap(tmp_path / "j.mcap", {1: ("/a", "json")}, [(1, 0, b"{nope")])
     with pytest.raises(ValueError, match="not JSON"):
         invdyn.read_log(notjson)
+
+
+def test_the_mcap_projects_reader_reads_the_run_log(ch4_run):
+    """run.mcap is standard MCAP: the MCAP project's own reader (the `mcap` extra) sees the
+    same topics, message counts and values as invdyn.read_log."""
+    from mcap.reader import make_reader
+
+    _, out = ch4_run
+    path = out / "run.mcap"
+    ours = invdyn.read_log(path)
+    theirs = {}
+    with open(path, "rb") as f:
+        for _schema, channel, message in make_reader(f).iter_messages():
+            assert channel.message_encoding == "json"
+            theirs.setdefault(channel.topic, []).append(json.loads(message.data))
+    assert set(theirs) == set(ours)
+    for topic, msgs in theirs.items():
+        np.testing.assert_array_equal(ours[topic]["t"], [m["t"] for m in msgs])
+        for name, a in ours[topic].items():
+            want = np.array([m[name] for m in msgs], dtype=float)  # None -> NaN, as read_log
+            np.testing.assert_array_equal(a.reshape(want.shape), want, err_msg=f"{topic} {name}")

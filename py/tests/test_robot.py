@@ -1,4 +1,4 @@
-"""invdyn.Robot against the independent reference values (Robotics Toolbox, shared/data)."""
+"""invdyn.Robot against the independent reference values (Robotics Toolbox, crates/dynamics/tests/data)."""
 
 import numpy as np
 import pytest

@@ -9,14 +9,14 @@ use super::quantity::Quantity;
 /// Learning robot inverse dynamics: rigid-body dynamics of the shipped robots and of
 /// URDF arms, evaluated on a CSV of joint states.
 #[derive(Debug, Parser)]
-#[command(name = "invdyn", version, about, long_about = None)]
+#[command(name = "invdyn", version = invdyn::VERSION_LINE, about, long_about = None)]
 pub struct Cli {
     /// The subcommand to run.
     #[command(subcommand)]
     pub command: Command,
 }
 
-/// The subcommands. (`run`, for the thesis experiments, joins with a later issue.)
+/// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Evaluate a dynamics quantity (torques, M, G, FK, forward dynamics) for every row

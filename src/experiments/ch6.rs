@@ -5,7 +5,7 @@
 //!
 //! The thesis ran FF and LWPR on the real arm and SOGP in simulation; here everything
 //! is simulated. The "true" arm is the shipped `crs_a460` model (its dynamic parameters
-//! are assumed values, see `shared/data/README.md`); the controllers' model is the same
+//! are assumed values, see `crates/dynamics/tests/data/README.md`); the controllers' model is the same
 //! arm with a documented error (`model_error` on every inertial, friction and rotor
 //! parameter), standing in for the thesis' inaccurate identified model.
 //!

@@ -6,8 +6,9 @@
 //! durations. `invdyn run NAME --config FILE` runs an edited copy. `--quick` divides
 //! every duration by the file's `quick_divisor` (for tests); the seed feeds every random
 //! part. With `--out DIR` a run writes `summary.json` (every number of the table, the
-//! settings, the seed, the tick statistics; wall-clock figures only under `timing`),
-//! `table.md` and an MCAP log of its last evaluation.
+//! settings, the seed, the tick statistics, the invdyn version and git commit under
+//! `invdyn`; wall-clock figures only under `timing`), `table.md` and, for chapters 4 and
+//! 6, an MCAP log `run.mcap` (chapter 4: every evaluation; chapter 6: every cycle).
 //!
 //! # Signals
 //!
@@ -233,11 +234,12 @@ pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             .map_err(|e| ExperimentError::Config(format!("{}: {e}", p.display())))?,
         None => exp.config.to_string(),
     };
-    let outcome = if opts.seeds > 1 {
+    let mut outcome = if opts.seeds > 1 {
         over_seeds(&text, opts)?
     } else {
         dispatch(&text, opts)?
     };
+    outcome.summary["invdyn"] = crate::provenance();
     if let Some(dir) = &opts.out {
         write_outputs(dir, &outcome)?;
     }

@@ -1,7 +1,7 @@
 //! Joint drives: gearbox, motor armature, friction (2.26) and the DC-motor voltage model
 //! (2.27-2.29).
 //!
-//! Conventions follow the Robotics Toolbox (see `shared/data/README.md`): the motor-side
+//! Conventions follow the Robotics Toolbox (see `docs/algorithms.md`, "Joint drives"): the motor-side
 //! parameters `J_m`, `B_m`, `Tc` are reflected to the joint through the gear ratio `G`
 //! (only `|G|` and `G^2` matter; the sign encodes the motor direction):
 //!

@@ -1,5 +1,5 @@
 //! Recursive Newton-Euler inverse dynamics (thesis Algorithm 2, in the corrected form of
-//! Craig / Featherstone; see `shared/ALGORITHMS.md` section 1).
+//! Craig / Featherstone; see `docs/algorithms.md`, "Rigid-body dynamics").
 //!
 //! Quantities are propagated in body coordinates with 3-vectors. With `R_i`, `p_i` the
 //! rotation and origin of body `i` in body `i-1`, `z` the joint axis (body z) and

@@ -1,7 +1,7 @@
 //! The arm driven through its DC motors (thesis 2.27-2.29, chapter 6): motor voltages for
 //! a desired motion, and the motion produced by given voltages.
 //!
-//! Per joint, with the corrected back-EMF term (see `shared/ALGORITHMS.md`):
+//! Per joint, with the corrected back-EMF term (see `docs/algorithms.md`, "DC-motor voltage model"):
 //! `g_r^2 J_m qdd + g_r^2 (B_m + k_b k_m / r_a) qd = g_r (k_m / r_a) v - tau_m` (2.29),
 //! where the load `tau_m = tau_RBD(q, qd, qdd) + tau_coulomb(qd)` is the rigid-body torque
 //! plus the joint-side Coulomb friction.

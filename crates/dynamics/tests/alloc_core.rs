@@ -2,7 +2,7 @@
 //! inverse dynamics, M (CRBA), C qd, the Coriolis matrix, G, friction, forward dynamics
 //! (rigid, full and from motor voltages), motor voltages, FK, Jacobian, link poses and energies. A counting global allocator
 //! counts the allocations of the current thread only, so the test harness's own threads
-//! cannot disturb the count. One test per binary, as DESIGN.md advises.
+//! cannot disturb the count. One test per binary (`docs/architecture.md`, "No allocation on hot paths").
 
 use invdyn_dynamics::*;
 use nalgebra::DMatrix;

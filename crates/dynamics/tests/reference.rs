@@ -1,4 +1,4 @@
-//! Every field of the independent reference files in `shared/data/` (Robotics Toolbox
+//! Every field of the independent reference files in `tests/data/` (Robotics Toolbox
 //! 1.5.0, cross-checked with Pinocchio 4.1) reproduced to 1e-9 absolute + 1e-9 relative.
 
 mod common;

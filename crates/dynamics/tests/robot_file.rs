@@ -28,7 +28,7 @@ fn shipped_robots_load_by_name_and_path() {
 
 #[test]
 fn shipped_parameters_equal_the_shared_data() {
-    // The shipped TOML reproduces every number of shared/data/*.json.
+    // The shipped TOML reproduces every number of tests/data/*.json.
     for (name, file) in [("puma560", "puma560.json"), ("crs_a460", "crs_a460.json")] {
         let json = common::read_json(file);
         let model = Model::load(name).unwrap();

@@ -1,6 +1,10 @@
 //! URDF loading: the PUMA 560 URDF against its DH model, fixed-joint merging, branch
-//! selection and bad files.
+//! selection and bad files; the URDFs written from the reference DH models against the
+//! reference rigid-body torques.
 
+mod common;
+
+use common::{assert_close, matf, read_json};
 use invdyn_dynamics::urdf::from_urdf_str;
 use invdyn_dynamics::*;
 use nalgebra::{DMatrix, Vector3};
@@ -68,6 +72,27 @@ fn puma_urdf_matches_dh_model() {
     for (a, b) in dh.limits().zip(urdf.limits()) {
         let (a, b) = (a.unwrap(), b.unwrap());
         assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn reference_urdfs_reproduce_the_reference_rigid_torques() {
+    // tests/data/*_from_dh.urdf hold the rigid bodies of the reference DH models; RNE on
+    // them must give the reference files' `tau_rigid` (Robotics Toolbox 1.5.0).
+    for name in ["puma560", "crs_a460"] {
+        let path = common::data_dir().join(format!("{name}_from_dh.urdf"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let model = from_urdf_str(&text, None).unwrap();
+        assert_eq!(model.dof(), 6, "{name}");
+        let refd = read_json(&format!("{name}_reference.json"));
+        let (q, qd, qdd) = (matf(&refd["q"]), matf(&refd["qd"]), matf(&refd["qdd"]));
+        let want = matf(&refd["tau_rigid"]);
+        let mut ws = Workspace::new(&model);
+        let mut tau = [0.0; 6];
+        for k in 0..q.len() {
+            rne(&model, &mut ws, &q[k], &qd[k], &qdd[k], &mut tau).unwrap();
+            assert_close(&format!("{name} tau_rigid[{k}]"), &tau, &want[k], 1e-9, 1e-9);
+        }
     }
 }
 

@@ -1,7 +1,7 @@
 //! Distance-metric learning: stochastic gradient descent on the penalised leave-one-out
 //! cost (3.9) with respect to the upper-triangular factor `M` of `D = M^T M` (3.8), with
 //! the reference's transient multiplier, step guard and optional meta learning of the
-//! rates by incremental delta-bar-delta (ALGORITHMS.md 2, step 4).
+//! rates by incremental delta-bar-delta (`docs/algorithms.md`, "LWPR").
 
 use crate::kernel::Activation;
 use crate::linalg::gram_upper;

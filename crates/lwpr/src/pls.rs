@@ -1,6 +1,6 @@
 //! The local model of a receptive field: weighted running means, incremental partial
 //! least squares with added projections, and the forgetting schedule (thesis 3.2.1;
-//! ALGORITHMS.md 2, steps 2, 3, 5 and 6).
+//! `docs/algorithms.md`, "LWPR").
 
 use crate::linalg::dot;
 use crate::params::Params;

@@ -1,6 +1,6 @@
 //! One training sample for one output dimension: activation of every receptive field,
 //! the local updates of those activated above 0.001, and the bookkeeping of the two
-//! most active RFs that decides creation and pruning (ALGORITHMS.md 2).
+//! most active RFs that decides creation and pruning (`docs/algorithms.md`, "LWPR").
 
 use crate::linalg::{diag_quadratic, full_quadratic};
 use crate::metric::update_metric;

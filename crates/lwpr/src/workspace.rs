@@ -1,4 +1,4 @@
-//! Scratch buffers of the update path, sized once at construction (DESIGN.md 2: the
+//! Scratch buffers of the update path, sized once at construction (`docs/architecture.md`, "No allocation on hot paths": the
 //! learner's buffers are sized when it is built, so `update` allocates nothing).
 
 /// Every temporary that `update` and `query` need.

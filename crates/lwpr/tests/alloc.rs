@@ -3,7 +3,7 @@
 //! pruning, added projections, a full pool under both policies, meta learning, the full
 //! metric and the bisquare kernel. A counting global allocator counts the allocations of
 //! the current thread only, so the harness's other threads cannot disturb the count; one
-//! test in this binary, as DESIGN.md advises.
+//! test in this binary (`docs/architecture.md`, "No allocation on hot paths").
 
 mod common;
 

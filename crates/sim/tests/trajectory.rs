@@ -123,11 +123,11 @@ fn crs_figure8_is_reachable_within_limits_at_the_wrist_centre() {
     traj.check_limits(&model).unwrap();
     let (pe, _) = path_error(&model, &traj, &path);
     assert!(pe < 1e-6, "IK path error {pe} m");
-    // Joint ranges against the independent solution in shared/data/crs_a460.json.
+    // Joint ranges against the independent solution in crates/dynamics/tests/data/crs_a460.json.
     let data: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data/crs_a460.json"
+            "/../dynamics/tests/data/crs_a460.json"
         ))
         .unwrap(),
     )

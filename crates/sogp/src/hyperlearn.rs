@@ -1,4 +1,4 @@
-//! Online hyperparameter learning for a SOGP (thesis 5.3; `ALGORITHMS.md` section 3).
+//! Online hyperparameter learning for a SOGP (thesis 5.3; `docs/algorithms.md`, "SOGP").
 //!
 //! Hyperparameters learned for a full GP make a 35-BV SOGP worse as data grows; they must
 //! be learned for the sparse model. A [`HyperLearner`] therefore runs NCG on the data the

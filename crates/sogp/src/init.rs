@@ -4,7 +4,7 @@
 //! Unset values are chosen as: lengthscale `l_d = std(x_d) sqrt(D)` (so that the typical
 //! scaled squared distance between two points is about 2 in any dimension; `1` for a
 //! constant input), `sf^2 = mean(y^2)` (the GP is zero-mean around the prior), and
-//! `sn^2 = sf^2 / 4` (Snelson's initialisation, `ALGORITHMS.md` section 5), at least the
+//! `sn^2 = sf^2 / 4` (Snelson's initialisation, `docs/algorithms.md`, "SE-ARD kernel"), at least the
 //! noise floor. Without data the defaults are `l = 1`, `sf^2 = 1`, `sn^2 = 0.1`.
 
 use crate::config::GpConfig;

@@ -1,5 +1,5 @@
 //! Nonlinear conjugate gradients (thesis 5.3, Algorithm 5, corrected as in
-//! `ALGORITHMS.md` section 1) as a resumable state machine.
+//! `docs/algorithms.md`, "Nonlinear conjugate gradients") as a resumable state machine.
 //!
 //! Polak-Ribiere directions (5.5)-(5.6) with restarts (`d = r` when `xi <= 0` or every
 //! `n` iterations) and the secant line search (5.8)-(5.10) in Shewchuk's accumulating

@@ -1,5 +1,5 @@
 //! The sparse online GP of Csato and Opper (2002) for one output (thesis 3.2.5,
-//! Algorithm 3, with the exact update of `ALGORITHMS.md` section 3).
+//! Algorithm 3, with the exact update of `docs/algorithms.md`, "SOGP").
 //!
 //! The posterior is kept in the basis-vector (BV) representation (3.17)-(3.18):
 //! `mu(x) = m(x) + k_B(x)^T alpha`, `var(x) = k(x, x) + k_B(x)^T C k_B(x)` (clamped at 0),

@@ -1,7 +1,7 @@
 //! Sparse GP likelihoods with inducing inputs `Z` (`M` points): FITC (SPGP, thesis
 //! 3.2.4, (3.14)-(3.15)), and the DTC / VFE (Titsias) objectives, with gradients with
 //! respect to the log-hyperparameters and to `Z`, in the stable Cholesky form of
-//! `ALGORITHMS.md` section 5, `O(N M^2 + N M D)`.
+//! `docs/algorithms.md`, "Evidence and its gradient", `O(N M^2 + N M D)`.
 //!
 //! With `K_M = k(Z, Z) + jitter sf^2 I = L L^T`, `U = K_NM`, `Q = U K_M^{-1} U^T`,
 //! `y ~ N(0, Q + Gamma)`, `Gamma = diag(s (k_nn - q_nn) + sn^2)` where `s = 1` for FITC

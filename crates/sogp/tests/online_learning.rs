@@ -1,7 +1,7 @@
 //! A 35-BV SOGP on a seeded smooth 21-D function (a synthetic "inverse dynamics" of a
 //! 7-joint arm: inputs q, qd, qdd along a quasi-periodic trajectory) improves as data
 //! grows when its hyperparameters are learned online, in NCG steps on its BVs and
-//! window; the failure mode of `ALGORITHMS.md` section 3 (getting worse with more data)
+//! window; the failure mode of `docs/algorithms.md`, "SOGP" (getting worse with more data)
 //! must not happen.
 //!
 //! Environment knobs for experiments (release mode is fast):

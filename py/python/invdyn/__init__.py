@@ -15,6 +15,9 @@ algorithm lives in Python.
 
 Every method takes one sample (shape ``(n,)``) or a batch (``(N, n)``, rows are samples).
 Every error raises :class:`InvdynError`, a subclass of ``ValueError``.
+
+``__version__`` is invdyn's version; ``__git_commit__`` the git commit the extension was
+built from, or ``None`` where the build had none. Every run's summary records both.
 """
 
 from typing import TYPE_CHECKING, Any
@@ -26,6 +29,7 @@ from ._invdyn import (
     Robot,
     Sogp,
     Spgp,
+    __git_commit__,
     __version__,
     experiments,
     read_log,
@@ -44,6 +48,7 @@ __all__ = [
     "Sogp",
     "Spgp",
     "Table",
+    "__git_commit__",
     "__version__",
     "experiments",
     "read_log",

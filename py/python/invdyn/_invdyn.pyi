@@ -13,12 +13,14 @@ __all__ = [
     "Robot",
     "Sogp",
     "Spgp",
+    "__git_commit__",
     "__version__",
     "experiments",
     "read_log",
     "run_experiment",
 ]
 __version__: str
+__git_commit__: Optional[str]
 
 _ArrayLike = npt.ArrayLike
 _Array = npt.NDArray[np.float64]

@@ -1,26 +1,17 @@
-//! Shared helpers of the integration tests: locating and reading `shared/data/`.
+//! Helpers of the integration tests: locating and reading the reference data in
+//! `tests/data/` (provenance in `tests/data/README.md`).
 #![allow(dead_code)]
 
 use std::path::PathBuf;
 
 use serde_json::Value;
 
-/// `shared/data/` beside the repository (as CI lays it out), or `$INVDYN_SHARED_DATA`.
+/// `tests/data/` of this crate: the independent reference values.
 pub fn data_dir() -> PathBuf {
-    if let Ok(p) = std::env::var("INVDYN_SHARED_DATA") {
-        return PathBuf::from(p);
-    }
-    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let dir = here.join("../../../shared/data");
-    assert!(
-        dir.is_dir(),
-        "reference data not found at {} (set INVDYN_SHARED_DATA)",
-        dir.display()
-    );
-    dir
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }
 
-/// Parses one JSON file of `shared/data/`.
+/// Parses one JSON file of `tests/data/`.
 pub fn read_json(name: &str) -> Value {
     let path = data_dir().join(name);
     let text = std::fs::read_to_string(&path)
