@@ -91,7 +91,13 @@ fn reference_urdfs_reproduce_the_reference_rigid_torques() {
         let mut tau = [0.0; 6];
         for k in 0..q.len() {
             rne(&model, &mut ws, &q[k], &qd[k], &qdd[k], &mut tau).unwrap();
-            assert_close(&format!("{name} tau_rigid[{k}]"), &tau, &want[k], 1e-9, 1e-9);
+            assert_close(
+                &format!("{name} tau_rigid[{k}]"),
+                &tau,
+                &want[k],
+                1e-9,
+                1e-9,
+            );
         }
     }
 }
