@@ -35,11 +35,20 @@ crates/dynamics/tests/data); --out DIR writes (or, with --check, reads) the refe
 in DIR (default: the --data folder).
 
 --check prints, per field, the largest absolute difference and the number of elements that
-are not bit-identical, and exits with status 1 if any field differs by more than
-1e-12 * max(1, |stored value|) or the files' structure differs. Forward dynamics (accel_*)
-go through LAPACK (numpy.linalg.solve); OpenBLAS picks its kernels by CPU, so on another
-machine those fields (and the diagnostics computed from them) can differ in the last bits
-(~1e-14) even with the same package versions. Everything else is reproduced bit for bit.
+are not bit-identical (for the numbers recorded in `meta`: both values), and exits with
+status 1 if any number differs by more than 1e-12 * max(1, |stored value|), a text differs,
+or the structure (keys, their order, shapes) differs.
+
+Reproducibility, as checked with the versions above (Python 3.11, AMD EPYC, numpy's
+OpenBLAS with Haswell kernels): every data field is bit-identical except the forward
+dynamics accel_rigid / accel_full (numpy.linalg.solve of the 6x6 M; up to 1.4e-14 apart,
+up to 55 ulp, because M is ill-conditioned at the wrist). Forcing other OpenBLAS kernels
+(OPENBLAS_CORETYPE) changes those last bits too, so they depend on the CPU the files are
+made on. Some cross-check numbers in `meta` are ulp-level statistics of computations the
+stored files do not fully specify (the rne_python comparisons, the DH-built Pinocchio
+model's crba/aba/rel_rnea, crba with armature); this script's versions agree with the
+stored ones to within 3e-14. Written with the layout of the committed files (compact
+separators, no trailing newline): crs_a460_reference.json comes out byte-identical.
 """
 import argparse
 import json
@@ -174,7 +183,7 @@ def pin_values(model, ee, q, qd, qdd, tau_in):
         out["aba"].append(pin.aba(model, data, q[k], qd[k], tau_in[k]).copy())
         pin.framesForwardKinematics(model, data, q[k])
         out["fk"].append(data.oMf[ee].homogeneous.copy())
-        out["jacobian"].append(pin.computeFrameJacobian(model, data, q[k], ee, pin.LOCAL_WORLD_ALIGNED))
+        out["jacobian"].append(pin.computeFrameJacobian(model, data, q[k], ee, pin.LOCAL_WORLD_ALIGNED).copy())
     return {k: np.array(v) for k, v in out.items()}
 
 
