@@ -18,7 +18,8 @@ def pd_log(tmp_path_factory):
     """One second of the PD-controlled PUMA 560, written by the Rust simulator."""
     path = tmp_path_factory.mktemp("log") / "pd.mcap"
     cargo = os.environ.get("CARGO") or shutil.which("cargo") or "cargo"
-    cmd = [cargo, "run", "--quiet", "-p", "invdyn-sim", "--example", "pd_log", "--", str(path), "1"]
+    # --release: reuses the dependencies the wheel was just built with.
+    cmd = [cargo, "run", "--quiet", "--release", "-p", "invdyn-sim", "--example", "pd_log", "--", str(path), "1"]
     done = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stderr
     return path
