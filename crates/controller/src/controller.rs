@@ -8,7 +8,8 @@
 //! 2. safety: a learned output that is not finite or exceeds `max_model_output` is
 //!    replaced by the fallback (the prior model, or feedback alone) and counted; the
 //!    command is saturated at `limits` — nothing non-finite is ever emitted;
-//! 3. the training sample `([q, qd, qdd_train], u)` goes into a bounded queue;
+//! 3. the training sample `([q, qd, qdd_train], u)` goes into a bounded queue if it
+//!    lies inside the schedule's [`Envelope`] (samples outside are counted, not learned);
 //! 4. due learner updates and background steps (hyperparameter NCG) run while the
 //!    clock says they fit into the tick's budget; work that does not fit is deferred (or
 //!    dropped, by policy) and counted.
@@ -23,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::adaptive::Adaptive;
 use crate::clock::{Clock, Operation};
+use crate::envelope::Envelope;
 use crate::error::{ControlError, Result, check_input, invalid};
 use crate::gains::Gains;
 use crate::inverse_model::InverseModel;
@@ -93,6 +95,9 @@ pub struct Schedule {
     pub acceleration: TrainingAcceleration,
     /// Whether to train at all.
     pub learn: bool,
+    /// Bounds a training sample must satisfy to be learned (e.g.
+    /// [`Envelope::from_model`]); `None`: every finite sample is learned.
+    pub envelope: Option<Envelope>,
 }
 
 impl Default for Schedule {
@@ -106,6 +111,7 @@ impl Default for Schedule {
             max_updates_per_tick: 4,
             acceleration: TrainingAcceleration::Measured,
             learn: true,
+            envelope: None,
         }
     }
 }
@@ -260,6 +266,9 @@ impl Controller {
         }
         if let Some(m) = &fallback {
             check_model(m.as_ref(), "fallback")?;
+        }
+        if let Some(e) = &s.envelope {
+            e.validate(n)?;
         }
         let max_out = match &config.max_model_output {
             Some(v) if v.len() == n => v.clone(),
@@ -476,10 +485,10 @@ impl Controller {
                     self.u.copy_from_slice(&self.f); // (2.41)
                 } else {
                     self.counters.fallbacks += 1;
-                    if self.fallback.is_some() {
-                        self.fallback_prediction();
+                    if self.fallback_prediction() {
                         self.u.copy_from_slice(&self.f);
                     } else {
+                        // No prior, or its output is unusable too: feedback alone.
                         self.feedback_only();
                     }
                 }
@@ -508,16 +517,18 @@ impl Controller {
         }
     }
 
-    /// `self.f` from the fallback model at `self.x`, or zero when there is none or its
-    /// output is unusable too.
-    fn fallback_prediction(&mut self) {
+    /// `self.f` from the fallback model at `self.x`; zero, and `false`, when there is
+    /// none or its output is unusable too.
+    fn fallback_prediction(&mut self) -> bool {
         let ok = match &mut self.fallback {
             Some(fb) => fb.predict(&self.x, &mut self.f).is_ok(),
             None => false,
         };
-        if !(ok && self.usable(&self.f)) {
+        let usable = ok && self.usable(&self.f);
+        if !usable {
             self.f.fill(0.0);
         }
+        usable
     }
 
     fn enqueue(&mut self, m: Measured<'_>, r: Reference<'_>) {
@@ -529,6 +540,12 @@ impl Controller {
             TrainingAcceleration::Desired => r.qdd,
         };
         self.x[2 * n..].copy_from_slice(acc);
+        if let Some(e) = &self.config.schedule.envelope
+            && !e.contains(&self.x, &self.u, &self.config.limits)
+        {
+            self.counters.outside_envelope += 1;
+            return;
+        }
         if self.queue.push(&self.x, &self.u) {
             self.counters.dropped += 1;
         }
@@ -568,7 +585,11 @@ impl Controller {
                 _ => break,
             };
             if let Some((x, y)) = self.queue.front() {
-                model.update(x, y)?;
+                match model.update(x, y) {
+                    // The learner refused the sample and is unchanged: count it.
+                    Err(ControlError::Refused { .. }) => self.counters.refused += 1,
+                    other => other?,
+                }
             }
             self.queue.pop();
             self.clock.charge(Operation::Update);

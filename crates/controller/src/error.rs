@@ -26,6 +26,16 @@ pub enum ControlError {
         /// Its message.
         message: String,
     },
+    /// A learner refused a training sample and is unchanged (the sample, or the model
+    /// quantities it would produce, were not finite, or it was gated as an outlier). The
+    /// controller counts it (`Counters::refused`) and goes on.
+    #[error("learner `{learner}` refused a sample: {reason}")]
+    Refused {
+        /// Which learner.
+        learner: &'static str,
+        /// Why.
+        reason: &'static str,
+    },
     /// An input of a tick has the wrong length or is not finite.
     #[error("tick input `{name}`: {reason}")]
     BadInput {

@@ -42,6 +42,7 @@
 pub mod adaptive;
 pub mod clock;
 pub mod controller;
+pub mod envelope;
 pub mod error;
 pub mod gains;
 pub mod inverse_model;
@@ -55,6 +56,7 @@ pub use controller::{
     Controller, ControllerConfig, Law, Measured, OverrunPolicy, Reference, Schedule,
     TrainingAcceleration,
 };
+pub use envelope::Envelope;
 pub use error::{ControlError, Result};
 pub use gains::Gains;
 pub use inverse_model::{InverseModel, Output, RbdModel};

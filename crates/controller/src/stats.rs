@@ -106,6 +106,10 @@ pub struct Counters {
     pub saturated: u64,
     /// Adaptive-law updates whose parameter estimate was physically invalid and refused.
     pub rejected_estimates: u64,
+    /// Training samples outside the schedule's envelope, not learned.
+    pub outside_envelope: u64,
+    /// Training samples the learner refused (non-finite results, outliers), not learned.
+    pub refused: u64,
 }
 
 /// The summary of a run's ticks, as written into an experiment's JSON summary under
@@ -132,6 +136,12 @@ pub struct TickReport {
     pub updates_per_s: f64,
     /// Fallbacks to the prior or to feedback only.
     pub fallbacks: u64,
+    /// Training samples outside the envelope (not learned).
+    #[serde(default)]
+    pub outside_envelope: u64,
+    /// Training samples the learner refused (not learned).
+    #[serde(default)]
+    pub refused: u64,
     /// Whether the times come from the deterministic cost model.
     pub deterministic_clock: bool,
 }
@@ -157,6 +167,8 @@ impl TickReport {
                 0.0
             },
             fallbacks: c.fallbacks,
+            outside_envelope: c.outside_envelope,
+            refused: c.refused,
             deterministic_clock,
         }
     }

@@ -97,7 +97,11 @@ fn ticks_do_not_allocate() {
             fallback_gains: None,
             limits: vec![300.0; 6],
             max_model_output: None,
-            schedule: Schedule::default(),
+            // The envelope check runs on every enqueued sample.
+            schedule: Schedule {
+                envelope: Some(Envelope::from_model(&model, 0.1, 10.0, 100.0)),
+                ..Schedule::default()
+            },
         };
         let mut ctl =
             Controller::new(cfg, law, Some(rbd()), Box::new(WallClock::default())).unwrap();

@@ -328,3 +328,163 @@ fn bad_configuration_and_input_are_errors() {
         .is_err()
     );
 }
+
+/// A learner that refuses every sample, as a hardened learner refuses a poisoning one.
+struct Refuser;
+
+impl InverseModel for Refuser {
+    fn name(&self) -> &'static str {
+        "refuser"
+    }
+    fn input_dim(&self) -> usize {
+        6
+    }
+    fn output_dim(&self) -> usize {
+        2
+    }
+    fn predict(&mut self, _x: &[f64], y: &mut [f64]) -> Result<()> {
+        y.fill(1.0);
+        Ok(())
+    }
+    fn learns(&self) -> bool {
+        true
+    }
+    fn update(&mut self, _x: &[f64], _y: &[f64]) -> Result<()> {
+        Err(ControlError::Refused {
+            learner: "refuser",
+            reason: "non-finite result",
+        })
+    }
+}
+
+#[test]
+fn samples_outside_the_envelope_are_counted_not_learned() {
+    // `run` measures qd = 0.1 rad/s on both joints.
+    let envelope = |qd_max: f64| Envelope {
+        q: Some(vec![[-1.0, 1.0]; 2]),
+        qd_max: vec![qd_max; 2],
+        qdd_max: vec![10.0; 2],
+        u_max: None,
+    };
+    let ctl = |e: Envelope| {
+        Controller::new(
+            config(Schedule {
+                envelope: Some(e),
+                ..Schedule::default()
+            }),
+            Law::Feedforward(mock(1.0, false)),
+            None,
+            Box::new(WallClock::default()),
+        )
+        .unwrap()
+    };
+    let mut outside = ctl(envelope(0.05));
+    run(&mut outside, 100);
+    let c = *outside.counters();
+    assert_eq!((c.updates, c.outside_envelope), (0, 100));
+    assert_eq!(outside.report().outside_envelope, 100);
+    let mut inside = ctl(envelope(1.0));
+    run(&mut inside, 100);
+    let c = *inside.counters();
+    assert_eq!(c.outside_envelope, 0);
+    assert!(c.updates > 0);
+    // A command bound below the command in use: outside too.
+    let mut low_u = ctl(Envelope {
+        u_max: Some(vec![1e-3; 2]),
+        ..envelope(1.0)
+    });
+    run(&mut low_u, 10);
+    assert_eq!(low_u.counters().outside_envelope, 10);
+    // A position outside the range: q = 0 is outside [0.5, 1].
+    let mut far = ctl(Envelope {
+        q: Some(vec![[0.5, 1.0]; 2]),
+        ..envelope(1.0)
+    });
+    run(&mut far, 10);
+    assert_eq!(far.counters().outside_envelope, 10);
+    // Bad envelopes are configuration errors naming the key.
+    for (e, needle) in [
+        (envelope(0.0), "envelope.qd_max[0]"),
+        (envelope(f64::NAN), "envelope.qd_max[0]"),
+        (
+            Envelope {
+                qdd_max: vec![1.0],
+                ..envelope(1.0)
+            },
+            "envelope.qdd_max",
+        ),
+        (
+            Envelope {
+                q: Some(vec![[1.0, -1.0]; 2]),
+                ..envelope(1.0)
+            },
+            "envelope.q[0]",
+        ),
+    ] {
+        let err = Controller::new(
+            config(Schedule {
+                envelope: Some(e),
+                ..Schedule::default()
+            }),
+            Law::Pd,
+            None,
+            Box::new(WallClock::default()),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains(needle), "`{err}` lacks `{needle}`");
+    }
+}
+
+#[test]
+fn an_envelope_from_the_model_uses_its_limits() {
+    let crs = Model::load("crs_a460").unwrap();
+    let e = Envelope::from_model(&crs, 0.1, 5.0, 50.0);
+    let q = e.q.as_ref().unwrap();
+    for (i, l) in crs.limits().enumerate() {
+        let [lo, hi] = l.unwrap();
+        assert_eq!(q[i], [lo - 0.1, hi + 0.1]);
+        let v = crs.joints()[i].velocity_limit.unwrap_or(5.0);
+        assert_eq!(e.qd_max[i], v);
+    }
+    // The CRS file has speed limits (about pi rad/s), not the default.
+    assert!(e.qd_max[0] > 3.0 && e.qd_max[0] < 3.2, "{:?}", e.qd_max);
+    assert_eq!(e.qdd_max, vec![50.0; 6]);
+}
+
+#[test]
+fn refused_samples_are_counted_and_the_loop_goes_on() {
+    let mut ctl = Controller::new(
+        config(Schedule::default()),
+        Law::Feedforward(Box::new(Refuser)),
+        None,
+        Box::new(WallClock::default()),
+    )
+    .unwrap();
+    run(&mut ctl, 50);
+    let c = *ctl.counters();
+    assert_eq!(c.ticks, 50);
+    assert_eq!(c.updates, 50);
+    assert_eq!(c.refused, 50);
+    assert_eq!(ctl.report().refused, 50);
+}
+
+#[test]
+fn computed_torque_with_an_unusable_model_and_prior_falls_back_to_feedback() {
+    // Both the law's model and its prior predict NaN: the command is PD feedback with
+    // the fallback gains, not zero.
+    let mut ctl = Controller::new(
+        config(Schedule {
+            learn: false,
+            ..Schedule::default()
+        }),
+        Law::ComputedTorque(mock(f64::NAN, false)),
+        Some(mock(f64::NAN, false)),
+        Box::new(WallClock::default()),
+    )
+    .unwrap();
+    let u = run(&mut ctl, 1);
+    // e = [0.1, -0.2], e' = [-0.1, 0.4]; kp = 100, kd = 10.
+    assert_eq!(u, vec![100.0 * 0.1 - 10.0 * 0.1, -100.0 * 0.2 + 10.0 * 0.4]);
+    assert_eq!(ctl.counters().fallbacks, 1);
+}
