@@ -7,12 +7,13 @@
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
-use crate::error::{Result, check_shape, check_vec};
+use crate::error::{Result, check_result_matrix, check_shape, check_vec};
 use crate::model::{JointKind, Model};
 use crate::workspace::Workspace;
 
 /// Rigid-body joint-space inertia matrix `M(q)` (no armature). Writes the full symmetric
-/// matrix into `m` (n x n). Never allocates.
+/// matrix into `m` (n x n). Errors on a wrong shape, a non-finite `q` and a non-finite
+/// result ([`crate::DynamicsError::NonFiniteResult`] naming `M`). Never allocates.
 pub fn mass_matrix(
     model: &Model,
     ws: &mut Workspace,
@@ -21,7 +22,7 @@ pub fn mass_matrix(
 ) -> Result<()> {
     check_inputs(model, ws, q, m)?;
     crba_unchecked(model, ws, q, m);
-    Ok(())
+    check_result_matrix("M", m)
 }
 
 /// `M(q) + diag(G^2 J_m)`: the inertia matrix with the reflected motor inertias, as the
@@ -35,7 +36,7 @@ pub fn mass_matrix_full(
     check_inputs(model, ws, q, m)?;
     crba_unchecked(model, ws, q, m);
     add_armature(model, m);
-    Ok(())
+    check_result_matrix("M", m)
 }
 
 fn check_inputs(model: &Model, ws: &Workspace, q: &[f64], m: &DMatrix<f64>) -> Result<()> {

@@ -18,9 +18,10 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::drive::{DcMotor, Drive};
-use crate::error::{Result, invalid};
+use crate::error::{Num, Result, invalid};
 use crate::inertial::Inertial;
-use crate::model::{JointKind, JointSpec, Model, ModelSpec};
+use crate::limits::MAX_LENGTH;
+use crate::model::{JointKind, JointSpec, Model, ModelSpec, check_dof};
 
 /// One row of a standard-DH table with the link's dynamics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -84,27 +85,41 @@ pub struct DhRobot {
 }
 
 impl DhRobot {
-    /// Converts the table to the chain representation and validates it.
+    /// Converts the table to the chain representation and validates it: at most
+    /// [`crate::limits::MAX_DOF`] rows (checked first), `a` and `d` finite with magnitude
+    /// at most [`MAX_LENGTH`], angles finite, each link's body physical
+    /// ([`Inertial::validate`], named `joint[i] (name).inertial`), then everything
+    /// [`Model::from_spec`] checks.
     pub fn build(&self) -> Result<Model> {
         if self.links.is_empty() {
             return Err(invalid("links", "a DH table needs at least one row"));
         }
+        check_dof("links", self.links.len())?;
         let mut joints = Vec::with_capacity(self.links.len());
         let mut placement = Isometry3::identity();
         for (i, l) in self.links.iter().enumerate() {
-            for (name, v) in [
-                ("a", l.a),
-                ("alpha", l.alpha),
-                ("d", l.d),
-                ("offset", l.offset),
+            for (name, v, max) in [
+                ("a", l.a, MAX_LENGTH),
+                ("alpha", l.alpha, f64::INFINITY),
+                ("d", l.d, MAX_LENGTH),
+                ("offset", l.offset, f64::INFINITY),
             ] {
-                if !v.is_finite() {
+                if !(v.is_finite() && v.abs() <= max) {
+                    let allowed = if max.is_finite() {
+                        format!("finite with magnitude <= {max:e} m (MAX_LENGTH)")
+                    } else {
+                        "finite".to_string()
+                    };
                     return Err(invalid(
                         format!("links[{i}] ({}).{name}", l.name),
-                        "must be finite",
+                        format!("must be {allowed}, got {}", Num(v)),
                     ));
                 }
             }
+            // The body as written (frame {i}), so that an error reports the values of the
+            // table; `Model::from_spec` checks it again in the body frame.
+            l.inertial
+                .validate(&format!("joint[{i}] ({}).inertial", l.name))?;
             let fixed = dh_fixed(l.a, l.alpha, l.d, l.offset);
             joints.push(JointSpec {
                 name: l.name.clone(),

@@ -12,7 +12,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, invalid};
+use crate::error::{Num, Result, invalid};
+use crate::limits::{
+    MAX_GEAR_RATIO, MAX_JOINT_TORQUE, MAX_JOINT_VISCOUS, MAX_LINK_INERTIA, MAX_MOTOR_CONSTANT,
+    MAX_MOTOR_RESISTANCE, MAX_MOTOR_VOLTAGE, MIN_MOTOR_RESISTANCE,
+};
 
 /// Gearbox, motor armature and friction of one joint, all given on the **motor side**.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -76,32 +80,93 @@ impl Drive {
         self.joint_viscous() * qd + coulomb
     }
 
-    /// Checks the parameters; `field` names the joint in error messages.
+    /// Checks the parameters (the rules of [`crate::limits`]); `field` names the joint in
+    /// error messages, each of which gives the value and what is allowed:
+    ///
+    /// * `gear_ratio` finite with `1 / MAX_GEAR_RATIO <= |G| <= MAX_GEAR_RATIO`;
+    /// * `motor_inertia`, `viscous`, `coulomb[0]` finite and `>= 0`, `coulomb[1]` finite
+    ///   and `<= 0`;
+    /// * on the joint side, `G^2 J_m <= MAX_LINK_INERTIA`, `G^2 B_m <= MAX_JOINT_VISCOUS`
+    ///   and `|G| |Tc| <= MAX_JOINT_TORQUE`.
     pub fn validate(&self, field: &str) -> Result<()> {
-        let f = |name: &str, v: f64, nonneg: bool| -> Result<()> {
-            if !v.is_finite() || (nonneg && v < 0.0) {
+        let g = self.gear_ratio;
+        if !(g.is_finite() && (1.0 / MAX_GEAR_RATIO..=MAX_GEAR_RATIO).contains(&g.abs())) {
+            let why = if g == 0.0 { "must not be zero; " } else { "" };
+            return Err(invalid(
+                format!("{field}.gear_ratio"),
+                format!(
+                    "{why}must be finite with {:e} <= |G| <= {MAX_GEAR_RATIO:e} \
+                     (MAX_GEAR_RATIO), got {}",
+                    1.0 / MAX_GEAR_RATIO,
+                    Num(g)
+                ),
+            ));
+        }
+        let nonneg = |name: &str, v: f64| -> Result<()> {
+            if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(
                     format!("{field}.{name}"),
-                    format!(
-                        "must be finite{}, got {v}",
-                        if nonneg { " and >= 0" } else { "" }
-                    ),
+                    format!("must be finite and >= 0, got {}", Num(v)),
                 ));
             }
             Ok(())
         };
-        f("gear_ratio", self.gear_ratio, false)?;
-        if self.gear_ratio == 0.0 {
-            return Err(invalid(format!("{field}.gear_ratio"), "must not be zero"));
-        }
-        f("motor_inertia", self.motor_inertia, true)?;
-        f("viscous", self.viscous, true)?;
-        f("coulomb[0]", self.coulomb[0], true)?;
+        nonneg("motor_inertia", self.motor_inertia)?;
+        nonneg("viscous", self.viscous)?;
+        nonneg("coulomb[0]", self.coulomb[0])?;
         if !self.coulomb[1].is_finite() || self.coulomb[1] > 0.0 {
             return Err(invalid(
                 format!("{field}.coulomb[1]"),
-                format!("(Tc-) must be finite and <= 0, got {}", self.coulomb[1]),
+                format!(
+                    "(Tc-) must be finite and <= 0, got {}",
+                    Num(self.coulomb[1])
+                ),
             ));
+        }
+        // Joint-side bounds, with a relative slack of 1e-12 so that values recovered from
+        // joint-side parameters (`theta / G^2`, see `Model::try_set_parameters`) at the
+        // bound itself are not refused for a rounding error.
+        let slack = 1.0 + 1e-12;
+        let [cp, cn] = self.joint_coulomb();
+        for (name, what, v, max, max_name) in [
+            (
+                "motor_inertia",
+                "armature G^2 J_m",
+                self.armature(),
+                MAX_LINK_INERTIA,
+                "MAX_LINK_INERTIA",
+            ),
+            (
+                "viscous",
+                "viscous G^2 B_m",
+                self.joint_viscous(),
+                MAX_JOINT_VISCOUS,
+                "MAX_JOINT_VISCOUS",
+            ),
+            (
+                "coulomb[0]",
+                "Coulomb |G| Tc+",
+                cp,
+                MAX_JOINT_TORQUE,
+                "MAX_JOINT_TORQUE",
+            ),
+            (
+                "coulomb[1]",
+                "Coulomb |G| |Tc-|",
+                -cn,
+                MAX_JOINT_TORQUE,
+                "MAX_JOINT_TORQUE",
+            ),
+        ] {
+            if v.is_nan() || v > max * slack {
+                return Err(invalid(
+                    format!("{field}.{name}"),
+                    format!(
+                        "gives a joint-side {what} of {v:e} with G = {g}; at most {max:e} \
+                         ({max_name}) is allowed"
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -124,23 +189,62 @@ pub struct DcMotor {
 }
 
 impl DcMotor {
-    /// Checks the constants; `field` names the joint in error messages.
+    /// Checks the constants; `field` names the joint in error messages: `k_m` and `k_b`
+    /// in `(0, MAX_MOTOR_CONSTANT]`, `r_a` in `[MIN_MOTOR_RESISTANCE,
+    /// MAX_MOTOR_RESISTANCE]`, `v_max` in `(0, MAX_MOTOR_VOLTAGE]` (see [`crate::limits`]),
+    /// `encoder_lines >= 1`.
     pub fn validate(&self, field: &str) -> Result<()> {
-        for (name, v) in [
-            ("k_m", self.k_m),
-            ("k_b", self.k_b),
-            ("r_a", self.r_a),
-            ("v_max", self.v_max),
+        for (name, v, min, max, what) in [
+            (
+                "k_m",
+                self.k_m,
+                0.0,
+                MAX_MOTOR_CONSTANT,
+                "MAX_MOTOR_CONSTANT",
+            ),
+            (
+                "k_b",
+                self.k_b,
+                0.0,
+                MAX_MOTOR_CONSTANT,
+                "MAX_MOTOR_CONSTANT",
+            ),
+            (
+                "r_a",
+                self.r_a,
+                MIN_MOTOR_RESISTANCE,
+                MAX_MOTOR_RESISTANCE,
+                "MIN/MAX_MOTOR_RESISTANCE",
+            ),
+            (
+                "v_max",
+                self.v_max,
+                0.0,
+                MAX_MOTOR_VOLTAGE,
+                "MAX_MOTOR_VOLTAGE",
+            ),
         ] {
-            if !v.is_finite() || v <= 0.0 {
+            let ok = v.is_finite() && v <= max && if min > 0.0 { v >= min } else { v > 0.0 };
+            if !ok {
+                let low = if min > 0.0 {
+                    format!(">= {min:e}")
+                } else {
+                    "> 0".to_string()
+                };
                 return Err(invalid(
                     format!("{field}.{name}"),
-                    format!("must be finite and > 0, got {v}"),
+                    format!(
+                        "must be finite, {low} and <= {max:e} ({what}), got {}",
+                        Num(v)
+                    ),
                 ));
             }
         }
         if self.encoder_lines == 0 {
-            return Err(invalid(format!("{field}.encoder_lines"), "must be > 0"));
+            return Err(invalid(
+                format!("{field}.encoder_lines"),
+                "must be >= 1, got 0",
+            ));
         }
         Ok(())
     }

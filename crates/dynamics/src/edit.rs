@@ -3,17 +3,29 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use crate::error::{Result, invalid};
+use crate::error::{DynamicsError, Num, Result, invalid};
 use crate::inertial::Inertial;
 use crate::model::{Model, ModelSpec};
 
+/// Prefixes the reason of an invalid-parameter error with what the edit did.
+fn in_context(e: DynamicsError, what: &str) -> DynamicsError {
+    match e {
+        DynamicsError::InvalidParameter { field, reason } => DynamicsError::InvalidParameter {
+            field,
+            reason: format!("{reason} ({what})"),
+        },
+        other => other,
+    }
+}
+
 fn rebuild(spec: ModelSpec) -> Model {
-    // Edits below only produce values that keep a valid model valid (non-negative
-    // scaling, merging valid bodies, zeroing friction), so re-validation cannot fail;
-    // still, never panic: fall back to the checked constructor's error path in debug.
-    match Model::from_spec(spec) {
+    // Edits below only zero friction or armature or set the gravity-only flag, which
+    // keeps a valid model valid, so re-validation cannot fail; should it ever, the edit
+    // still does not panic: the spec (all of whose values come from a validated model) is
+    // taken as it is.
+    match Model::from_spec(spec.clone()) {
         Ok(m) => m,
-        Err(e) => unreachable!("edit produced an invalid model: {e}"),
+        Err(_) => Model::from_valid_spec(spec),
     }
 }
 
@@ -21,6 +33,10 @@ impl Model {
     /// Attaches a rigid payload to the tool. `payload` is expressed in the tool frame
     /// (its COM and inertia about the COM with tool-frame axes). It is merged into the last
     /// link with the parallel-axis theorem.
+    ///
+    /// The payload must be a physical body ([`Inertial::validate`], named `payload`: a
+    /// mass of 1e308 or NaN is refused), and so must the last link with it (its mass at
+    /// most [`crate::limits::MAX_LINK_MASS`]).
     pub fn with_payload(&self, payload: &Inertial) -> Result<Model> {
         payload.validate("payload")?;
         let mut spec = self.spec().clone();
@@ -30,7 +46,7 @@ impl Model {
             .last_mut()
             .ok_or_else(|| invalid("joints", "empty"))?;
         last.inertial = last.inertial.merged(&payload.transformed(&tool));
-        Model::from_spec(spec)
+        Model::from_spec(spec).map_err(|e| in_context(e, "with the payload attached"))
     }
 
     /// Attaches a point mass `mass` (kg) at `offset` (m) in the tool frame.
@@ -40,18 +56,31 @@ impl Model {
 
     /// Multiplies every link's inertial parameters (mass, first moment, inertia; the COM is
     /// unchanged) by `factor`, e.g. `1.1` for the "+10 % error" models of the thesis.
+    ///
+    /// The scaled model must be physical: a factor that takes a mass above
+    /// [`crate::limits::MAX_LINK_MASS`] (or an inertia above `MAX_LINK_INERTIA`) is an
+    /// error naming `factor` and the link.
     pub fn with_inertial_scale(&self, factor: f64) -> Result<Model> {
         if !factor.is_finite() || factor < 0.0 {
             return Err(invalid(
                 "factor",
-                format!("must be finite and >= 0, got {factor}"),
+                format!("must be finite and >= 0, got {}", Num(factor)),
             ));
         }
         let mut spec = self.spec().clone();
         for j in &mut spec.joints {
             j.inertial = j.inertial.scaled(factor);
         }
-        Model::from_spec(spec)
+        Model::from_spec(spec).map_err(|e| match e {
+            DynamicsError::InvalidParameter { field, reason } => invalid(
+                "factor",
+                format!(
+                    "scaling by {} makes `{field}` invalid: {reason}",
+                    Num(factor)
+                ),
+            ),
+            other => other,
+        })
     }
 
     /// The same model with viscous and Coulomb friction removed (armature kept).

@@ -43,6 +43,25 @@ pub enum DynamicsError {
         /// The offending value.
         value: f64,
     },
+    /// A result of a checked computation is NaN or infinite although every input was
+    /// finite: the computation overflowed (e.g. `qd = 1e200` makes the Coriolis terms
+    /// `~ qd^2` overflow). Nothing non-finite is returned silently; the output buffer then
+    /// holds the partial result and must not be used.
+    #[error(
+        "`{quantity}{}` is not finite ({value}): the computation overflowed; the inputs \
+         are too large for the model (every input was finite)",
+        fmt_index(*.index, *.column)
+    )]
+    NonFiniteResult {
+        /// The computed quantity, e.g. `tau`, `qdd`, `M`, `J`.
+        quantity: &'static str,
+        /// Index of the first non-finite entry (the row of a matrix).
+        index: usize,
+        /// Column of the entry for a matrix quantity, `None` for a vector or scalar.
+        column: Option<usize>,
+        /// The offending value.
+        value: f64,
+    },
     /// A workspace was made for a model with another number of joints.
     #[error("workspace was built for {got} joints but the model has {expected}")]
     WorkspaceMismatch {
@@ -121,6 +140,29 @@ pub enum DynamicsError {
     },
 }
 
+/// A number as error messages show it: as Rust prints it for ordinary magnitudes, in
+/// exponent form for very large or very small ones (`1e308`, not 309 digits).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if self.0.is_finite() && a != 0.0 && !(1e-4..1e6).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
+fn fmt_index(index: usize, column: Option<usize>) -> String {
+    match column {
+        Some(c) => format!("[{index}, {c}]"),
+        None => format!("[{index}]"),
+    }
+}
+
 /// Shorthand for `Result<T, DynamicsError>`.
 pub type Result<T> = std::result::Result<T, DynamicsError>;
 
@@ -153,6 +195,56 @@ pub(crate) fn check_finite(name: &'static str, v: &[f64]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Checks that every entry of a computed vector is finite: a cheap scan that allocates
+/// nothing on success.
+#[inline]
+pub(crate) fn check_result(quantity: &'static str, v: &[f64]) -> Result<()> {
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(DynamicsError::NonFiniteResult {
+            quantity,
+            index,
+            column: None,
+            value: v[index],
+        }),
+    }
+}
+
+/// Checks that every entry of a computed matrix is finite (allocation-free on success).
+#[inline]
+pub(crate) fn check_result_matrix(
+    quantity: &'static str,
+    m: &nalgebra::DMatrix<f64>,
+) -> Result<()> {
+    match m.as_slice().iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(k) => {
+            let rows = m.nrows().max(1);
+            Err(DynamicsError::NonFiniteResult {
+                quantity,
+                index: k % rows,
+                column: Some(k / rows),
+                value: m.as_slice()[k],
+            })
+        }
+    }
+}
+
+/// Checks a computed scalar.
+#[inline]
+pub(crate) fn check_result_scalar(quantity: &'static str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(DynamicsError::NonFiniteResult {
+            quantity,
+            index: 0,
+            column: None,
+            value: v,
+        })
+    }
 }
 
 /// Checks the shape of an output matrix.

@@ -4,13 +4,18 @@
 use nalgebra::DMatrix;
 
 use crate::crba::{add_armature, crba_unchecked};
-use crate::error::{DynamicsError, Result, check_len, check_vec};
+use crate::error::{DynamicsError, Result, check_len, check_result, check_vec};
 use crate::model::Model;
 use crate::rne::rne_zero_acceleration_unchecked;
 use crate::terms::refuse_gravity_only;
 use crate::workspace::Workspace;
 
 /// Rigid-body forward dynamics (no armature, no friction).
+///
+/// Errors on wrong lengths, non-finite `q`, `qd` or `tau` (naming the argument and
+/// index), a mass matrix that is not positive definite, and a non-finite result
+/// ([`DynamicsError::NonFiniteResult`] naming `qdd`: finite inputs so large that the
+/// computation overflows). Never allocates.
 pub fn forward_dynamics(
     model: &Model,
     ws: &mut Workspace,
@@ -62,7 +67,8 @@ fn fd(
         };
         qdd[i] = tau[i] - qdd[i] - fr;
     }
-    solve_mass_unchecked(model, ws, q, qdd, full)
+    solve_mass_unchecked(model, ws, q, qdd, full)?;
+    check_result("qdd", qdd)
 }
 
 /// `C(q, qd) qd + G(q)` into `out`; inputs already checked.
@@ -154,5 +160,6 @@ pub fn solve_mass(
     let n = model.dof();
     check_vec("q", q, n)?;
     check_vec("rhs", rhs, n)?;
-    solve_mass_unchecked(model, ws, q, rhs, with_armature)
+    solve_mass_unchecked(model, ws, q, rhs, with_armature)?;
+    check_result("M^-1 rhs", rhs)
 }

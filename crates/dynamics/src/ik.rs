@@ -47,9 +47,10 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{DynamicsError, Result, check_len, check_vec, invalid};
+use crate::error::{DynamicsError, Num, Result, check_len, check_vec, invalid};
 use crate::forward::{cholesky_in_place, cholesky_solve_in_place};
 use crate::kinematics::forward_kinematics_and_jacobian;
+use crate::limits::MAX_IK_ITERATIONS;
 use crate::model::Model;
 use crate::workspace::Workspace;
 
@@ -86,7 +87,7 @@ impl IkTarget {
 #[serde(default, deny_unknown_fields)]
 pub struct IkOptions {
     /// Maximum number of damped least-squares steps (tried steps, kept or rejected).
-    /// At least 1.
+    /// At least 1 and at most [`crate::limits::MAX_IK_ITERATIONS`].
     pub max_iterations: usize,
     /// Convergence threshold on `|p_ref - p|` (m); positive.
     pub position_tolerance: f64,
@@ -123,8 +124,14 @@ impl Default for IkOptions {
 impl IkOptions {
     /// Checks every field; the error names the offending one (`options.<field>`).
     pub fn validate(&self) -> Result<()> {
-        if self.max_iterations == 0 {
-            return Err(invalid("options.max_iterations", "must be at least 1"));
+        if self.max_iterations == 0 || self.max_iterations > MAX_IK_ITERATIONS {
+            return Err(invalid(
+                "options.max_iterations",
+                format!(
+                    "must be in 1..={MAX_IK_ITERATIONS} (MAX_IK_ITERATIONS), got {}",
+                    self.max_iterations
+                ),
+            ));
         }
         let positive = |field: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 {
@@ -132,7 +139,7 @@ impl IkOptions {
             } else {
                 Err(invalid(
                     field,
-                    format!("must be positive and finite, got {v}"),
+                    format!("must be positive and finite, got {}", Num(v)),
                 ))
             }
         };

@@ -3,7 +3,10 @@
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, invalid};
+use crate::error::{DynamicsError, Num, Result, invalid};
+use crate::limits::{
+    INERTIA_TRIANGLE_TOLERANCE, MAX_EXTENT, MAX_LENGTH, MAX_LINK_INERTIA, MAX_LINK_MASS,
+};
 
 /// Number of standard inertial parameters of one rigid body (see [`Inertial::parameters`]).
 pub const N_INERTIAL_PARAMETERS: usize = 10;
@@ -15,7 +18,8 @@ pub const N_INERTIAL_PARAMETERS: usize = 10;
 /// the Robotics Toolbox's `Link.I`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Inertial {
-    /// Mass in kg (zero is accepted: a massless link).
+    /// Mass in kg, in `[0, MAX_LINK_MASS]` (zero is accepted: a massless link; see
+    /// [`crate::limits`]).
     pub mass: f64,
     /// Centre of mass in the body frame, m.
     pub com: Vector3<f64>,
@@ -48,43 +52,104 @@ impl Inertial {
         }
     }
 
-    /// Checks the parameters: finite, non-negative mass, symmetric positive
-    /// semi-definite inertia. `field` names the body in error messages.
+    /// Checks that the body is physical (see [`crate::limits`] for the rules and bounds):
+    /// finite mass in `[0, MAX_LINK_MASS]`, a centre of mass with finite coordinates of
+    /// magnitude at most `MAX_LENGTH`, a finite, symmetric, positive semi-definite inertia
+    /// whose largest principal moment is at most `MAX_LINK_INERTIA`, and, for a body with
+    /// mass, the triangle inequality of its principal moments (within
+    /// `INERTIA_TRIANGLE_TOLERANCE` of the trace). A massless body may carry inertia
+    /// that is not a mass distribution (the PUMA 560's link 1); it must still be
+    /// symmetric, positive semi-definite and bounded.
     ///
-    /// The triangle inequality of principal moments is *not* enforced: the Robotics
-    /// Toolbox's PUMA 560 (link 1: I = diag(0, 0.35, 0)) violates it, and that model is the
-    /// reference of the thesis.
+    /// `field` names the body in error messages (`{field}.mass`, `{field}.com[1]`,
+    /// `{field}.inertia`); each message gives the value and what is allowed.
     pub fn validate(&self, field: &str) -> Result<()> {
-        if !self.mass.is_finite() || self.mass < 0.0 {
-            return Err(invalid(
-                format!("{field}.mass"),
-                format!("must be finite and >= 0, got {}", self.mass),
-            ));
+        match self.fault() {
+            None => Ok(()),
+            Some(f) => Err(f.to_error(field)),
         }
-        if self.com.iter().any(|v| !v.is_finite()) {
-            return Err(invalid(format!("{field}.com"), "must be finite"));
+    }
+
+    /// True when [`Inertial::validate`] accepts the body. Allocates nothing.
+    pub fn is_physical(&self) -> bool {
+        self.fault().is_none()
+    }
+
+    /// [`Inertial::validate`] for a body of a model's chain form, whose centre of mass
+    /// is a composed position bounded by [`crate::limits::MAX_EXTENT`] instead of
+    /// `MAX_LENGTH`.
+    pub(crate) fn validate_in_chain(&self, field: &str) -> Result<()> {
+        match self.fault_with(MAX_EXTENT, true) {
+            None => Ok(()),
+            Some(f) => Err(f.to_error(field)),
+        }
+    }
+
+    /// The first rule of [`Inertial::validate`] the body breaks, without allocating.
+    pub(crate) fn fault(&self) -> Option<InertialFault> {
+        self.fault_with(MAX_LENGTH, true)
+    }
+
+    /// [`Inertial::fault`] with centre-of-mass coordinates bounded by `max_length`, and
+    /// the triangle inequality checked only when `triangle` is set.
+    pub(crate) fn fault_with(&self, max_length: f64, triangle: bool) -> Option<InertialFault> {
+        let m = self.mass;
+        if !(m.is_finite() && (0.0..=MAX_LINK_MASS).contains(&m)) {
+            return Some(InertialFault::Mass(m));
+        }
+        for (axis, &value) in self.com.iter().enumerate() {
+            if !(value.is_finite() && value.abs() <= max_length) {
+                return Some(InertialFault::Com {
+                    axis,
+                    value,
+                    max: max_length,
+                });
+            }
         }
         let i = &self.inertia;
-        if i.iter().any(|v| !v.is_finite()) {
-            return Err(invalid(format!("{field}.inertia"), "must be finite"));
+        for r in 0..3 {
+            for c in 0..3 {
+                let value = i[(r, c)];
+                if !value.is_finite() {
+                    return Some(InertialFault::InertiaNotFinite {
+                        row: r,
+                        col: c,
+                        value,
+                    });
+                }
+                if value.abs() > MAX_LINK_INERTIA {
+                    return Some(InertialFault::InertiaTooLarge { value });
+                }
+            }
         }
         let scale = i.abs().max().max(1e-300);
-        if (i - i.transpose()).abs().max() > 1e-9 * scale {
-            return Err(invalid(
-                format!("{field}.inertia"),
-                "must be symmetric".to_string(),
-            ));
+        for (r, c) in [(0, 1), (0, 2), (1, 2)] {
+            if (i[(r, c)] - i[(c, r)]).abs() > 1e-9 * scale {
+                return Some(InertialFault::NotSymmetric {
+                    row: r,
+                    col: c,
+                    upper: i[(r, c)],
+                    lower: i[(c, r)],
+                });
+            }
         }
         let sym = (i + i.transpose()) * 0.5;
         let eig = sym.symmetric_eigenvalues();
-        let min = eig.min();
-        if min < -1e-12 * scale.max(1.0) {
-            return Err(invalid(
-                format!("{field}.inertia"),
-                format!("is not positive semi-definite (smallest eigenvalue {min:e})"),
-            ));
+        let (min, max) = (eig.min(), eig.max());
+        let tol = 1e-12 * scale.max(1.0);
+        if min < -tol {
+            return Some(InertialFault::NotPsd { min });
         }
-        Ok(())
+        if max > MAX_LINK_INERTIA {
+            return Some(InertialFault::InertiaTooLarge { value: max });
+        }
+        let trace = eig.sum();
+        if triangle && m > 0.0 && max > 0.5 * (1.0 + INERTIA_TRIANGLE_TOLERANCE) * trace + tol {
+            let mut moments = [eig[0], eig[1], eig[2]];
+            moments.sort_by(|a, b| b.total_cmp(a));
+            return Some(InertialFault::Triangle { moments });
+        }
+        None
     }
 
     /// The same body expressed in another frame: `pose` maps coordinates of the current
@@ -159,6 +224,15 @@ impl Inertial {
     /// Inverse of [`Inertial::parameters`]. A zero mass with a non-zero first moment is
     /// rejected.
     pub fn from_parameters(p: &[f64; N_INERTIAL_PARAMETERS]) -> Result<Self> {
+        let out = Self::from_parameters_unvalidated(p)
+            .ok_or_else(|| invalid("parameters", "zero mass with a non-zero first moment"))?;
+        out.validate("parameters")?;
+        Ok(out)
+    }
+
+    /// The body of 10 parameters without validation; `None` for a zero (or non-positive)
+    /// mass with a non-zero first moment. Allocates nothing.
+    pub(crate) fn from_parameters_unvalidated(p: &[f64; N_INERTIAL_PARAMETERS]) -> Option<Self> {
         let m = p[0];
         let h = Vector3::new(p[1], p[2], p[3]);
         let io = Matrix3::new(p[4], p[5], p[7], p[5], p[6], p[8], p[7], p[8], p[9]);
@@ -167,19 +241,14 @@ impl Inertial {
         } else if h.norm() == 0.0 {
             Vector3::zeros()
         } else {
-            return Err(invalid(
-                "parameters",
-                "zero mass with a non-zero first moment",
-            ));
+            return None;
         };
         let inertia = io - (Matrix3::identity() * com.dot(&com) - com * com.transpose()) * m;
-        let out = Self {
+        Some(Self {
             mass: m,
             com,
             inertia,
-        };
-        out.validate("parameters")?;
-        Ok(out)
+        })
     }
 
     /// Every inertial parameter (mass, first moment, inertia) multiplied by `factor`;
@@ -189,6 +258,105 @@ impl Inertial {
             mass: self.mass * factor,
             com: self.com,
             inertia: self.inertia * factor,
+        }
+    }
+}
+
+/// The first physical rule an [`Inertial`] breaks (see [`Inertial::validate`]); plain
+/// data, formatted into an error only when one is reported.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum InertialFault {
+    /// Mass not finite, negative or above `MAX_LINK_MASS`.
+    Mass(f64),
+    /// A COM coordinate not finite or above `MAX_LENGTH`.
+    Com { axis: usize, value: f64, max: f64 },
+    /// An inertia entry not finite.
+    InertiaNotFinite { row: usize, col: usize, value: f64 },
+    /// An inertia entry or principal moment above `MAX_LINK_INERTIA`.
+    InertiaTooLarge { value: f64 },
+    /// `I[row][col] != I[col][row]`.
+    NotSymmetric {
+        row: usize,
+        col: usize,
+        upper: f64,
+        lower: f64,
+    },
+    /// Smallest eigenvalue negative.
+    NotPsd { min: f64 },
+    /// Principal moments (largest first) break the triangle inequality.
+    Triangle { moments: [f64; 3] },
+}
+
+impl InertialFault {
+    /// The error for body `field`.
+    pub(crate) fn to_error(self, field: &str) -> DynamicsError {
+        match self {
+            InertialFault::Mass(v) => invalid(
+                format!("{field}.mass"),
+                format!(
+                    "must be finite, >= 0 and <= {MAX_LINK_MASS:e} kg (MAX_LINK_MASS), got {}",
+                    Num(v)
+                ),
+            ),
+            InertialFault::Com { axis, value, max } => invalid(
+                format!("{field}.com[{axis}]"),
+                format!(
+                    "must be finite with magnitude <= {max:e} m ({}), got {}",
+                    if max == MAX_LENGTH {
+                        "MAX_LENGTH"
+                    } else {
+                        "MAX_EXTENT, in the chain form"
+                    },
+                    Num(value)
+                ),
+            ),
+            InertialFault::InertiaNotFinite { row, col, value } => invalid(
+                format!("{field}.inertia[{row}][{col}]"),
+                format!("must be finite, got {value}"),
+            ),
+            InertialFault::InertiaTooLarge { value } => invalid(
+                format!("{field}.inertia"),
+                format!(
+                    "has an entry or principal moment of {value:e} kg m^2; at most \
+                     {MAX_LINK_INERTIA:e} (MAX_LINK_INERTIA) is allowed"
+                ),
+            ),
+            InertialFault::NotSymmetric {
+                row,
+                col,
+                upper,
+                lower,
+            } => invalid(
+                format!("{field}.inertia"),
+                format!(
+                    "must be symmetric, but [{row}][{col}] = {} and [{col}][{row}] = {}",
+                    Num(upper),
+                    Num(lower)
+                ),
+            ),
+            InertialFault::NotPsd { min } => invalid(
+                format!("{field}.inertia"),
+                format!(
+                    "is not positive semi-definite (smallest eigenvalue {min:e}); principal \
+                     moments must be >= 0"
+                ),
+            ),
+            InertialFault::Triangle { moments: [a, b, c] } => invalid(
+                format!("{field}.inertia"),
+                format!(
+                    "violates the triangle inequality of principal moments ({}, {}, {}): \
+                     {} + {} < {}; a body with mass needs I1 + I2 >= I3 for every ordering \
+                     (tolerance {} % of the trace, INERTIA_TRIANGLE_TOLERANCE; only massless \
+                     links are exempt)",
+                    Num(a),
+                    Num(b),
+                    Num(c),
+                    Num(b),
+                    Num(c),
+                    Num(a),
+                    INERTIA_TRIANGLE_TOLERANCE * 100.0
+                ),
+            ),
         }
     }
 }

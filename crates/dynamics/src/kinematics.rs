@@ -1,8 +1,14 @@
 //! Forward kinematics (2.4)-(2.5) and the geometric Jacobian (2.7).
+//!
+//! Every function checks `q` (length, finiteness) and refuses a non-finite result
+//! ([`DynamicsError::NonFiniteResult`], e.g. a prismatic `q = 1e308` that overflows the
+//! tool position) with an allocation-free scan.
 
 use nalgebra::{DMatrix, Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::error::{Result, check_shape, check_vec, invalid};
+use crate::error::{
+    DynamicsError, Result, check_result, check_result_matrix, check_shape, check_vec, invalid,
+};
 use crate::model::{JointKind, Model};
 use crate::workspace::Workspace;
 
@@ -37,7 +43,40 @@ fn to_isometry(r: &Matrix3<f64>, p: &Vector3<f64>) -> Isometry3<f64> {
 pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) -> Result<Isometry3<f64>> {
     update_world_poses(model, ws, q)?;
     let n = model.dof() - 1;
-    Ok(to_isometry(&ws.world_rot[n], &ws.world_pos[n]) * model.tool())
+    check_pose(
+        "tool pose",
+        &(to_isometry(&ws.world_rot[n], &ws.world_pos[n]) * model.tool()),
+    )
+}
+
+/// Refuses a non-finite pose (entries: translation x, y, z, then quaternion i, j, k, w).
+#[inline]
+fn check_pose(quantity: &'static str, iso: &Isometry3<f64>) -> Result<Isometry3<f64>> {
+    check_result(quantity, iso.translation.vector.as_slice())?;
+    if let Some(k) = iso.rotation.coords.iter().position(|v| !v.is_finite()) {
+        return Err(DynamicsError::NonFiniteResult {
+            quantity,
+            index: 3 + k,
+            column: None,
+            value: iso.rotation.coords[k],
+        });
+    }
+    Ok(*iso)
+}
+
+/// Refuses a non-finite rotation matrix or position.
+#[inline]
+fn check_matrix_pose(r: &Matrix3<f64>, p: &Vector3<f64>) -> Result<()> {
+    check_result("tool position", p.as_slice())?;
+    if let Some(k) = r.as_slice().iter().position(|v| !v.is_finite()) {
+        return Err(DynamicsError::NonFiniteResult {
+            quantity: "tool rotation",
+            index: k % 3,
+            column: Some(k / 3),
+            value: r.as_slice()[k],
+        });
+    }
+    Ok(())
 }
 
 /// Tool pose as a rotation matrix and a position (no quaternion round trip), for callers
@@ -48,7 +87,9 @@ pub fn forward_kinematics_matrix(
     q: &[f64],
 ) -> Result<(Matrix3<f64>, Vector3<f64>)> {
     update_world_poses(model, ws, q)?;
-    Ok(tool_from_workspace(model, ws))
+    let (r, p) = tool_from_workspace(model, ws);
+    check_matrix_pose(&r, &p)?;
+    Ok((r, p))
 }
 
 #[inline]
@@ -79,7 +120,10 @@ pub fn link_pose(
         ));
     }
     update_world_poses(model, ws, q)?;
-    Ok(to_isometry(&ws.world_rot[link], &ws.world_pos[link]) * model.joints()[link].link_frame)
+    check_pose(
+        "link pose",
+        &(to_isometry(&ws.world_rot[link], &ws.world_pos[link]) * model.joints()[link].link_frame),
+    )
 }
 
 /// Geometric Jacobian (2.7) of the tool frame in the world frame, 6 x n with rows
@@ -95,7 +139,7 @@ pub fn jacobian(
     update_world_poses(model, ws, q)?;
     let (_, p_tool) = tool_from_workspace(model, ws);
     jacobian_from_workspace(model, ws, &p_tool, jac);
-    Ok(())
+    check_result_matrix("J", jac)
 }
 
 /// Tool pose and Jacobian from one kinematic pass (what IK needs per iteration).
@@ -109,6 +153,8 @@ pub fn forward_kinematics_and_jacobian(
     update_world_poses(model, ws, q)?;
     let (r, p) = tool_from_workspace(model, ws);
     jacobian_from_workspace(model, ws, &p, jac);
+    check_matrix_pose(&r, &p)?;
+    check_result_matrix("J", jac)?;
     Ok((r, p))
 }
 

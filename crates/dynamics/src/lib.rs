@@ -10,7 +10,11 @@
 //! The design follows Pinocchio's Model/Data split: a [`Model`] is immutable and
 //! validated; a [`Workspace`] holds every scratch buffer, so that after it is made none of
 //! the algorithms allocates (counting-allocator tests prove it). Bad input (wrong lengths,
-//! NaN, malformed files) is a [`DynamicsError`] naming what was wrong, never a panic.
+//! NaN, malformed files, unphysical robots) is a [`DynamicsError`] naming what was wrong,
+//! never a panic; a model is physical by the documented rules and bounds of [`limits`]
+//! (masses, inertias with the triangle inequality, geometry, drives, [`MAX_DOF`]), and
+//! a checked computation whose result overflows (finite but huge inputs) is an error
+//! ([`DynamicsError::NonFiniteResult`]), never a silent NaN or infinity.
 //!
 //! ```
 //! use invdyn_dynamics::{Model, Workspace, rne, mass_matrix};
@@ -43,6 +47,7 @@ pub mod forward;
 pub mod ik;
 pub mod inertial;
 pub mod kinematics;
+pub mod limits;
 pub mod model;
 pub mod regressor;
 pub mod rne;
@@ -60,6 +65,10 @@ pub use forward::{forward_dynamics, forward_dynamics_full, solve_mass};
 pub use ik::{IkOptions, IkSolution, IkTarget, inverse_kinematics};
 pub use inertial::Inertial;
 pub use kinematics::{forward_kinematics, forward_kinematics_and_jacobian, jacobian, link_pose};
+pub use limits::{
+    INERTIA_TRIANGLE_TOLERANCE, MAX_DOF, MAX_EXTENT, MAX_GEAR_RATIO, MAX_LENGTH, MAX_LINK_INERTIA,
+    MAX_LINK_MASS, MAX_URDF_LINKS,
+};
 pub use model::{JointKind, JointSpec, Model, ModelSpec};
 pub use rne::{rne, rne_with_gravity};
 pub use terms::{

@@ -20,8 +20,9 @@ use nalgebra::{Isometry3, Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::drive::{DcMotor, Drive};
-use crate::error::{DynamicsError, Result, invalid};
+use crate::error::{DynamicsError, Num, Result, invalid};
 use crate::inertial::Inertial;
+use crate::limits::{MAX_DOF, MAX_EXTENT, MAX_GRAVITY};
 
 /// The kind of a one-degree-of-freedom joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -147,11 +148,63 @@ impl From<Model> for ModelSpec {
     }
 }
 
-fn check_isometry(field: &str, iso: &Isometry3<f64>) -> Result<()> {
+/// Checks a pose of the chain form: finite, a unit rotation quaternion (within 1e-6) and
+/// translation coordinates of magnitude at most [`MAX_EXTENT`].
+pub(crate) fn check_isometry(field: &str, iso: &Isometry3<f64>) -> Result<()> {
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion().coords;
-    if t.iter().chain(q.iter()).any(|v| !v.is_finite()) {
-        return Err(invalid(field, "pose must be finite"));
+    if let Some(v) = t.iter().chain(q.iter()).find(|v| !v.is_finite()) {
+        return Err(invalid(field, format!("pose must be finite, got {v}")));
+    }
+    let norm = q.norm();
+    if (norm - 1.0).abs() > 1e-6 {
+        return Err(invalid(
+            format!("{field}.rotation"),
+            format!("must be a unit quaternion (norm 1 within 1e-6), got norm {norm}"),
+        ));
+    }
+    if let Some((axis, v)) = t.iter().enumerate().find(|(_, v)| v.abs() > MAX_EXTENT) {
+        return Err(invalid(
+            format!("{field}.translation[{axis}]"),
+            format!(
+                "must have magnitude <= {MAX_EXTENT:e} m (MAX_EXTENT), got {}",
+                Num(*v)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a model's gravity vector: finite components of magnitude at most
+/// [`MAX_GRAVITY`].
+pub(crate) fn check_gravity(field: &str, g: &Vector3<f64>) -> Result<()> {
+    if let Some((axis, v)) = g
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && v.abs() <= MAX_GRAVITY))
+    {
+        return Err(invalid(
+            format!("{field}[{axis}]"),
+            format!(
+                "must be finite with magnitude <= {MAX_GRAVITY:e} m/s^2 (MAX_GRAVITY), got {}",
+                Num(*v)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a number of joints against [`MAX_DOF`] (before anything per joint is
+/// allocated).
+pub(crate) fn check_dof(field: &str, n: usize) -> Result<()> {
+    if n == 0 {
+        return Err(invalid(field, "a model needs at least one joint"));
+    }
+    if n > MAX_DOF {
+        return Err(invalid(
+            field,
+            format!("has {n} joints; at most {MAX_DOF} (MAX_DOF) are allowed"),
+        ));
     }
     Ok(())
 }
@@ -159,14 +212,17 @@ fn check_isometry(field: &str, iso: &Isometry3<f64>) -> Result<()> {
 impl Model {
     /// Validates a spec and builds the model.
     ///
-    /// Errors name the offending field, e.g. `joint[2] (elbow).inertial.mass`.
+    /// The model must be physical (every rule and bound of [`crate::limits`]): at most
+    /// [`MAX_DOF`] joints, checked before anything is allocated; each joint's body
+    /// ([`Inertial::validate`]: mass, centre of mass, inertia with the triangle
+    /// inequality; positions of the chain form are bounded by [`MAX_EXTENT`]), drive
+    /// ([`Drive::validate`]) and motor ([`DcMotor::validate`]); finite, bounded poses with
+    /// unit rotations; bounded gravity; ordered finite limits; named poses of the right
+    /// length. Errors name the offending field, e.g.
+    /// `joint[2] (elbow).inertial.mass`, its value and what is allowed.
     pub fn from_spec(spec: ModelSpec) -> Result<Self> {
-        if spec.joints.is_empty() {
-            return Err(invalid("joints", "a model needs at least one joint"));
-        }
-        if spec.gravity.iter().any(|v| !v.is_finite()) {
-            return Err(invalid("gravity", "must be finite"));
-        }
+        check_dof("joints", spec.joints.len())?;
+        check_gravity("gravity", &spec.gravity)?;
         check_isometry("base", &spec.base)?;
         check_isometry("tool", &spec.tool)?;
         let n = spec.joints.len();
@@ -178,7 +234,7 @@ impl Model {
             }
             check_isometry(&format!("{field}.placement"), &j.placement)?;
             check_isometry(&format!("{field}.link_frame"), &j.link_frame)?;
-            j.inertial.validate(&format!("{field}.inertial"))?;
+            j.inertial.validate_in_chain(&format!("{field}.inertial"))?;
             j.drive.validate(&format!("{field}.drive"))?;
             if let Some(m) = &j.motor {
                 m.validate(&format!("{field}.motor"))?;
@@ -188,7 +244,7 @@ impl Model {
             {
                 return Err(invalid(
                     format!("{field}.limits"),
-                    format!("need finite lower <= upper, got [{lo}, {hi}]"),
+                    format!("need finite lower <= upper, got [{}, {}]", Num(lo), Num(hi)),
                 ));
             }
             for (name, v) in [
@@ -200,19 +256,11 @@ impl Model {
                 {
                     return Err(invalid(
                         format!("{field}.{name}"),
-                        format!("must be finite and > 0, got {v}"),
+                        format!("must be finite and > 0, got {}", Num(v)),
                     ));
                 }
             }
-            cached.push(Cached {
-                kind: j.kind,
-                rot: *j.placement.rotation.to_rotation_matrix().matrix(),
-                pos: j.placement.translation.vector,
-                mass: j.inertial.mass,
-                h: j.inertial.first_moment(),
-                io: j.inertial.inertia_about_origin(),
-                armature: j.drive.armature(),
-            });
+            cached.push(Cached::of(j));
         }
         for (name, q) in &spec.poses {
             if q.len() != n {
@@ -221,8 +269,11 @@ impl Model {
                     format!("has {} values, the model has {n} joints", q.len()),
                 ));
             }
-            if q.iter().any(|v| !v.is_finite()) {
-                return Err(invalid(format!("poses.{name}"), "must be finite"));
+            if let Some(i) = q.iter().position(|v| !v.is_finite()) {
+                return Err(invalid(
+                    format!("poses.{name}[{i}]"),
+                    format!("must be finite, got {}", q[i]),
+                ));
             }
         }
         let gravity_base = spec.base.rotation.inverse_transform_vector(&spec.gravity);
@@ -231,6 +282,19 @@ impl Model {
             cached,
             gravity_base,
         })
+    }
+
+    /// Builds the model of a spec that is known to be valid (an edit of a valid model that
+    /// only zeroes friction or armature, or sets the gravity-only flag) without checking
+    /// it again; used where re-validation cannot fail, so that no edit ever panics.
+    pub(crate) fn from_valid_spec(spec: ModelSpec) -> Self {
+        let cached = spec.joints.iter().map(Cached::of).collect();
+        let gravity_base = spec.base.rotation.inverse_transform_vector(&spec.gravity);
+        Self {
+            spec,
+            cached,
+            gravity_base,
+        }
     }
 
     /// The serialisable description of this model.
@@ -323,6 +387,18 @@ impl Model {
 }
 
 impl Cached {
+    fn of(j: &JointSpec) -> Self {
+        Cached {
+            kind: j.kind,
+            rot: *j.placement.rotation.to_rotation_matrix().matrix(),
+            pos: j.placement.translation.vector,
+            mass: j.inertial.mass,
+            h: j.inertial.first_moment(),
+            io: j.inertial.inertia_about_origin(),
+            armature: j.drive.armature(),
+        }
+    }
+
     /// Rotation and origin of the body frame in the previous body frame at joint value `q`:
     /// `placement * Rz(q)` (revolute) or `placement * Tz(q)` (prismatic).
     #[inline(always)]

@@ -21,14 +21,16 @@
 
 use nalgebra::Vector3;
 
-use crate::error::{Result, check_len, check_vec};
+use crate::error::{Result, check_len, check_result, check_vec};
 use crate::model::{JointKind, Model};
 use crate::workspace::Workspace;
 
 /// Rigid-body inverse dynamics `tau = M(q) qdd + C(q, qd) qd + G(q)` (2.23) with the
 /// model's gravity. No armature, no friction: see [`crate::inverse_dynamics`] for those.
 ///
-/// Errors on wrong lengths or non-finite inputs. Never allocates.
+/// Errors on wrong lengths or non-finite inputs (naming the argument and index), and on a
+/// non-finite result (an overflow for finite but huge inputs, e.g. `qd = 1e200`:
+/// [`crate::DynamicsError::NonFiniteResult`] naming `tau`). Never allocates.
 pub fn rne(
     model: &Model,
     ws: &mut Workspace,
@@ -73,7 +75,7 @@ fn rne_checked(
     check_vec("qdd", qdd, n)?;
     check_len("tau", tau.len(), n)?;
     rne_unchecked(model, ws, q, qd, qdd, g_base, tau);
-    Ok(())
+    check_result("tau", tau)
 }
 
 /// The algorithm itself; inputs already checked. `g_base` is gravity in the base frame.

@@ -41,6 +41,12 @@
 //! ```
 //!
 //! Unknown fields are rejected, so a typo is reported with its name and line.
+//!
+//! The robot must be physical: every number finite and inside the documented bounds of
+//! [`crate::limits`] (link masses at most `MAX_LINK_MASS` = 1e4 kg, inertias symmetric,
+//! positive semi-definite and, for links with mass, satisfying the triangle inequality,
+//! lengths at most `MAX_LENGTH`, gear ratios, friction and motor constants in range), at
+//! most `MAX_DOF` links, and a file read from a path at most `MAX_ROBOT_FILE_BYTES`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -52,7 +58,8 @@ use crate::dh::{DhLink, DhRobot};
 use crate::drive::{DcMotor, Drive};
 use crate::error::{DynamicsError, Result, invalid};
 use crate::inertial::Inertial;
-use crate::model::{JointKind, Model};
+use crate::limits::{MAX_LENGTH, MAX_ROBOT_FILE_BYTES};
+use crate::model::{JointKind, Model, check_dof};
 
 /// Version of the robot file format this crate reads.
 pub const FORMAT_VERSION: u32 = 1;
@@ -133,8 +140,15 @@ pub struct LinkEntry {
 
 fn pose_from_rows(field: &str, rows: &[[f64; 4]; 4]) -> Result<Isometry3<f64>> {
     let m = Matrix4::from_fn(|i, j| rows[i][j]);
-    if m.iter().any(|v| !v.is_finite()) {
-        return Err(invalid(field, "must be finite"));
+    for i in 0..4 {
+        for j in 0..4 {
+            if !rows[i][j].is_finite() {
+                return Err(invalid(
+                    format!("{field}[{i}][{j}]"),
+                    format!("must be finite, got {}", rows[i][j]),
+                ));
+            }
+        }
     }
     let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
     if (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-9 || r.determinant() < 0.0 {
@@ -146,6 +160,17 @@ fn pose_from_rows(field: &str, rows: &[[f64; 4]; 4]) -> Result<Isometry3<f64>> {
         > 1e-12
     {
         return Err(invalid(field, "last row must be [0, 0, 0, 1]"));
+    }
+    for axis in 0..3 {
+        let v = m[(axis, 3)];
+        if v.abs() > MAX_LENGTH {
+            return Err(invalid(
+                format!("{field}[{axis}][3]"),
+                format!(
+                    "translation must have magnitude <= {MAX_LENGTH:e} m (MAX_LENGTH), got {v:e}"
+                ),
+            ));
+        }
     }
     let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     Ok(Isometry3::from_parts(
@@ -177,7 +202,10 @@ impl RobotFile {
         toml::to_string_pretty(self).unwrap_or_default()
     }
 
-    /// Validates the file and builds the model.
+    /// Validates the file and builds the model: the format and convention, at most
+    /// [`crate::limits::MAX_DOF`] links (checked before anything per link is built), and
+    /// every rule of a physical robot ([`crate::limits`]; see [`DhRobot::build`] and
+    /// [`Model::from_spec`]).
     pub fn build(&self) -> Result<Model> {
         if self.format != FORMAT_VERSION {
             return Err(invalid(
@@ -197,6 +225,13 @@ impl RobotFile {
                 ),
             ));
         }
+        if self.links.is_empty() {
+            return Err(invalid(
+                "links",
+                "a robot file needs at least one [[links]] table",
+            ));
+        }
+        check_dof("links", self.links.len())?;
         let base = match &self.base {
             Some(rows) => pose_from_rows("base", rows)?,
             None => Isometry3::identity(),
@@ -266,10 +301,7 @@ pub fn load_path(path: &Path) -> Result<Model> {
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase())
         .unwrap_or_default();
-    let text = std::fs::read_to_string(path).map_err(|e| DynamicsError::Io {
-        path: shown.clone(),
-        message: e.to_string(),
-    })?;
+    let text = read_limited(path)?;
     match ext.as_str() {
         "toml" => RobotFile::from_toml_str(&text, &shown)?.build(),
         "json" => RobotFile::from_json_str(&text, &shown)?.build(),
@@ -279,6 +311,40 @@ pub fn load_path(path: &Path) -> Result<Model> {
             message: "unknown extension (expected .toml, .json or .urdf)".to_string(),
         }),
     }
+}
+
+/// Reads a robot file as text, refusing one larger than [`MAX_ROBOT_FILE_BYTES`] before
+/// reading it (and stopping the read at the bound, should the file grow meanwhile).
+pub(crate) fn read_limited(path: &Path) -> Result<String> {
+    use std::io::Read;
+    let shown = || path.display().to_string();
+    let io = |e: std::io::Error| DynamicsError::Io {
+        path: shown(),
+        message: e.to_string(),
+    };
+    let too_big = |bytes: u64| DynamicsError::Io {
+        path: shown(),
+        message: format!(
+            "the file has {bytes} bytes; a robot file may have at most \
+             {MAX_ROBOT_FILE_BYTES} (MAX_ROBOT_FILE_BYTES)"
+        ),
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    if len > MAX_ROBOT_FILE_BYTES {
+        return Err(too_big(len));
+    }
+    let mut bytes = Vec::with_capacity(len as usize);
+    file.take(MAX_ROBOT_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_ROBOT_FILE_BYTES {
+        return Err(too_big(bytes.len() as u64));
+    }
+    String::from_utf8(bytes).map_err(|e| DynamicsError::Io {
+        path: shown(),
+        message: format!("not UTF-8 text: {e}"),
+    })
 }
 
 /// Loads a robot by shipped name or by path: a string naming a shipped robot loads that,

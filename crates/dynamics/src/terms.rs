@@ -4,7 +4,10 @@
 use nalgebra::{DMatrix, Vector3};
 
 use crate::crba::crba_unchecked;
-use crate::error::{DynamicsError, Result, check_len, check_shape, check_vec};
+use crate::error::{
+    DynamicsError, Result, check_len, check_result, check_result_matrix, check_result_scalar,
+    check_shape, check_vec,
+};
 use crate::model::Model;
 use crate::rne::{rne_unchecked, rne_zero_acceleration_unchecked};
 use crate::workspace::Workspace;
@@ -13,7 +16,9 @@ use crate::workspace::Workspace;
 /// armature `G^2 J_m qdd` plus the torque to overcome friction (2.26).
 ///
 /// For a model edited with [`Model::gravity_only`] this is `G(q)` alone (the "gravity
-/// prior" of thesis chapter 5). Never allocates.
+/// prior" of thesis chapter 5). Errors on wrong lengths, non-finite inputs and a
+/// non-finite result ([`DynamicsError::NonFiniteResult`] naming `tau`: finite inputs
+/// so large that the torque overflows). Never allocates.
 pub fn inverse_dynamics(
     model: &Model,
     ws: &mut Workspace,
@@ -31,13 +36,13 @@ pub fn inverse_dynamics(
     let g = model.gravity_base;
     if model.is_gravity_only() {
         rne_zero_acceleration_unchecked(model, ws, q, None, &g, tau);
-        return Ok(());
+        return check_result("tau", tau);
     }
     rne_unchecked(model, ws, q, qd, qdd, &g, tau);
     for (i, j) in model.joints().iter().enumerate() {
         tau[i] += model.cached[i].armature * qdd[i] + j.drive.friction_torque(qd[i]);
     }
-    Ok(())
+    check_result("tau", tau)
 }
 
 /// Gravity load `G(q)` (2.22): the torque that holds the arm still against gravity.
@@ -52,7 +57,7 @@ pub fn gravity_torque(
     check_vec("q", q, n)?;
     check_len("g", g_out.len(), n)?;
     rne_zero_acceleration_unchecked(model, ws, q, None, &model.gravity_base, g_out);
-    Ok(())
+    check_result("g", g_out)
 }
 
 /// Coriolis and centripetal torque `C(q, qd) qd` (2.21).
@@ -69,7 +74,7 @@ pub fn coriolis_torque(
     check_vec("qd", qd, n)?;
     check_len("c", c_out.len(), n)?;
     rne_zero_acceleration_unchecked(model, ws, q, Some(qd), &Vector3::zeros(), c_out);
-    Ok(())
+    check_result("c", c_out)
 }
 
 /// Joint-side friction compensation torque `tau_f(qd)` (2.26) per joint: viscous
@@ -81,7 +86,7 @@ pub fn friction_torque(model: &Model, qd: &[f64], out: &mut [f64]) -> Result<()>
     for (i, j) in model.joints().iter().enumerate() {
         out[i] = j.drive.friction_torque(qd[i]);
     }
-    Ok(())
+    check_result("friction", out)
 }
 
 /// The Coriolis matrix `C(q, qd)` with Christoffel symbols of the first kind, so that
@@ -151,7 +156,7 @@ pub fn coriolis_matrix(
     ws.tmp_a = v;
     ws.tmp_b = q_qd;
     ws.tmp_c = q_v;
-    Ok(())
+    check_result_matrix("C", c_out)
 }
 
 /// Kinetic energy `1/2 qd^T M(q) qd` (2.18) of the rigid bodies (armature excluded).
@@ -169,7 +174,7 @@ pub fn kinetic_energy(model: &Model, ws: &mut Workspace, q: &[f64], qd: &[f64]) 
         }
     }
     ws.mass = m;
-    Ok(0.5 * e)
+    check_result_scalar("kinetic_energy", 0.5 * e)
 }
 
 /// Potential energy `-sum_i m_i g^T r_ci` (2.19) with the model's gravity (zero at the
@@ -182,7 +187,7 @@ pub fn potential_energy(model: &Model, ws: &mut Workspace, q: &[f64]) -> Result<
         let c = ws.world_rot[i] * j.inertial.com + ws.world_pos[i];
         v -= j.inertial.mass * g.dot(&c);
     }
-    Ok(v)
+    check_result_scalar("potential_energy", v)
 }
 
 /// Refuses an operation on a gravity-only model.

@@ -16,7 +16,15 @@
 //!   fingers), is merged into its moving parent with the parallel-axis theorem. Moving
 //!   joints **off** the chain (another arm, gripper fingers on prismatic joints) are locked
 //!   at `q = 0` and their links merged the same way, so the total mass stays right.
-//! * Zero-mass links (with or without inertia) are accepted.
+//! * Zero-mass links (with or without inertia) are accepted; a massless link's inertia
+//!   must still be symmetric, positive semi-definite and bounded. Every link must be
+//!   physical by the rules of [`crate::limits`] (mass at most `MAX_LINK_MASS`, inertia
+//!   satisfying the triangle inequality when the link has mass, origins within
+//!   `MAX_LENGTH`), and so must every merged body; each error names the link or joint.
+//! * At most `MAX_URDF_LINKS` links and joints (checked before the tree is built), at most
+//!   `MAX_DOF` moving joints on the chain, and a file read from a path at most
+//!   `MAX_ROBOT_FILE_BYTES`. NaN limits are refused; `<dynamics>` damping and friction
+//!   must be finite and non-negative.
 //! * `floating`, `planar` and `spherical` joints on the chain, and `mimic` joints, are
 //!   not supported and give an error.
 //!
@@ -30,8 +38,9 @@ use std::path::Path;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use crate::drive::Drive;
-use crate::error::{DynamicsError, Result};
+use crate::error::{DynamicsError, Num, Result};
 use crate::inertial::Inertial;
+use crate::limits::{MAX_DOF, MAX_JOINT_TORQUE, MAX_JOINT_VISCOUS, MAX_LENGTH, MAX_URDF_LINKS};
 use crate::model::{JointKind, JointSpec, Model, ModelSpec};
 
 fn err(msg: impl Into<String>) -> DynamicsError {
@@ -48,8 +57,26 @@ fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
 }
 
 fn finite_pose(what: &str, p: &urdf_rs::Pose) -> Result<Isometry3<f64>> {
-    if p.xyz.0.iter().chain(p.rpy.0.iter()).any(|v| !v.is_finite()) {
-        return Err(err(format!("{what}: origin must be finite")));
+    if let Some(v) = p
+        .xyz
+        .0
+        .iter()
+        .chain(p.rpy.0.iter())
+        .find(|v| !v.is_finite())
+    {
+        return Err(err(format!("{what}: origin must be finite, got {v}")));
+    }
+    if let Some((axis, v)) = p
+        .xyz
+        .0
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.abs() > MAX_LENGTH)
+    {
+        return Err(err(format!(
+            "{what}: origin xyz[{axis}] = {} m exceeds MAX_LENGTH = {MAX_LENGTH:e} m",
+            Num(*v)
+        )));
     }
     Ok(pose(p))
 }
@@ -89,10 +116,7 @@ fn is_moving(t: &urdf_rs::JointType) -> bool {
 
 /// Reads a URDF file. `tip` names the end-effector link (see the module docs).
 pub fn from_urdf_file(path: &Path, tip: Option<&str>) -> Result<Model> {
-    let text = std::fs::read_to_string(path).map_err(|e| DynamicsError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
+    let text = crate::robot_file::read_limited(path)?;
     from_urdf_str(&text, tip)
 }
 
@@ -236,6 +260,14 @@ impl<'a> Tree<'a> {
 }
 
 fn build(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<Model> {
+    for (what, count) in [("links", robot.links.len()), ("joints", robot.joints.len())] {
+        if count > MAX_URDF_LINKS {
+            return Err(err(format!(
+                "the robot has {count} {what}; at most {MAX_URDF_LINKS} (MAX_URDF_LINKS) \
+                 are allowed"
+            )));
+        }
+    }
     let tree = Tree::new(robot)?;
     for j in &robot.joints {
         if j.mimic.is_some() {
@@ -272,6 +304,15 @@ fn build(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<Model> {
         return Err(err(format!(
             "no moving joint between the root `{}` and the tip `{}`",
             robot.links[tree.root].name, robot.links[tip].name
+        )));
+    }
+    if chain.len() > MAX_DOF {
+        return Err(err(format!(
+            "the chain from `{}` to `{}` has {} moving joints; at most {MAX_DOF} (MAX_DOF) \
+             are allowed",
+            robot.links[tree.root].name,
+            robot.links[tip].name,
+            chain.len()
         )));
     }
 
@@ -319,7 +360,7 @@ fn build(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<Model> {
         let origin = finite_pose(&format!("joint `{}`", joint.name), &joint.origin)?;
         let from_prev = in_owner[parent] * origin; // parent link in previous owner frame
         let axis = Vector3::from(joint.axis.xyz.0);
-        if !axis.iter().all(|v| v.is_finite()) || axis.norm() < 1e-12 {
+        if !axis.iter().all(|v| v.is_finite()) || !axis.norm().is_finite() || axis.norm() < 1e-12 {
             return Err(err(format!(
                 "joint `{}`: axis must be a non-zero finite vector",
                 joint.name
@@ -340,6 +381,16 @@ fn build(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<Model> {
             _ => JointKind::Revolute,
         };
         let lim = &joint.limit;
+        for (name, v) in [
+            ("lower", lim.lower),
+            ("upper", lim.upper),
+            ("effort", lim.effort),
+            ("velocity", lim.velocity),
+        ] {
+            if v.is_nan() {
+                return Err(err(format!("joint `{}`: limit {name} is NaN", joint.name)));
+            }
+        }
         let limits = if joint.joint_type == urdf_rs::JointType::Continuous {
             None
         } else if lim.lower.is_finite() && lim.upper.is_finite() && lim.lower < lim.upper {
@@ -353,6 +404,20 @@ fn build(robot: &urdf_rs::Robot, tip: Option<&str>) -> Result<Model> {
             )));
         };
         let positive = |v: f64| (v.is_finite() && v > 0.0).then_some(v);
+        if let Some(d) = &joint.dynamics {
+            for (name, v, max) in [
+                ("damping", d.damping, MAX_JOINT_VISCOUS),
+                ("friction", d.friction, MAX_JOINT_TORQUE),
+            ] {
+                if !(v.is_finite() && (0.0..=max).contains(&v)) {
+                    return Err(err(format!(
+                        "joint `{}`: dynamics {name} must be finite, >= 0 and <= {max:e}, got {}",
+                        joint.name,
+                        Num(v)
+                    )));
+                }
+            }
+        }
         let drive = match &joint.dynamics {
             Some(d) => Drive {
                 gear_ratio: 1.0,

@@ -6,7 +6,7 @@
 //! where the load `tau_m = tau_RBD(q, qd, qdd) + tau_coulomb(qd)` is the rigid-body torque
 //! plus the joint-side Coulomb friction.
 
-use crate::error::{DynamicsError, Result, check_len, check_vec};
+use crate::error::{DynamicsError, Result, check_len, check_result, check_vec};
 use crate::forward::{bias_unchecked, solve_mass_unchecked};
 use crate::model::Model;
 use crate::rne::rne_unchecked;
@@ -19,7 +19,8 @@ fn coulomb(drive: &crate::drive::Drive, qd: f64) -> f64 {
 
 /// Motor voltages that produce `(q, qd, qdd)`, the inverse of (2.29) for every joint (no
 /// saturation is applied; compare with each motor's `v_max`). Errors if a joint has no
-/// DC-motor constants. Never allocates.
+/// DC-motor constants, on non-finite inputs, and on a non-finite result
+/// ([`DynamicsError::NonFiniteResult`] naming `v`). Never allocates.
 pub fn motor_voltages(
     model: &Model,
     ws: &mut Workspace,
@@ -47,7 +48,7 @@ pub fn motor_voltages(
             v[i] = m.voltage(&j.drive, v[i] + coulomb(&j.drive, qd[i]), qd[i], qdd[i]);
         }
     }
-    Ok(())
+    check_result("v", v)
 }
 
 /// Joint accelerations produced by motor voltages `v` (2.29 coupled through the arm):
@@ -57,7 +58,8 @@ pub fn motor_voltages(
 ///                                - C(q, qd) qd - G(q) - tau_coulomb(qd)
 /// ```
 ///
-/// Voltages are used as given (saturate them before calling). Never allocates.
+/// Voltages are used as given (saturate them before calling). A non-finite result is
+/// [`DynamicsError::NonFiniteResult`] naming `qdd`. Never allocates.
 pub fn forward_dynamics_voltage(
     model: &Model,
     ws: &mut Workspace,
@@ -84,5 +86,6 @@ pub fn forward_dynamics_voltage(
             qdd[i] = m.joint_torque(&j.drive, v[i], qd[i]) - qdd[i] - coulomb(&j.drive, qd[i]);
         }
     }
-    solve_mass_unchecked(model, ws, q, qdd, true)
+    solve_mass_unchecked(model, ws, q, qdd, true)?;
+    check_result("qdd", qdd)
 }

@@ -40,6 +40,7 @@ pub mod butterworth;
 pub mod error;
 pub mod friction;
 pub mod integrator;
+pub mod limits;
 pub mod log;
 pub mod plant;
 pub mod sensors;

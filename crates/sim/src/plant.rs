@@ -11,14 +11,15 @@
 //! before they reach the arm; [`Plant::applied`] returns what was actually applied.
 
 use invdyn_dynamics::{
-    Inertial, Model, Workspace, forward_dynamics_full, inverse_dynamics, kinetic_energy,
-    potential_energy,
+    DynamicsError, Inertial, Model, Workspace, forward_dynamics_full, inverse_dynamics,
+    kinetic_energy, potential_energy,
 };
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, SimError, invalid, positive};
+use crate::error::{Num, Result, SimError, check_dt, invalid, positive};
 use crate::friction::CoulombModel;
 use crate::integrator::Integrator;
+use crate::limits::MAX_SUBSTEPS;
 
 /// What the controller commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -35,9 +36,10 @@ pub enum Actuation {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
-    /// Control period, s (1 ms: the thesis' 1 kHz loop).
+    /// Control period, s (1 ms: the thesis' 1 kHz loop), finite and in
+    /// `[MIN_DT, MAX_DT]` ([`crate::limits`]).
     pub dt: f64,
-    /// Integrator sub-steps per control period.
+    /// Integrator sub-steps per control period, `1..=MAX_SUBSTEPS`.
     pub substeps: usize,
     /// Integration scheme.
     pub integrator: Integrator,
@@ -45,10 +47,11 @@ pub struct PlantConfig {
     pub actuation: Actuation,
     /// Coulomb friction of the plant (viscous friction always follows the model).
     pub coulomb: CoulombModel,
-    /// Torque limits per joint (N m), torque mode. `None`: the model's effort limits where
-    /// it has them, else unlimited.
+    /// Torque limits per joint (N m), torque mode, each `> 0` (infinity: unlimited).
+    /// `None`: the model's effort limits where it has them, else unlimited.
     pub torque_limits: Option<Vec<f64>>,
-    /// Voltage limits per joint (V), voltage mode. `None`: each motor's `v_max`.
+    /// Voltage limits per joint (V), voltage mode, each `> 0`. `None`: each motor's
+    /// `v_max`.
     pub voltage_limits: Option<Vec<f64>>,
 }
 
@@ -90,19 +93,55 @@ pub struct Plant {
     k_q: [Vec<f64>; 4],
     k_qd: [Vec<f64>; 4],
     tau_tmp: Vec<f64>,
+    // State before the current step, restored when the step fails.
+    saved_q: Vec<f64>,
+    saved_qd: Vec<f64>,
+    saved_qdd: Vec<f64>,
+    saved_applied: Vec<f64>,
 }
 
 impl Plant {
     /// A plant of `model` at rest in the zero configuration.
+    ///
+    /// The whole configuration is checked first (see [`crate::limits`]): `dt` finite in
+    /// `[MIN_DT, MAX_DT]`, `substeps` in `1..=MAX_SUBSTEPS`, a finite positive Coulomb
+    /// velocity scale, one limit per joint, each `> 0` (NaN refused, infinity meaning
+    /// unlimited), and voltage input only for a model with motors. The model itself is
+    /// already validated (at most `MAX_DOF` joints).
     pub fn new(model: Model, config: PlantConfig) -> Result<Self> {
-        positive("dt", config.dt)?;
-        if config.substeps == 0 {
-            return Err(invalid("substeps", "must be >= 1"));
+        check_dt("dt", config.dt)?;
+        if config.substeps == 0 || config.substeps > MAX_SUBSTEPS {
+            return Err(invalid(
+                "substeps",
+                format!(
+                    "must be in 1..={MAX_SUBSTEPS} (MAX_SUBSTEPS), got {}",
+                    config.substeps
+                ),
+            ));
         }
         if let CoulombModel::Smooth { velocity_scale } = config.coulomb {
             positive("coulomb.velocity_scale", velocity_scale)?;
         }
         let n = model.dof();
+        for (name, given) in [
+            ("torque_limits", &config.torque_limits),
+            ("voltage_limits", &config.voltage_limits),
+        ] {
+            if let Some(l) = given {
+                if l.len() != n {
+                    return Err(invalid(
+                        name,
+                        format!("has {} values for a {n}-joint model", l.len()),
+                    ));
+                }
+                if let Some(i) = l.iter().position(|v| v.is_nan() || *v <= 0.0) {
+                    return Err(invalid(
+                        format!("{name}[{i}]"),
+                        format!("must be > 0 (infinity: unlimited), got {}", Num(l[i])),
+                    ));
+                }
+            }
+        }
         let limits = match config.actuation {
             Actuation::Torque => match &config.torque_limits {
                 Some(l) => l.clone(),
@@ -139,7 +178,10 @@ impl Plant {
             ));
         }
         if let Some(i) = limits.iter().position(|l| l.is_nan() || *l <= 0.0) {
-            return Err(invalid(format!("limits[{i}]"), "must be > 0"));
+            return Err(invalid(
+                format!("limits[{i}]"),
+                format!("must be > 0 (infinity: unlimited), got {}", Num(limits[i])),
+            ));
         }
         let fd_model = model.without_friction();
         let ws = Workspace::new(&model);
@@ -162,6 +204,10 @@ impl Plant {
             k_q: [z(), z(), z(), z()],
             k_qd: [z(), z(), z(), z()],
             tau_tmp: z(),
+            saved_q: z(),
+            saved_qd: z(),
+            saved_qdd: z(),
+            saved_applied: z(),
         })
     }
 
@@ -247,9 +293,37 @@ impl Plant {
 
     /// Advances one control period with `command` (torques or voltages) held constant.
     /// Never allocates.
+    ///
+    /// Errors on a command of the wrong length or with a non-finite entry (naming
+    /// `command[i]`). A step that would make the state non-finite (the integrator
+    /// diverged, or a command or state so large that the dynamics overflowed) is
+    /// [`SimError::Diverged`] naming the quantity (`q`, `qd`, `qdd` or `tau`), the joint
+    /// and the value; the plant then keeps its state, time and last applied command from
+    /// before the step, so it is never left with a non-finite state. A failing step for
+    /// another reason (a mass matrix that is not positive definite) is rolled back too.
     pub fn step(&mut self, command: &[f64]) -> Result<()> {
         let n = self.dof();
         check("command", command, n)?;
+        self.saved_q.copy_from_slice(&self.q);
+        self.saved_qd.copy_from_slice(&self.qd);
+        self.saved_qdd.copy_from_slice(&self.qdd);
+        self.saved_applied.copy_from_slice(&self.applied);
+        let result = self.integrate(command);
+        if result.is_err() {
+            self.q.copy_from_slice(&self.saved_q);
+            self.qd.copy_from_slice(&self.saved_qd);
+            self.qdd.copy_from_slice(&self.saved_qdd);
+            self.applied.copy_from_slice(&self.saved_applied);
+            return result;
+        }
+        self.steps += 1;
+        self.t = self.steps as f64 * self.config.dt;
+        Ok(())
+    }
+
+    /// The body of [`Plant::step`]: saturate, integrate, check the new state.
+    fn integrate(&mut self, command: &[f64]) -> Result<()> {
+        let n = self.dof();
         for i in 0..n {
             let l = self.limits[i];
             self.applied[i] = command[i].clamp(-l, l);
@@ -261,13 +335,15 @@ impl Plant {
                 Integrator::SemiImplicitEuler => self.euler(h, s == 0)?,
             }
         }
-        self.steps += 1;
-        self.t = self.steps as f64 * self.config.dt;
-        if let Some(j) = self.q.iter().chain(&self.qd).position(|v| !v.is_finite()) {
-            return Err(SimError::Diverged {
-                t: self.t,
-                joint: j % n,
-            });
+        for (state, v) in [("q", &self.q), ("qd", &self.qd), ("qdd", &self.qdd)] {
+            if let Some(joint) = v.iter().position(|x| !x.is_finite()) {
+                return Err(SimError::Diverged {
+                    t: self.t,
+                    joint,
+                    state,
+                    value: v[joint],
+                });
+            }
         }
         Ok(())
     }
@@ -320,7 +396,30 @@ impl Plant {
             };
         }
         let out = &mut self.k_qd[out_stage];
-        forward_dynamics_full(&self.fd_model, &mut self.ws, q, qd, &self.tau_tmp, out)?;
+        let t = self.t;
+        forward_dynamics_full(&self.fd_model, &mut self.ws, q, qd, &self.tau_tmp, out).map_err(
+            |e| match e {
+                // An intermediate state, the joint torque or the acceleration overflowed.
+                DynamicsError::NonFinite { name, index, value } => SimError::Diverged {
+                    t,
+                    joint: index,
+                    state: name,
+                    value,
+                },
+                DynamicsError::NonFiniteResult {
+                    quantity,
+                    index,
+                    value,
+                    ..
+                } => SimError::Diverged {
+                    t,
+                    joint: index,
+                    state: quantity,
+                    value,
+                },
+                other => SimError::Dynamics(other),
+            },
+        )?;
         Ok(())
     }
 

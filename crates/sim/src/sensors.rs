@@ -18,7 +18,8 @@ use serde::{Deserialize, Serialize};
 use invdyn_dynamics::Model;
 
 use crate::butterworth::Butterworth2;
-use crate::error::{Result, invalid, positive};
+use crate::error::{Result, check_dt, in_range, invalid};
+use crate::limits::{MAX_COUNTS_PER_REV, MAX_NOISE_STD, MIN_COUNTS_PER_REV};
 
 /// Settings of the sensor model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,11 +29,15 @@ pub struct SensorConfig {
     pub ideal: bool,
     /// Quantise angles with each joint's encoder (needs motor constants, or `counts`).
     pub quantize: bool,
-    /// Counts per joint revolution, overriding the motors' `4 lines |g_r|`.
+    /// Counts per joint revolution, overriding the motors' `4 lines |g_r|`; one value per
+    /// joint, each finite in `[MIN_COUNTS_PER_REV, MAX_COUNTS_PER_REV]`
+    /// ([`crate::limits`]).
     pub counts_per_rev: Option<Vec<f64>>,
-    /// Standard deviation of additive Gaussian noise on the angle, rad (0: none).
+    /// Standard deviation of additive Gaussian noise on the angle, rad (0: none); finite
+    /// and in `[0, MAX_NOISE_STD]`.
     pub noise_std: f64,
-    /// Cut-off of the velocity and acceleration filters, Hz (`None`: raw differences).
+    /// Cut-off of the velocity and acceleration filters, Hz (`None`: raw differences);
+    /// finite, positive and below the Nyquist frequency `1 / (2 dt)`.
     pub cutoff_hz: Option<f64>,
     /// Seed of the noise generator.
     pub seed: u64,
@@ -89,11 +94,38 @@ pub struct Sensors {
 
 impl Sensors {
     /// Sensors for `model` sampled every `dt` seconds.
+    ///
+    /// The whole configuration is checked, even the parts an ideal sensor does not use:
+    /// `dt` finite in `[MIN_DT, MAX_DT]`, `noise_std` finite in `[0, MAX_NOISE_STD]`,
+    /// `counts_per_rev` one value per joint in `[MIN_COUNTS_PER_REV,
+    /// MAX_COUNTS_PER_REV]`, the cut-off finite, positive and below Nyquist (see
+    /// [`crate::limits`]); each error names the setting, its value and the bound.
     pub fn new(model: &Model, dt: f64, config: SensorConfig) -> Result<Self> {
-        positive("dt", dt)?;
+        check_dt("dt", dt)?;
         let n = model.dof();
-        if !(config.noise_std.is_finite() && config.noise_std >= 0.0) {
-            return Err(invalid("sensors.noise_std", "must be finite and >= 0"));
+        in_range(
+            "sensors.noise_std",
+            config.noise_std,
+            0.0,
+            MAX_NOISE_STD,
+            "MAX_NOISE_STD",
+        )?;
+        if let Some(c) = &config.counts_per_rev {
+            if c.len() != n {
+                return Err(invalid(
+                    "sensors.counts_per_rev",
+                    format!("has {} values; needs {n}, one per joint", c.len()),
+                ));
+            }
+            for (i, &v) in c.iter().enumerate() {
+                in_range(
+                    &format!("sensors.counts_per_rev[{i}]"),
+                    v,
+                    MIN_COUNTS_PER_REV,
+                    MAX_COUNTS_PER_REV,
+                    "MIN_COUNTS_PER_REV, MAX_COUNTS_PER_REV",
+                )?;
+            }
         }
         let step = if config.quantize && !config.ideal {
             let counts: Vec<f64> = match &config.counts_per_rev {
@@ -124,7 +156,13 @@ impl Sensors {
                 .iter()
                 .enumerate()
                 .map(|(i, c)| {
-                    positive(&format!("sensors.counts_per_rev[{i}]"), *c)?;
+                    in_range(
+                        &format!("sensors.counts_per_rev[{i}]"),
+                        *c,
+                        MIN_COUNTS_PER_REV,
+                        MAX_COUNTS_PER_REV,
+                        "MIN_COUNTS_PER_REV, MAX_COUNTS_PER_REV",
+                    )?;
                     Ok(2.0 * std::f64::consts::PI / c)
                 })
                 .collect::<Result<Vec<f64>>>()?
@@ -172,6 +210,11 @@ impl Sensors {
     /// One sample of the true state `(q, qd, qdd)`; writes what the controller sees into
     /// `out`. The first sample after a reset reports zero velocity and acceleration unless
     /// ideal. Never allocates.
+    ///
+    /// Errors on wrong lengths, on a non-finite input (naming `q[i]`, `qd[i]` or
+    /// `qdd[i]`; nothing is changed then), and on a measurement that would be non-finite
+    /// (naming `measurement.q[i]` etc.: an input so large that its differences
+    /// overflow; the filters' history is then undefined, call [`Sensors::reset`]).
     pub fn measure(
         &mut self,
         q: &[f64],
@@ -180,11 +223,26 @@ impl Sensors {
         out: &mut Measurement,
     ) -> Result<()> {
         let n = self.step.len();
-        for (name, v) in [("q", q), ("qd", qd), ("qdd", qdd), ("out.q", &out.q[..])] {
+        for (name, v) in [
+            ("q", q),
+            ("qd", qd),
+            ("qdd", qdd),
+            ("out.q", &out.q[..]),
+            ("out.qd", &out.qd[..]),
+            ("out.qdd", &out.qdd[..]),
+        ] {
             if v.len() != n {
                 return Err(invalid(
                     name,
                     format!("has length {}, expected {n}", v.len()),
+                ));
+            }
+        }
+        for (name, v) in [("q", q), ("qd", qd), ("qdd", qdd)] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(invalid(
+                    format!("{name}[{i}]"),
+                    format!("is not finite ({})", v[i]),
                 ));
             }
         }
@@ -224,6 +282,18 @@ impl Sensors {
             self.prev_qd[i] = vel;
         }
         self.started = true;
+        for (name, v) in [
+            ("measurement.q", &out.q),
+            ("measurement.qd", &out.qd),
+            ("measurement.qdd", &out.qdd),
+        ] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(invalid(
+                    format!("{name}[{i}]"),
+                    format!("would not be finite ({}): the input is too large", v[i]),
+                ));
+            }
+        }
         Ok(())
     }
 }

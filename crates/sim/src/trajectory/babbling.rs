@@ -13,7 +13,11 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::{JointTrajectory, min_jerk};
-use crate::error::{Result, invalid, positive};
+use invdyn_dynamics::MAX_DOF;
+
+use super::sample_count;
+use crate::error::{Result, check_dt, invalid, positive};
+use crate::limits::MAX_TRAJECTORY_VALUES;
 
 /// Settings of a babbling trajectory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,6 +53,20 @@ impl Babbling {
                 "lower, upper, start and amplitude need one value per joint",
             ));
         }
+        if n > MAX_DOF {
+            return Err(invalid(
+                "babbling",
+                format!("has {n} joints; at most {MAX_DOF} (MAX_DOF)"),
+            ));
+        }
+        for (name, v) in [("start", &self.start), ("amplitude", &self.amplitude)] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(invalid(
+                    format!("babbling.{name}[{i}]"),
+                    format!("must be finite, got {}", crate::error::Num(v[i])),
+                ));
+            }
+        }
         for i in 0..n {
             if !(self.lower[i].is_finite()
                 && self.upper[i].is_finite()
@@ -60,8 +78,16 @@ impl Babbling {
                 ));
             }
         }
-        if self.points == 0 {
-            return Err(invalid("babbling.points", "must be >= 1"));
+        // Every point is a row of `n` values, kept while tabulating.
+        let max_points = MAX_TRAJECTORY_VALUES / n;
+        if self.points == 0 || self.points > max_points {
+            return Err(invalid(
+                "babbling.points",
+                format!(
+                    "must be in 1..={max_points} (MAX_TRAJECTORY_VALUES / joints), got {}",
+                    self.points
+                ),
+            ));
         }
         positive("babbling.move_time", self.move_time)?;
         positive("babbling.dwell_time", self.dwell_time)?;
@@ -74,11 +100,14 @@ impl Babbling {
         self.points as f64 * (self.move_time + self.dwell_time)
     }
 
-    /// Tabulates the trajectory at period `dt`, ending at rest at the last point.
+    /// Tabulates the trajectory at period `dt`, ending at rest at the last point. The
+    /// number of samples, `duration / dt + 1`, must fit
+    /// [`crate::limits::MAX_TRAJECTORY_VALUES`], checked before anything is allocated.
     pub fn tabulate(&self, dt: f64) -> Result<JointTrajectory> {
         self.validate()?;
-        positive("dt", dt)?;
+        check_dt("dt", dt)?;
         let n = self.start.len();
+        let len = sample_count("babbling duration", self.duration(), dt, n, 1)?;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.seed);
         let mut points = Vec::with_capacity(self.points + 1);
         points.push(self.start.clone());
@@ -96,7 +125,6 @@ impl Babbling {
             );
         }
         let seg = self.move_time + self.dwell_time;
-        let len = (self.duration() / dt).round() as usize + 1;
         JointTrajectory::tabulate(n, dt, len, false, |t, q, qd, qdd| {
             let k = ((t / seg).floor() as usize).min(self.points - 1);
             let tau = t - k as f64 * seg;

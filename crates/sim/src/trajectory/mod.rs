@@ -22,10 +22,76 @@ pub use task::{Derivatives, IkConversion, TaskPath, to_joint_space};
 use invdyn_dynamics::Model;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, SimError, invalid, positive};
+use crate::error::{Num, Result, SimError, check_dt, invalid};
+use crate::limits::MAX_TRAJECTORY_VALUES;
+
+/// Number of samples `round(duration / dt) + extra` of a `dof`-joint table, checked
+/// (finite, and at most [`MAX_TRAJECTORY_VALUES`] values in all) before anything is
+/// allocated; `field` names the duration in the error.
+pub(crate) fn sample_count(
+    field: &str,
+    duration: f64,
+    dt: f64,
+    dof: usize,
+    extra: usize,
+) -> Result<usize> {
+    let ratio = (duration / dt).round();
+    let max_samples = MAX_TRAJECTORY_VALUES / dof.max(1);
+    if !(ratio.is_finite() && ratio >= 0.0) || ratio + extra as f64 > max_samples as f64 {
+        return Err(invalid(
+            field,
+            format!(
+                "{} s at dt = {} s gives {} samples of {dof} joints; a table may hold at \
+                 most {max_samples} ({MAX_TRAJECTORY_VALUES} values, MAX_TRAJECTORY_VALUES)",
+                Num(duration),
+                Num(dt),
+                Num(ratio + extra as f64)
+            ),
+        ));
+    }
+    Ok(ratio as usize + extra)
+}
+
+/// Checks that `len` samples of `dof` joints fit [`MAX_TRAJECTORY_VALUES`].
+fn check_values(field: &str, len: usize, dof: usize) -> Result<usize> {
+    match len.checked_mul(dof) {
+        Some(v) if v <= MAX_TRAJECTORY_VALUES => Ok(v),
+        _ => Err(invalid(
+            field,
+            format!(
+                "{len} samples of {dof} joints exceed {MAX_TRAJECTORY_VALUES} values \
+                 (MAX_TRAJECTORY_VALUES)"
+            ),
+        )),
+    }
+}
+
+/// The serialised fields of a [`JointTrajectory`], validated on load.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableData {
+    dof: usize,
+    dt: f64,
+    periodic: bool,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+}
+
+impl TryFrom<TableData> for JointTrajectory {
+    type Error = SimError;
+    fn try_from(d: TableData) -> Result<Self> {
+        JointTrajectory::from_samples(d.dof, d.dt, d.periodic, d.q, d.qd, d.qdd)
+    }
+}
 
 /// A joint trajectory stored as a table at a fixed period.
+///
+/// A table holds at least one sample, at most [`MAX_TRAJECTORY_VALUES`] values (samples
+/// times joints) per quantity, only finite values, and its period is in
+/// `[MIN_DT, MAX_DT]` ([`crate::limits`]); a deserialised table is checked the same way.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "TableData")]
 pub struct JointTrajectory {
     dof: usize,
     dt: f64,
@@ -46,7 +112,16 @@ impl JointTrajectory {
         qd: Vec<f64>,
         qdd: Vec<f64>,
     ) -> Result<Self> {
-        positive("dt", dt)?;
+        check_dt("dt", dt)?;
+        if q.len() > MAX_TRAJECTORY_VALUES {
+            return Err(invalid(
+                "samples",
+                format!(
+                    "{} values exceed {MAX_TRAJECTORY_VALUES} (MAX_TRAJECTORY_VALUES)",
+                    q.len()
+                ),
+            ));
+        }
         if dof == 0
             || q.is_empty()
             || !q.len().is_multiple_of(dof)
@@ -76,7 +151,8 @@ impl JointTrajectory {
         })
     }
 
-    /// Samples `f(t, q, qd, qdd)` at `t = k dt`, `k = 0..len`.
+    /// Samples `f(t, q, qd, qdd)` at `t = k dt`, `k = 0..len`. `len * dof` is checked
+    /// against [`MAX_TRAJECTORY_VALUES`] before anything is allocated.
     pub fn tabulate(
         dof: usize,
         dt: f64,
@@ -84,13 +160,14 @@ impl JointTrajectory {
         periodic: bool,
         mut f: impl FnMut(f64, &mut [f64], &mut [f64], &mut [f64]),
     ) -> Result<Self> {
-        positive("dt", dt)?;
+        check_dt("dt", dt)?;
         if len == 0 {
             return Err(invalid("duration", "gives no samples"));
         }
-        let mut q = vec![0.0; len * dof];
-        let mut qd = vec![0.0; len * dof];
-        let mut qdd = vec![0.0; len * dof];
+        let values = check_values("duration", len, dof)?;
+        let mut q = vec![0.0; values];
+        let mut qd = vec![0.0; values];
+        let mut qdd = vec![0.0; values];
         for k in 0..len {
             let r = k * dof..(k + 1) * dof;
             f(
@@ -189,12 +266,25 @@ impl JointTrajectory {
         data.iter().skip(joint).step_by(self.dof).copied().collect()
     }
 
-    /// Concatenates `other` after `self` (same dof and period); the result is not periodic.
+    /// Concatenates `other` after `self` (same dof and period); the result is not periodic
+    /// and must fit [`MAX_TRAJECTORY_VALUES`].
     pub fn then(mut self, other: &JointTrajectory) -> Result<Self> {
         if other.dof != self.dof || (other.dt - self.dt).abs() > 1e-15 {
             return Err(invalid(
                 "trajectory",
                 "concatenated tables need the same dof and dt",
+            ));
+        }
+        let total = self.q.len().checked_add(other.q.len());
+        if total.is_none_or(|t| t > MAX_TRAJECTORY_VALUES) {
+            return Err(invalid(
+                "trajectory",
+                format!(
+                    "the concatenation of {} and {} samples exceeds {MAX_TRAJECTORY_VALUES} \
+                     values (MAX_TRAJECTORY_VALUES)",
+                    self.len(),
+                    other.len()
+                ),
             ));
         }
         self.q.extend_from_slice(&other.q);

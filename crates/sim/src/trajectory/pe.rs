@@ -9,7 +9,11 @@
 use serde::{Deserialize, Serialize};
 
 use super::JointTrajectory;
-use crate::error::{Result, invalid, positive};
+use invdyn_dynamics::MAX_DOF;
+
+use super::sample_count;
+use crate::error::{Result, check_dt, invalid, positive};
+use crate::limits::MAX_PE_TERMS;
 
 /// Which reading of (4.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -49,9 +53,20 @@ impl PersistentExcitation {
         if self.a.iter().chain(&self.b).any(|v| !v.is_finite()) {
             return Err(invalid("pe", "a and b must be finite"));
         }
+        if self.a.len() > MAX_DOF {
+            return Err(invalid(
+                "pe",
+                format!("has {} joints; at most {MAX_DOF} (MAX_DOF)", self.a.len()),
+            ));
+        }
         positive("pe.w", self.w)?;
-        if let PeForm::Harmonics { terms: 0 } = self.form {
-            return Err(invalid("pe.form.terms", "must be >= 1"));
+        if let PeForm::Harmonics { terms } = self.form
+            && !(1..=MAX_PE_TERMS).contains(&terms)
+        {
+            return Err(invalid(
+                "pe.form.terms",
+                format!("must be in 1..={MAX_PE_TERMS} (MAX_PE_TERMS), got {terms}"),
+            ));
         }
         Ok(())
     }
@@ -86,11 +101,13 @@ impl PersistentExcitation {
     }
 
     /// Tabulates the trajectory over `duration` seconds at period `dt` (analytic
-    /// derivatives).
+    /// derivatives). `duration / dt` samples must fit
+    /// [`crate::limits::MAX_TRAJECTORY_VALUES`], checked before anything is allocated.
     pub fn tabulate(&self, dt: f64, duration: f64) -> Result<JointTrajectory> {
         self.validate()?;
+        check_dt("dt", dt)?;
         positive("duration", duration)?;
-        let len = (duration / dt).round() as usize;
+        let len = sample_count("duration", duration, dt, self.a.len(), 0)?;
         let periodic = (self.period() - len as f64 * dt).abs() < 1e-9;
         JointTrajectory::tabulate(self.a.len(), dt, len, periodic, |t, q, qd, qdd| {
             let (s, sd, sdd) = self.waveform(t);

@@ -8,7 +8,8 @@ use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector
 use serde::{Deserialize, Serialize};
 
 use super::JointTrajectory;
-use crate::error::{Result, SimError, invalid, positive};
+use super::sample_count;
+use crate::error::{Result, SimError, check_dt, invalid, positive};
 
 /// A path of the tool in the world frame, with analytic derivatives.
 pub trait TaskPath {
@@ -93,13 +94,16 @@ fn target(path: &dyn TaskPath, t: f64) -> IkTarget {
 /// `q_seed`), so the arm stays on one branch; an unreachable point is an error naming
 /// its index and time, never a silently wrong sample. With `duration = None` (or equal
 /// to the period) a periodic path gives a periodic table whose differences wrap around.
+/// `dt` must be in `[MIN_DT, MAX_DT]` and `duration / dt` samples must fit
+/// [`crate::limits::MAX_TRAJECTORY_VALUES`], both checked before anything is allocated
+/// (a path period of 1e9 s is an error, not an allocation failure).
 pub fn to_joint_space(
     model: &Model,
     path: &dyn TaskPath,
     q_seed: &[f64],
     conv: &IkConversion,
 ) -> Result<JointTrajectory> {
-    positive("dt", conv.dt)?;
+    check_dt("dt", conv.dt)?;
     let n = model.dof();
     if q_seed.len() != n {
         return Err(invalid(
@@ -120,7 +124,8 @@ pub fn to_joint_space(
             ));
         }
     };
-    let len = (duration / conv.dt).round() as usize;
+    // Two extra rows for the central differences at the ends.
+    let len = sample_count("duration", duration, conv.dt, n, 2)? - 2;
     if len < 3 {
         return Err(invalid("duration", "gives fewer than 3 samples"));
     }
