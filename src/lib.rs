@@ -9,6 +9,8 @@
 //! * [`controller`]: control laws, learned control, budgeted scheduling.
 //! * [`fit`]: train and evaluate a learner on CSV files (`invdyn fit`).
 //! * [`experiments`]: the thesis' tables as headless runs (`invdyn run`).
+//! * [`atomic`]: output files written under a temporary name and renamed when complete.
+pub mod atomic;
 pub mod experiments;
 pub mod fit;
 

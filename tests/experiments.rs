@@ -104,6 +104,13 @@ fn out_dir_and_seeds() {
     let log = std::fs::read(o.log_path.unwrap()).unwrap();
     let n = mcap::MessageStream::new(&log).unwrap().count();
     assert!(n > 1000, "{n} messages");
+    // Written under temporary names and renamed: exactly the three outputs are left.
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["run.mcap", "summary.json", "table.md"]);
     // Two seeds of the babbling experiment: mean +- sd in the table.
     let two = run(
         "ch4-sim4",
@@ -140,4 +147,80 @@ fn chapter_5_quick_runs() {
             "{name}"
         );
     }
+}
+
+#[test]
+fn seeds_do_not_depend_on_the_pool_size() {
+    use invdyn::experiments::pool::{available, with_pool_size};
+    let strip = |mut v: serde_json::Value| {
+        v.as_object_mut().unwrap().remove("timing");
+        v
+    };
+    let three = || {
+        run(
+            "ch6-ff-vs-ct",
+            &RunOptions {
+                quick: true,
+                seed: 5,
+                seeds: 3,
+                ..RunOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    // One thread for everything, and the whole machine (seeds and the two runs of each
+    // seed in parallel): the same tables, the same summary.
+    let serial = with_pool_size(1, three);
+    let parallel = with_pool_size(available().max(2), three);
+    assert_eq!(serial.table, parallel.table);
+    assert_eq!(strip(serial.summary.clone()), strip(parallel.summary));
+    assert_eq!(serial.summary["seeds"], serde_json::json!([5, 6, 7]));
+    // The per-seed tables are kept, and the table's cells are their means.
+    let per_seed = serial.summary["per_seed_tables"].as_array().unwrap();
+    assert_eq!(per_seed.len(), 3);
+    let mean: f64 = per_seed
+        .iter()
+        .map(|t| t["rows"][0]["ours"][0].as_f64().unwrap())
+        .sum::<f64>()
+        / 3.0;
+    assert!((mean - serial.table.rows[0].ours[0].unwrap()).abs() < 1e-12);
+    // More than MAX_SEEDS is refused before anything runs.
+    let e = run(
+        "ch6-ff-vs-ct",
+        &RunOptions {
+            seeds: invdyn::experiments::limits::MAX_SEEDS + 1,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("MAX_SEEDS"), "{e}");
+}
+
+#[test]
+fn every_shipped_definition_passes_the_checks() {
+    use invdyn::experiments::{EXPERIMENTS, check};
+    for e in EXPERIMENTS {
+        for quick in [false, true] {
+            let opts = RunOptions {
+                quick,
+                ..RunOptions::default()
+            };
+            if let Err(err) = check(e.config, &opts) {
+                panic!("{} (quick: {quick}): {err}", e.name);
+            }
+        }
+    }
+    // One key out of range is enough to refuse a definition, before anything runs.
+    let sim1 = EXPERIMENTS
+        .iter()
+        .find(|e| e.name == "ch4-sim1")
+        .unwrap()
+        .config;
+    let bad = sim1.replace("update_hz = 200.0", "update_hz = 2000.0");
+    assert_ne!(bad, sim1);
+    let e = check(&bad, &RunOptions::default()).unwrap_err().to_string();
+    assert!(
+        e.contains("control.update_hz") && e.contains("MAX_RATE_HZ"),
+        "{e}"
+    );
 }

@@ -226,3 +226,62 @@ fn gaussian_processes_and_the_linear_baseline() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("lenghtscales"));
 }
+
+/// A model whose one weight is given: for the checks of `FitModel::save`.
+struct Fake(f64);
+
+impl invdyn::fit::FitModel for Fake {
+    fn name(&self) -> &'static str {
+        "fake"
+    }
+    fn update(&mut self, _: &[f64], _: &[f64]) -> Result<(), invdyn::fit::FitError> {
+        Ok(())
+    }
+    fn predict(&mut self, _: &[f64], y: &mut [f64]) -> Result<(), invdyn::fit::FitError> {
+        y.fill(self.0);
+        Ok(())
+    }
+    fn size(&self) -> serde_json::Value {
+        serde_json::json!({ "per_output": [1] })
+    }
+    fn to_json(&self) -> Result<String, invdyn::fit::FitError> {
+        Ok(serde_json::json!({ "weights": [self.0] }).to_string())
+    }
+    fn first_non_finite(&self) -> Option<(String, f64)> {
+        #[derive(serde::Serialize)]
+        struct W {
+            weights: Vec<f64>,
+        }
+        invdyn::fit::finite::first_non_finite(&W {
+            weights: vec![self.0],
+        })
+    }
+}
+
+#[test]
+fn save_refuses_a_non_finite_model_and_writes_atomically() {
+    use invdyn::fit::FitModel;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("model.json");
+    // Saved over an older file: that file is kept whole when the new model is refused.
+    std::fs::write(&path, "old").unwrap();
+    for bad in [f64::NAN, f64::INFINITY] {
+        let e = Fake(bad).save(&path).unwrap_err().to_string();
+        assert!(e.contains("`weights[0]`") && e.contains("refusing"), "{e}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+    }
+    Fake(2.5).save(&path).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(&path).unwrap(),
+        r#"{"weights":[2.5]}"#
+    );
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, vec![std::ffi::OsString::from("model.json")]);
+    // A folder that does not exist: an error naming the path, nothing created.
+    let missing = dir.path().join("no/such/dir/model.json");
+    let e = Fake(1.0).save(&missing).unwrap_err().to_string();
+    assert!(e.contains("no/such/dir"), "{e}");
+}

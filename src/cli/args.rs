@@ -44,15 +44,28 @@ pub struct RunArgs {
     /// Seed of the random parts.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Write summary.json and table.md into this folder.
+    /// Write summary.json, table.md (and run.mcap for chapters 4 and 6) into this folder,
+    /// each under a temporary name renamed when complete: a failing run leaves none.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Run an edited copy of the experiment's TOML definition.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Repeat over K seeds in parallel and report mean +- sd.
-    #[arg(long, value_name = "K", default_value_t = 1)]
+    /// Repeat over K seeds (1 to 100) in parallel, on at most as many threads as the
+    /// machine has cores, and report mean +- sd.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = parse_seeds)]
     pub seeds: usize,
+}
+
+/// `--seeds K`: a whole number in `1..=MAX_SEEDS`.
+fn parse_seeds(s: &str) -> Result<usize, String> {
+    let max = invdyn::experiments::limits::MAX_SEEDS;
+    match s.parse::<usize>() {
+        Ok(k) if (1..=max).contains(&k) => Ok(k),
+        _ => Err(format!(
+            "`{s}` is not a number of seeds in 1..={max} (MAX_SEEDS)"
+        )),
+    }
 }
 
 /// Arguments of `invdyn fit`.
@@ -73,13 +86,15 @@ pub struct FitArgs {
     /// Learner configuration (TOML; LWPR takes the reference library's parameter names).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Passes over the training rows (the first in order, later ones reshuffled).
+    /// Passes over the training rows (the first in order, later ones reshuffled); rows x
+    /// epochs is at most 100,000,000 (MAX_UPDATES).
     #[arg(long, default_value_t = 1)]
     pub epochs: usize,
     /// Seed of the reshuffling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Save the trained model (JSON).
+    /// Save the trained model (JSON), atomically; a model holding a NaN or an infinity is
+    /// refused.
     #[arg(long, value_name = "FILE")]
     pub save: Option<PathBuf>,
     /// Print one JSON object instead of the table.
@@ -104,7 +119,8 @@ pub struct DynamicsArgs {
     /// The quantity to compute for every row.
     #[arg(long, value_enum)]
     pub quantity: Quantity,
-    /// Output CSV (default: stdout). Written only once every row has been computed.
+    /// Output CSV (default: stdout). Written only once every row has been computed and
+    /// found finite, under a temporary name renamed onto FILE when complete.
     #[arg(long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }

@@ -7,7 +7,8 @@ use super::states::{self, Expectation};
 use super::{output, robot};
 
 /// Loads the robot, reads and checks the input, computes every row, then writes the
-/// output (nothing is written if any row fails).
+/// output (nothing is written if any row fails or gives a value that is not finite; a
+/// file is written atomically).
 pub fn run(args: &DynamicsArgs) -> Result<(), CliError> {
     let model = robot::load(&args.robot, args.tip.as_deref())?;
     let n = model.dof();
@@ -33,6 +34,16 @@ pub fn run(args: &DynamicsArgs) -> Result<(), CliError> {
                 line: states.lines[r],
                 source,
             })?;
+        if let Some(c) = out.iter().position(|v| !v.is_finite()) {
+            return Err(CliError::NonFinite {
+                path: args.input.display().to_string(),
+                row: r + 1,
+                line: states.lines[r],
+                quantity: args.quantity.name(),
+                column: columns[c].clone(),
+                value: out[c],
+            });
+        }
     }
     output::write(args.output.as_deref(), &columns, &values)
 }

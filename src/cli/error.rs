@@ -95,6 +95,27 @@ pub enum CliError {
         /// What is wrong with the value.
         reason: String,
     },
+    /// A computed value is NaN or infinite (an extreme state or robot parameter): refused
+    /// rather than written.
+    #[error(
+        "{path}: row {row} (line {line}): `{quantity}` gives {value} in column `{column}`, \
+         not a finite number (the state or the robot's parameters are too extreme for \
+         double precision); nothing was written"
+    )]
+    NonFinite {
+        /// The input path.
+        path: String,
+        /// 1-based data row.
+        row: usize,
+        /// 1-based line in the file.
+        line: u64,
+        /// The quantity computed.
+        quantity: &'static str,
+        /// The output column's name.
+        column: String,
+        /// The value.
+        value: f64,
+    },
     /// The dynamics computation refused a row (e.g. a singular mass matrix).
     #[error("{path}: row {row} (line {line}): {source}")]
     Compute {

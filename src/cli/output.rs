@@ -1,8 +1,8 @@
 //! Writing the result CSV: a header line, then one line of numbers per input row, each
-//! number in the shortest form that reads back to the same `f64`.
+//! number in the shortest form that reads back to the same `f64`; to a file atomically
+//! (temporary name, renamed when complete) or to stdout.
 
 use std::fmt::Write as _;
-use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
@@ -22,20 +22,29 @@ pub fn push_f64(buf: &mut String, x: f64) {
 }
 
 /// Writes `header` and the rows of `values` (`header.len()` values each) to `dest`, or to
-/// stdout when `dest` is `None`.
+/// stdout when `dest` is `None`. A file is written under a temporary name in its folder
+/// and renamed onto `dest` once complete, so a failure leaves no partial file.
 pub fn write(dest: Option<&Path>, header: &[String], values: &[f64]) -> Result<(), CliError> {
     let shown = dest.map_or("<stdout>".to_string(), |p| p.display().to_string());
     let err = |source| CliError::Write {
         path: shown.clone(),
         source,
     };
-    let mut sink: Box<dyn Write> = match dest {
-        Some(p) => Box::new(BufWriter::new(File::create(p).map_err(err)?)),
-        None => Box::new(BufWriter::new(std::io::stdout().lock())),
-    };
+    match dest {
+        Some(p) => invdyn::atomic::write_with(p, |w| write_rows(w, header, values)).map_err(err),
+        None => {
+            let mut sink = BufWriter::new(std::io::stdout().lock());
+            write_rows(&mut sink, header, values)
+                .and_then(|()| sink.flush())
+                .map_err(err)
+        }
+    }
+}
+
+fn write_rows(sink: &mut dyn Write, header: &[String], values: &[f64]) -> std::io::Result<()> {
     let mut line = header.join(",");
     line.push('\n');
-    sink.write_all(line.as_bytes()).map_err(err)?;
+    sink.write_all(line.as_bytes())?;
     let width = header.len().max(1);
     for row in values.chunks(width) {
         line.clear();
@@ -46,9 +55,9 @@ pub fn write(dest: Option<&Path>, header: &[String], values: &[f64]) -> Result<(
             push_f64(&mut line, v);
         }
         line.push('\n');
-        sink.write_all(line.as_bytes()).map_err(err)?;
+        sink.write_all(line.as_bytes())?;
     }
-    sink.flush().map_err(err)
+    Ok(())
 }
 
 #[cfg(test)]

@@ -39,9 +39,13 @@ use serde_json::{Map, Value};
 
 use super::closed_loop::{Errors, Loop};
 use super::setup::{resolve_lwpr_norm, torque_gains, with_inertial_error};
-use super::{ExperimentError, Outcome, Row, RunOptions, Table};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The TOML definition of a chapter-4 experiment.
+///
+/// Validated whole before anything is simulated: rates in `(0, MAX_RATE_HZ]`, durations
+/// finite and positive, every cycle at most [`limits::MAX_TRAJECTORY_S`] and the whole
+/// run at most [`limits::MAX_SIMULATED_TICKS`] ticks (see [`super::limits`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ch4Config {
@@ -186,7 +190,7 @@ pub struct BabblingConfig {
     pub frequency: f64,
 }
 
-const DT: f64 = 1e-3;
+const DT: f64 = limits::DT;
 
 struct Ctx {
     cfg: Ch4Config,
@@ -386,17 +390,12 @@ impl Ctx {
 
     /// The true plant for a condition.
     fn plant_model(&self, payload: f64, error: f64) -> Result<Model, ExperimentError> {
-        let mut m = self.nominal.clone();
-        if !self.cfg.perturbation.friction {
-            m = m.without_friction();
-        }
-        m = with_inertial_error(&m, error)?;
-        if payload != 0.0 {
-            m = m
-                .with_point_payload(payload, Vector3::zeros())
-                .map_err(ExperimentError::dynamics)?;
-        }
-        Ok(m)
+        plant_model(
+            &self.nominal,
+            self.cfg.perturbation.friction,
+            payload,
+            error,
+        )
     }
 
     /// What the model-based controllers know: the nominal model, with friction if the
@@ -598,6 +597,299 @@ impl Ctx {
     }
 }
 
+/// The true plant for a condition: the nominal model (without friction unless
+/// `friction`), `error` on every inertial parameter, `payload` kg at the tool.
+fn plant_model(
+    nominal: &Model,
+    friction: bool,
+    payload: f64,
+    error: f64,
+) -> Result<Model, ExperimentError> {
+    let mut m = nominal.clone();
+    if !friction {
+        m = m.without_friction();
+    }
+    m = with_inertial_error(&m, error)?;
+    if payload != 0.0 {
+        m = m
+            .with_point_payload(payload, Vector3::zeros())
+            .map_err(ExperimentError::dynamics)?;
+    }
+    Ok(m)
+}
+
+/// Samples of one figure-8 cycle at `k_c` (as [`figure8`] rounds it), checked against
+/// the trajectory limits.
+fn figure8_len(key: &str, k_c: f64) -> Result<u64, ExperimentError> {
+    limits::positive(key, k_c)?;
+    limits::trajectory(key, ((std::f64::consts::TAU / k_c) / DT).round() * DT)
+}
+
+impl Ch4Config {
+    /// Checks the whole definition against the robot (`n` joints) before anything is
+    /// simulated: every key's type, range and finiteness, what the table needs, the
+    /// learner configuration, every plant of the conditions, and the total simulated
+    /// ticks (with `scale`, the `--quick` divisor or 1) against
+    /// [`limits::MAX_SIMULATED_TICKS`]. Returns the ticks the run will simulate.
+    fn validate(&self, nominal: &Model, scale: f64) -> Result<u64, ExperimentError> {
+        use limits::{all_finite, bad, finite, non_negative, positive, rate, ticks};
+        let n = nominal.dof();
+        let table = self.table.as_str();
+        if !matches!(table, "sim1" | "sim2" | "sim3" | "sim4" | "generalisation") {
+            return Err(bad(format!(
+                "table `{table}` is not one of sim1..sim4, generalisation"
+            )));
+        }
+        limits::quick_divisor(self.quick_divisor)?;
+        let t = &self.trajectory;
+        let want_kind = if table == "sim4" { "pe" } else { "figure8" };
+        if t.kind != want_kind {
+            return Err(bad(format!(
+                "trajectory.kind is `{}`; table `{table}` runs on `{want_kind}`",
+                t.kind
+            )));
+        }
+        if t.ik_seed.len() != n {
+            return Err(bad(format!(
+                "`trajectory.ik_seed` has {} values, {} has {n} joints",
+                t.ik_seed.len(),
+                self.robot
+            )));
+        }
+        all_finite("trajectory.ik_seed", &t.ik_seed)?;
+        // The cycle of every trajectory the table runs.
+        let mut cycles: Vec<u64> = Vec::new();
+        if table == "sim4" {
+            for (key, v) in [("trajectory.pe_a", &t.pe_a), ("trajectory.pe_b", &t.pe_b)] {
+                if v.len() != n {
+                    return Err(bad(format!("`{key}` has {} values, expected {n}", v.len())));
+                }
+                all_finite(key, v)?;
+            }
+            positive("trajectory.pe_w", t.pe_w)?;
+            if t.pe_harmonics > limits::MAX_PE_HARMONICS {
+                return Err(bad(format!(
+                    "`trajectory.pe_harmonics` = {} is more than MAX_PE_HARMONICS = {}",
+                    t.pe_harmonics,
+                    limits::MAX_PE_HARMONICS
+                )));
+            }
+            cycles.push(limits::trajectory(
+                "trajectory.pe_w",
+                ((std::f64::consts::TAU / t.pe_w) / DT).round() * DT,
+            )?);
+        } else {
+            all_finite("trajectory.start", &t.start)?;
+            positive("trajectory.width", t.width)?;
+            positive("trajectory.length", t.length)?;
+            finite("trajectory.wrist_amplitude_deg", t.wrist_amplitude_deg)?;
+            let need = if table == "sim1" {
+                "two values"
+            } else {
+                "at least one value"
+            };
+            if (table == "sim1" && t.k_c.len() != 2) || t.k_c.is_empty() {
+                return Err(bad(format!(
+                    "`trajectory.k_c` needs {need} for table `{table}`, got {}",
+                    t.k_c.len()
+                )));
+            }
+            for (i, k) in t.k_c.iter().enumerate() {
+                cycles.push(figure8_len(&format!("trajectory.k_c[{i}]"), *k)?);
+            }
+        }
+        let c = &self.control;
+        positive("control.omega", c.omega)?;
+        positive("control.zeta", c.zeta)?;
+        rate("control.update_hz", c.update_hz)?;
+        if c.act_update_every == 0 {
+            return Err(bad("`control.act_update_every` must be at least 1"));
+        }
+        positive("control.act_gamma", c.act_gamma)?;
+        positive("control.torque_limit", c.torque_limit)?;
+        let d = &self.durations;
+        for (i, v) in d.train.iter().enumerate() {
+            positive(&format!("durations.train[{i}]"), *v)?;
+        }
+        non_negative("durations.extra", d.extra)?;
+        non_negative("durations.act", d.act)?;
+        non_negative("durations.after_babbling", d.after_babbling)?;
+        let p = &self.perturbation;
+        for (i, v) in p.payloads_kg.iter().enumerate() {
+            non_negative(&format!("perturbation.payloads_kg[{i}]"), *v)?;
+        }
+        for (i, v) in p.param_errors.iter().enumerate() {
+            let key = format!("perturbation.param_errors[{i}]");
+            if finite(&key, *v)? <= -1.0 {
+                return Err(bad(format!("`{key}` must be above -1, got {v}")));
+            }
+        }
+        // What each table uses, and the plants of its conditions.
+        let conditions: Vec<(f64, f64)> = match table {
+            "sim2" => p.payloads_kg.iter().map(|m| (*m, 0.0)).collect(),
+            "sim3" | "sim4" => p.param_errors.iter().map(|e| (0.0, *e)).collect(),
+            "generalisation" => p
+                .payloads_kg
+                .iter()
+                .map(|m| (*m, 0.0))
+                .chain(p.param_errors.iter().map(|e| (0.0, *e)))
+                .collect(),
+            _ => Vec::new(),
+        };
+        if matches!(table, "sim2" | "sim3" | "sim4") && conditions.len() != 2 {
+            return Err(bad(format!(
+                "table `{table}` needs two conditions (perturbation.{}), got {}",
+                if table == "sim2" {
+                    "payloads_kg"
+                } else {
+                    "param_errors"
+                },
+                conditions.len()
+            )));
+        }
+        for &(payload, error) in conditions.iter().chain([(0.0, 0.0)].iter()) {
+            plant_model(nominal, p.friction, payload, error)?;
+        }
+        super::setup::check_lwpr("lwpr", &self.lwpr_config()?, 3 * n, n)?;
+        // The budget of simulated ticks, stage by stage as the tables run them.
+        let mut b = limits::Budget::default();
+        let tk = |key: &str, s: f64| ticks(key, s, scale);
+        // `secs(0)` is one tick.
+        let tk0 = |key: &str, s: f64| {
+            if s == 0.0 {
+                Ok(1)
+            } else {
+                ticks(key, s, scale)
+            }
+        };
+        match table {
+            "sim1" => {
+                let (ls, lf) = (cycles[0], cycles[1]);
+                if d.train.len() != 2 || d.train[1] <= d.train[0] {
+                    return Err(bad(format!(
+                        "`durations.train` needs two increasing milestones, got {:?}",
+                        d.train
+                    )));
+                }
+                positive("durations.extra", d.extra)?;
+                b.add("PD and CT", 4, ls + lf)?;
+                b.add("LWPR evaluations", 1, 3 * ls + 2 * lf)?;
+                b.add(
+                    "durations.train[0]",
+                    1,
+                    tk("durations.train[0]", d.train[0])?,
+                )?;
+                b.add(
+                    "durations.train[1]",
+                    1,
+                    tk("durations.train[1]", d.train[1] - d.train[0])?,
+                )?;
+                b.add("durations.extra", 1, tk("durations.extra", d.extra)?)?;
+            }
+            "sim2" | "sim3" => {
+                let l = cycles[0];
+                positive("durations.extra", d.extra)?;
+                positive("durations.act", d.act)?;
+                let pre = tk0("durations.train", d.train.last().copied().unwrap_or(0.0))?;
+                let per = [
+                    5 * l,
+                    tk("durations.act", d.act)?,
+                    l,
+                    pre,
+                    tk("durations.extra", d.extra)?,
+                ];
+                for (what, v) in [
+                    "PD, CT, ACT",
+                    "durations.act",
+                    "LWPR",
+                    "durations.train",
+                    "durations.extra",
+                ]
+                .into_iter()
+                .zip(per)
+                {
+                    b.add(what, 2, v)?;
+                }
+            }
+            "sim4" => {
+                let l = cycles[0];
+                positive("durations.act", d.act)?;
+                positive("durations.after_babbling", d.after_babbling)?;
+                let bab = self
+                    .babbling
+                    .as_ref()
+                    .ok_or_else(|| bad("table `sim4` needs a [babbling] table"))?;
+                for (key, v) in [
+                    ("babbling.lower", &bab.lower),
+                    ("babbling.upper", &bab.upper),
+                ] {
+                    if v.len() != n {
+                        return Err(bad(format!("`{key}` has {} values, expected {n}", v.len())));
+                    }
+                    all_finite(key, v)?;
+                }
+                if let Some(i) = (0..n).find(|&i| bab.lower[i] > bab.upper[i]) {
+                    return Err(bad(format!(
+                        "`babbling.lower[{i}]` = {} is above `babbling.upper[{i}]` = {}",
+                        bab.lower[i], bab.upper[i]
+                    )));
+                }
+                if bab.points == 0 {
+                    return Err(bad("`babbling.points` must be at least 1"));
+                }
+                positive("babbling.move_time", bab.move_time)?;
+                positive("babbling.dwell_time", bab.dwell_time)?;
+                non_negative("babbling.amplitude", bab.amplitude)?;
+                positive("babbling.frequency", bab.frequency)?;
+                let points = ((bab.points as f64 / scale).ceil()).max(1.0);
+                let bl = limits::trajectory(
+                    "babbling.points",
+                    points * (bab.move_time + bab.dwell_time),
+                )? + 1;
+                let train = d.train.first().copied().unwrap_or(240.0);
+                let per = [
+                    6 * l,
+                    2 * tk("durations.act", d.act)?,
+                    tk("durations.train", train)?,
+                    bl,
+                    tk("durations.after_babbling", d.after_babbling)?,
+                ];
+                for (what, v) in [
+                    "PD, CT, ACT, LWPR",
+                    "durations.act",
+                    "durations.train",
+                    "babbling",
+                    "durations.after_babbling",
+                ]
+                .into_iter()
+                .zip(per)
+                {
+                    b.add(what, 2, v)?;
+                }
+            }
+            _ => {
+                let pre = d.train.last().copied().unwrap_or(180.0);
+                b.add("durations.train", 1, tk("durations.train", pre)?)?;
+                for l in &cycles {
+                    b.add("a speed", 5, *l)?;
+                }
+                b.add(
+                    "a payload or parameter error",
+                    5 * conditions.len() as u64,
+                    cycles[0],
+                )?;
+            }
+        }
+        Ok(b.total())
+    }
+
+    /// The `[lwpr]` table as an LWPR configuration.
+    fn lwpr_config(&self) -> Result<LwprConfig, ExperimentError> {
+        LwprConfig::from_toml_str(&toml::to_string(&self.lwpr).map_err(cfg_err)?)
+            .map_err(|e| ExperimentError::Config(format!("lwpr: {e}")))
+    }
+}
+
 fn pair(e: &Errors) -> [Option<f64>; 2] {
     [Some(e.rms_mm()), Some(e.rms_deg())]
 }
@@ -678,19 +970,28 @@ fn pe(ctx: &Ctx) -> Result<JointTrajectory, ExperimentError> {
     pe.tabulate(DT, period).map_err(ExperimentError::sim)
 }
 
+/// Parses and validates a chapter-4 definition (see `Ch4Config::validate`): the
+/// definition, its robot and the `--quick` divisor in force.
+fn prepare(text: &str, opts: &RunOptions) -> Result<(Ch4Config, Model, f64), ExperimentError> {
+    let cfg: Ch4Config = toml::from_str(text).map_err(cfg_err)?;
+    let nominal = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
+    limits::quick_divisor(cfg.quick_divisor)?;
+    let scale = if opts.quick { cfg.quick_divisor } else { 1.0 };
+    cfg.validate(&nominal, scale)?;
+    Ok((cfg, nominal, scale))
+}
+
+/// Checks a chapter-4 definition whole, as [`run`] does before simulating anything.
+pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
+    prepare(text, opts).map(drop)
+}
+
 /// Runs a chapter-4 experiment from its TOML text.
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
-    let cfg: Ch4Config = toml::from_str(text).map_err(cfg_err)?;
-    let nominal = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
+    let (cfg, nominal, scale) = prepare(text, opts)?;
     let n = nominal.dof();
-    let lwpr_cfg: LwprConfig =
-        LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(cfg_err)?)
-            .map_err(cfg_err)?;
-    if cfg.quick_divisor.is_nan() || cfg.quick_divisor < 1.0 {
-        return Err(ExperimentError::Config("quick_divisor must be >= 1".into()));
-    }
-    let scale = if opts.quick { cfg.quick_divisor } else { 1.0 };
+    let lwpr_cfg = cfg.lwpr_config()?;
     // Gains: CT/ACT acceleration gains; PD/FF torque gains scaled by each joint's inertia.
     let c = &cfg.control;
     let gains_ct = Gains::from_natural_frequency(n, c.omega, c.zeta);
@@ -703,11 +1004,18 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         );
         p
     });
-    let log = match &opts.out {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
-            let mut log =
-                invdyn_sim::McapLog::create(&dir.join("run.mcap")).map_err(ExperimentError::sim)?;
+    // The log is written under a temporary name and renamed once the run has succeeded;
+    // on any error `log_file` is dropped and removes it.
+    let log_file = opts
+        .out
+        .as_ref()
+        .map(|dir| crate::atomic::TempFile::new(&dir.join("run.mcap")));
+    let log = match &log_file {
+        Some(file) => {
+            if let Some(dir) = &opts.out {
+                std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
+            }
+            let mut log = invdyn_sim::McapLog::create(file.path()).map_err(ExperimentError::sim)?;
             let desired = log
                 .add_channel("/desired", &["q"])
                 .map_err(ExperimentError::sim)?;
@@ -750,22 +1058,18 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "sim1" => sim1(&mut ctx, &mut notes)?,
         "sim2" | "sim3" => sim23(&mut ctx, &mut notes)?,
         "sim4" => sim4(&mut ctx, &mut notes)?,
-        "generalisation" => generalisation(&mut ctx, &mut notes)?,
-        other => {
-            return Err(ExperimentError::Config(format!(
-                "table `{other}` is not one of sim1..sim4"
-            )));
-        }
+        // `validate` has checked the table's name.
+        _ => generalisation(&mut ctx, &mut notes)?,
     };
     if let Some(p) = &ctx.progress {
         p.finish_and_clear();
     }
-    let log_path = match ctx.log.take() {
-        Some(l) => {
+    let log_path = match (ctx.log.take(), log_file) {
+        (Some(l), Some(file)) => {
             l.log.finish().map_err(ExperimentError::sim)?;
-            opts.out.as_ref().map(|d| d.join("run.mcap"))
+            Some(file.commit().map_err(ExperimentError::io)?)
         }
-        None => None,
+        _ => None,
     };
     if opts.quick {
         notes.push(format!(
@@ -1058,6 +1362,21 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         format!("LWPR, {train}s"),
         format!("LWPR, motor babbling, {after_babbling}s"),
     ];
+    // The babbling trajectory (the same for both conditions), tabulated before anything
+    // is simulated.
+    let n = ctx.nominal.dof();
+    let b = Babbling {
+        lower: bab.lower.clone(),
+        upper: bab.upper.clone(),
+        start: traj.sample(0).0.to_vec(),
+        points: ((bab.points as f64 / ctx.scale).ceil() as usize).max(1),
+        move_time: bab.move_time,
+        dwell_time: bab.dwell_time,
+        amplitude: vec![bab.amplitude; n],
+        frequency: bab.frequency,
+        seed: ctx.seed,
+    };
+    let btraj = b.tabulate(DT).map_err(ExperimentError::sim)?;
     let mut cols = Vec::new();
     // Signals: the last condition's evaluations (Figure 4.6).
     for (ci, &e) in errors.iter().enumerate() {
@@ -1083,19 +1402,6 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         let lwpr = ctx.evaluate(&mut lp, &traj, 0)?;
         keep(ctx, 4);
         // LWPR initialised by motor babbling under PD tracking, then trained on PE.
-        let n = ctx.nominal.dof();
-        let b = Babbling {
-            lower: bab.lower.clone(),
-            upper: bab.upper.clone(),
-            start: traj.sample(0).0.to_vec(),
-            points: ((bab.points as f64 / ctx.scale).ceil() as usize).max(1),
-            move_time: bab.move_time,
-            dwell_time: bab.dwell_time,
-            amplitude: vec![bab.amplitude; n],
-            frequency: bab.frequency,
-            seed: ctx.seed,
-        };
-        let btraj = b.tabulate(DT).map_err(ExperimentError::sim)?;
         let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&traj)?))?;
         let mut lp = ctx.new_loop(&plant, ctl, &btraj)?;
         // PD-tracked babbling: the learner trains from the data while the controller
@@ -1151,15 +1457,6 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
         *k_c.first()
             .ok_or_else(|| ExperimentError::Config("trajectory.k_c".into()))?,
     )?;
-    let nominal_plant = ctx.plant_model(0.0, 0.0)?;
-    let g = ctx.gains_pd.clone();
-    let pretrain = ctx.cfg.durations.train.last().copied().unwrap_or(180.0);
-    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&train_traj)?))?;
-    let mut lp = ctx.new_loop(&nominal_plant, ctl, &train_traj)?;
-    ctx.train(&mut lp, &train_traj, pretrain)?;
-    let Law::Feedforward(model) = lp.controller.law_mut() else {
-        unreachable!()
-    };
     let mut conditions: Vec<(String, f64, f64, f64)> = Vec::new();
     for k in &k_c {
         conditions.push((format!("{:.2} Hz", k / std::f64::consts::TAU), *k, 0.0, 0.0));
@@ -1170,6 +1467,24 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
     for e in &ctx.cfg.perturbation.param_errors {
         conditions.push((format!("+{}% parameters", e * 100.0), k_c[0], 0.0, *e));
     }
+    // Every condition's trajectory, converted before the first evaluation.
+    let mut trajs: Vec<JointTrajectory> = Vec::with_capacity(conditions.len());
+    for (_, k, _, _) in &conditions {
+        trajs.push(if *k == k_c[0] {
+            train_traj.clone()
+        } else {
+            figure8(ctx, *k)?.0
+        });
+    }
+    let nominal_plant = ctx.plant_model(0.0, 0.0)?;
+    let g = ctx.gains_pd.clone();
+    let pretrain = ctx.cfg.durations.train.last().copied().unwrap_or(180.0);
+    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&train_traj)?))?;
+    let mut lp = ctx.new_loop(&nominal_plant, ctl, &train_traj)?;
+    ctx.train(&mut lp, &train_traj, pretrain)?;
+    let Law::Feedforward(model) = lp.controller.law_mut() else {
+        unreachable!()
+    };
     let n = ctx.nominal.dof();
     let mut rows = Vec::new();
     let mut shares = Vec::new();
@@ -1181,8 +1496,7 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
         ),
     );
     drop(lp);
-    for (label, k, payload, error) in conditions {
-        let (traj, _) = figure8(ctx, k)?;
+    for ((label, k, payload, error), traj) in conditions.into_iter().zip(trajs) {
         let plant = ctx.plant_model(payload, error)?;
         let pd = ctx.pd(&plant, &traj)?;
         // share of the needed torque that the learned feedforward supplies

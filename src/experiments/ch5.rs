@@ -31,13 +31,20 @@ use serde_json::json;
 
 use super::ch4::{CycleErrors, CycleTrace, trace_signals};
 use super::closed_loop::Loop;
-use super::setup::{learning_clock, resolve_lwpr_norm, torque_gains, with_parameter_error};
-use super::{ExperimentError, Outcome, Row, RunOptions, Table};
+use super::setup::{
+    check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains, with_parameter_error,
+};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The control period, s (1 kHz).
-pub(crate) const DT: f64 = 1e-3;
+pub(crate) const DT: f64 = limits::DT;
 
 /// The TOML definition of a chapter-5 experiment.
+///
+/// Validated whole before anything is simulated: `lwpr_hz` and `gp_hz` in
+/// `(0, MAX_RATE_HZ]`, `capacity` at most [`limits::MAX_GP_CAPACITY`], the asterisk at
+/// most [`limits::MAX_TRAJECTORY_S`] and all runs at most
+/// [`limits::MAX_SIMULATED_TICKS`] ticks (see [`super::limits`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ch5Config {
@@ -106,32 +113,101 @@ pub(crate) fn prior_model(
     Ok(if gravity { m.gravity_only() } else { m })
 }
 
+impl Ch5Config {
+    /// Checks the whole definition against the robot (`n` joints) before anything is
+    /// simulated: types, ranges and finiteness of every key, the learner configurations
+    /// (each learner is built once), and the ticks of all runs (with `scale`, the
+    /// `--quick` divisor or 1) against [`limits::MAX_SIMULATED_TICKS`].
+    fn validate(&self, n: usize, scale: f64) -> Result<u64, ExperimentError> {
+        use limits::{all_finite, bad, positive, rate};
+        if !matches!(self.prior.as_str(), "full" | "gravity") {
+            return Err(bad(format!(
+                "prior `{}` is not `full` or `gravity`",
+                self.prior
+            )));
+        }
+        limits::quick_divisor(self.quick_divisor)?;
+        if !(self.prior_error.is_finite() && self.prior_error > -1.0) {
+            return Err(bad(format!(
+                "`prior_error` must be finite and above -1, got {}",
+                self.prior_error
+            )));
+        }
+        if self.centre_q.len() != n {
+            return Err(bad(format!(
+                "`centre_q` has {} values, {} has {n} joints",
+                self.centre_q.len(),
+                self.robot
+            )));
+        }
+        all_finite("centre_q", &self.centre_q)?;
+        positive("radius", self.radius)?;
+        positive("stroke_time", self.stroke_time)?;
+        positive("omega", self.omega)?;
+        positive("torque_limit", self.torque_limit)?;
+        rate("lwpr_hz", self.lwpr_hz)?;
+        rate("gp_hz", self.gp_hz)?;
+        limits::gp_capacity("capacity", self.capacity)?;
+        let lwpr = lwpr_config("lwpr", &self.lwpr)?;
+        check_lwpr("lwpr", &lwpr, 3 * n, n)?;
+        if let Some(v) = &self.lwpr_alt {
+            check_lwpr("lwpr_alt", &lwpr_config("lwpr_alt", v)?, 3 * n, n)?;
+        }
+        let gp = self.gp_config();
+        invdyn_sogp::Sogp::new(gp.clone(), 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
+        invdyn_sogp::Spgp::new(gp, 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
+        // The asterisk lasts 16 strokes; every run is its first cycle, the training time
+        // and one more cycle.
+        let len = limits::trajectory("stroke_time", 16.0 * self.stroke_time)?;
+        let train = limits::ticks("train_s", self.train_s, scale)?;
+        let runs = if self.lwpr_alt.is_some() { 10 } else { 9 };
+        let mut b = limits::Budget::default();
+        b.add("every run's two cycles", runs, 2 * len)?;
+        b.add("train_s", runs, train)?;
+        Ok(b.total())
+    }
+
+    /// The GP configuration of the SOGP and SPGP runs.
+    fn gp_config(&self) -> invdyn_sogp::GpConfig {
+        invdyn_sogp::GpConfig {
+            capacity: Some(self.capacity),
+            ..invdyn_sogp::GpConfig::default()
+        }
+    }
+}
+
+/// An `[lwpr]`-like table of a definition as an LWPR configuration.
+fn lwpr_config(key: &str, v: &toml::Value) -> Result<LwprConfig, ExperimentError> {
+    LwprConfig::from_toml_str(&toml::to_string(v).map_err(ExperimentError::io)?)
+        .map_err(|e| ExperimentError::Config(format!("{key}: {e}")))
+}
+
+/// Parses and validates a chapter-5 definition; returns it, its robot and the
+/// `--quick` divisor in force.
+fn prepare(text: &str, opts: &RunOptions) -> Result<(Ch5Config, Model, f64), ExperimentError> {
+    let cfg: Ch5Config =
+        toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
+    let plant_model = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
+    limits::quick_divisor(cfg.quick_divisor)?;
+    let scale = if opts.quick { cfg.quick_divisor } else { 1.0 };
+    cfg.validate(plant_model.dof(), scale)?;
+    Ok((cfg, plant_model, scale))
+}
+
+/// Checks a chapter-5 definition whole, as [`run`] does before simulating anything.
+pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
+    prepare(text, opts).map(drop)
+}
+
 /// Runs a chapter-5 experiment from its TOML text.
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
-    let cfg: Ch5Config =
-        toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
-    let gravity = match cfg.prior.as_str() {
-        "full" => false,
-        "gravity" => true,
-        other => {
-            return Err(ExperimentError::Config(format!(
-                "prior `{other}` is not `full` or `gravity`"
-            )));
-        }
-    };
-    let plant_model = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
+    let (cfg, plant_model, scale) = prepare(text, opts)?;
+    let gravity = cfg.prior == "gravity";
     let n = plant_model.dof();
     let prior = prior_model(&plant_model, cfg.prior_error, gravity)?;
     let ct_model = prior_model(&plant_model, cfg.prior_error, false)?;
-    let mut lwpr_cfg =
-        LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(ExperimentError::io)?)
-            .map_err(|e| ExperimentError::Config(e.to_string()))?;
-    let scale = if opts.quick {
-        cfg.quick_divisor.max(1.0)
-    } else {
-        1.0
-    };
+    let mut lwpr_cfg = lwpr_config("lwpr", &cfg.lwpr)?;
     // The asterisk around the tool position of `centre_q`, orientation held.
     let mut ws = Workspace::new(&plant_model);
     let centre = forward_kinematics(&plant_model, &mut ws, &cfg.centre_q)
@@ -148,9 +224,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     resolve_lwpr_norm(&mut lwpr_cfg, &traj)?;
     let lwpr_alt_cfg = match &cfg.lwpr_alt {
         Some(v) => {
-            let mut c =
-                LwprConfig::from_toml_str(&toml::to_string(v).map_err(ExperimentError::io)?)
-                    .map_err(|e| ExperimentError::Config(format!("lwpr_alt: {e}")))?;
+            let mut c = lwpr_config("lwpr_alt", v)?;
             resolve_lwpr_norm(&mut c, &traj)?;
             Some(c)
         }
@@ -241,10 +315,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         Ok(Law::Feedforward(Box::new(LwprModel::new(l))))
     };
     let lwpr = |with_prior: bool| lwpr_with(&lwpr_cfg, with_prior);
-    let gp_cfg = invdyn_sogp::GpConfig {
-        capacity: Some(cfg.capacity),
-        ..invdyn_sogp::GpConfig::default()
-    };
+    let gp_cfg = cfg.gp_config();
     let sogp = |with_prior: bool| -> Result<Law, ExperimentError> {
         let mut s =
             invdyn_sogp::Sogp::new(gp_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;

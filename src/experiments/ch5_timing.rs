@@ -79,14 +79,18 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::ch5::{DT, prior_model};
-use super::setup::{learning_clock, resolve_lwpr_norm, torque_gains};
-use super::{ExperimentError, Outcome, Row, RunOptions, Table};
+use super::setup::{check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The learners, in table order.
 const LEARNERS: [&str; 3] = ["LWPR", "SPGP", "SOGP"];
 
 /// The TOML definition of the prediction-time experiment
 /// (`experiments/ch5-prediction-time.toml`).
+///
+/// Validated whole before anything is simulated, against the limits of
+/// [`super::limits`] (`MAX_TRAINING_POINTS`, `MAX_QUERIES`, `MAX_ROUNDS`,
+/// `MAX_GP_CAPACITY`, `MAX_SIMULATED_TICKS`).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimingConfig {
@@ -200,7 +204,36 @@ impl TimingConfig {
                 return Err(bad(format!("`{key}` must be at least 1")));
             }
         }
-        Ok(every.round() as usize)
+        limits::gp_capacity("capacity", self.capacity)?;
+        limits::count("queries", self.queries, limits::MAX_QUERIES, "MAX_QUERIES")?;
+        limits::count("rounds", self.rounds, limits::MAX_ROUNDS, "MAX_ROUNDS")?;
+        let last = self.checkpoints[self.checkpoints.len() - 1];
+        if last > limits::MAX_TRAINING_POINTS {
+            return Err(bad(format!(
+                "`checkpoints` ends at {last} training points, more than \
+                 MAX_TRAINING_POINTS = {}",
+                limits::MAX_TRAINING_POINTS
+            )));
+        }
+        let every = every.round() as usize;
+        // The data run: `last * every` ticks of training data, then one asterisk cycle of
+        // held-out points.
+        let cycle = limits::trajectory("stroke_time", 16.0 * self.stroke_time)?;
+        if self.queries as u64 > cycle {
+            return Err(bad(format!(
+                "`queries` = {} is more than the {cycle} ticks of one asterisk cycle they are \
+                 taken from",
+                self.queries
+            )));
+        }
+        let mut b = limits::Budget::default();
+        b.add(
+            "checkpoints x (1000 / sample_hz)",
+            last as u64,
+            every as u64,
+        )?;
+        b.add("the held-out cycle", 1, cycle)?;
+        Ok(every)
     }
 
     /// The checkpoints of this run (divided by `quick_divisor` in quick mode).
@@ -460,9 +493,20 @@ struct Sizes {
     detail: Value,
 }
 
-/// Runs the prediction-time experiment from its TOML text.
-pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
-    let wall = Instant::now();
+/// What [`prepare`] checked: the definition, the ticks per training point, the
+/// checkpoints and passes in force, the robot and the LWPR configuration.
+struct Prepared {
+    cfg: TimingConfig,
+    every: usize,
+    checkpoints: Vec<usize>,
+    rounds: usize,
+    plant_model: Model,
+    lwpr_cfg: LwprConfig,
+}
+
+/// Parses and validates the definition whole (every learner built once) before anything
+/// is simulated.
+fn prepare(text: &str, opts: &RunOptions) -> Result<Prepared, ExperimentError> {
     let cfg: TimingConfig = toml::from_str(text).map_err(|e| bad(e.to_string()))?;
     let every = cfg.validate()?;
     let checkpoints = cfg.checkpoints(opts.quick)?;
@@ -480,8 +524,43 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         )));
     }
     let lwpr_text = toml::to_string(&cfg.lwpr).map_err(|e| bad(format!("[lwpr]: {e}")))?;
-    let mut lwpr_cfg =
+    let lwpr_cfg =
         LwprConfig::from_toml_str(&lwpr_text).map_err(|e| bad(format!("[lwpr]: {e}")))?;
+    check_lwpr("[lwpr]", &lwpr_cfg, 3 * n, n)?;
+    let probe = invdyn_sogp::GpConfig {
+        capacity: Some(cfg.capacity),
+        seed: opts.seed,
+        ..invdyn_sogp::GpConfig::default()
+    };
+    invdyn_sogp::Spgp::new(probe.clone(), 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
+    invdyn_sogp::Sogp::new(probe, 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
+    Ok(Prepared {
+        cfg,
+        every,
+        checkpoints,
+        rounds,
+        plant_model,
+        lwpr_cfg,
+    })
+}
+
+/// Checks the definition whole, as [`run`] does before simulating anything.
+pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
+    prepare(text, opts).map(drop)
+}
+
+/// Runs the prediction-time experiment from its TOML text.
+pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let wall = Instant::now();
+    let Prepared {
+        cfg,
+        every,
+        checkpoints,
+        rounds,
+        plant_model,
+        mut lwpr_cfg,
+    } = prepare(text, opts)?;
+    let n = plant_model.dof();
     let ff_model = prior_model(&plant_model, cfg.prior_error, false)?;
     let prior = match cfg.prior.as_str() {
         "full" => Some(ff_model.clone()),

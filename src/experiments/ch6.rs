@@ -42,8 +42,8 @@ use serde_json::{Value, json};
 use super::ch6_runs::{
     Bench, Ctl, DT, Init, Learner, Phase, RunResult, RunSpec, Samples, tool_path,
 };
-use super::setup::{resolve_lwpr_norm, voltage_gains, with_parameter_error};
-use super::{ExperimentError, Outcome, Row, RunOptions, Table};
+use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains, with_parameter_error};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// Motor-babbling settings of chapter 6.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -64,6 +64,12 @@ pub struct BabblingConfig {
 }
 
 /// The TOML definition of a chapter-6 experiment.
+///
+/// Validated whole before anything is simulated: `lwpr_hz`, `sogp_hz` and `hyper_hz` in
+/// `(0, MAX_RATE_HZ]`, `period`, `fast_period` and the babbling run at most
+/// [`limits::MAX_TRAJECTORY_S`], `capacity` at most [`limits::MAX_GP_CAPACITY`], and all
+/// runs of the table at most [`limits::MAX_SIMULATED_TICKS`] ticks (see
+/// [`super::limits`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ch6Config {
@@ -272,28 +278,147 @@ fn slow(cycles: usize, payload: f64) -> Phase {
     }
 }
 
-/// Runs a chapter-6 experiment from its TOML text.
-pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
-    let wall = Instant::now();
-    let cfg: Ch6Config = toml::from_str(text).map_err(cfg_err)?;
-    if cfg.quick_divisor.is_nan() || cfg.quick_divisor < 1.0 {
-        return Err(cfg_err("quick_divisor must be >= 1"));
-    }
-    if !(cfg.model_error.is_finite() && cfg.model_error > -1.0) {
-        return Err(cfg_err("model_error must be finite and > -1"));
-    }
-    if cfg.cycles == 0 || cfg.fast_cycles == 0 || cfg.ffct_cycles == 0 {
-        return Err(cfg_err("cycles, fast_cycles and ffct_cycles must be >= 1"));
-    }
-    let shorten = |c: usize| {
-        if opts.quick {
-            ((c as f64 / cfg.quick_divisor).round() as usize).max(2)
+impl Ch6Config {
+    /// Cycles of a phase in force: `c`, or in quick mode `c / quick_divisor` (at least 2).
+    fn shorten(&self, c: usize, quick: bool) -> usize {
+        if quick {
+            ((c as f64 / self.quick_divisor).round() as usize).max(2)
         } else {
             c
         }
-    };
-    let cycles = shorten(cfg.cycles);
-    let fast_cycles = shorten(cfg.fast_cycles);
+    }
+
+    /// Checks the whole definition before anything is simulated: types, ranges and
+    /// finiteness of every key, what the table needs, the learner configurations (each
+    /// learner is built once), and the ticks of all runs against
+    /// [`limits::MAX_SIMULATED_TICKS`]. Returns the ticks the runs will simulate.
+    fn validate(&self, quick: bool) -> Result<u64, ExperimentError> {
+        use limits::{all_finite, bad, non_negative, positive, rate};
+        if self.kind != "ch6" {
+            return Err(bad(format!("`kind` must be `ch6`, got `{}`", self.kind)));
+        }
+        let table = self.table.as_str();
+        if !matches!(table, "ff-vs-ct" | "init" | "pd" | "payload" | "fast") {
+            return Err(bad(format!(
+                "table `{table}` is not one of ff-vs-ct, init, pd, payload, fast"
+            )));
+        }
+        limits::quick_divisor(self.quick_divisor)?;
+        if !(self.model_error.is_finite() && self.model_error > -1.0) {
+            return Err(bad(format!(
+                "`model_error` must be finite and > -1, got {}",
+                self.model_error
+            )));
+        }
+        all_finite("ik_seed", &self.ik_seed)?;
+        let ls = limits::trajectory("period", self.period)?;
+        let lf = limits::trajectory("fast_period", self.fast_period)?;
+        for (key, c) in [
+            ("cycles", self.cycles),
+            ("fast_cycles", self.fast_cycles),
+            ("ffct_cycles", self.ffct_cycles),
+        ] {
+            if c == 0 {
+                return Err(bad(format!("`{key}` must be at least 1")));
+            }
+        }
+        positive("omega", self.omega)?;
+        positive("zeta", self.zeta)?;
+        positive("ct_omega", self.ct_omega)?;
+        rate("lwpr_hz", self.lwpr_hz)?;
+        rate("sogp_hz", self.sogp_hz)?;
+        rate("hyper_hz", self.hyper_hz)?;
+        limits::gp_capacity("capacity", self.capacity)?;
+        for (i, p) in self.payloads.iter().enumerate() {
+            non_negative(&format!("payloads[{i}]"), *p)?;
+        }
+        if table == "payload" && self.payloads.len() != 2 {
+            return Err(bad(format!(
+                "`payloads` needs two masses for table `payload` (thesis: 1.1 and 1.6 kg), got {}",
+                self.payloads.len()
+            )));
+        }
+        positive("rated_payload", self.rated_payload)?;
+        if self.sogp_babbling_every == 0 {
+            return Err(bad("`sogp_babbling_every` must be at least 1"));
+        }
+        let b = &self.babbling;
+        non_negative("babbling.margin", b.margin)?;
+        if b.points == 0 {
+            return Err(bad("`babbling.points` must be at least 1"));
+        }
+        positive("babbling.move_time", b.move_time)?;
+        positive("babbling.dwell_time", b.dwell_time)?;
+        non_negative("babbling.amplitude", b.amplitude)?;
+        positive("babbling.frequency", b.frequency)?;
+        let babbling_len = limits::trajectory(
+            "babbling.points",
+            babbling_points(self, quick) as f64 * (b.move_time + b.dwell_time),
+        )? + 1;
+        let lwpr = LwprConfig::from_toml_str(&toml::to_string(&self.lwpr).map_err(cfg_err)?)
+            .map_err(|e| bad(format!("lwpr: {e}")))?;
+        check_lwpr("lwpr", &lwpr, 9, 3)?;
+        limits::gp_learner("sogp", &self.gp_config()?, 9, 3)?;
+        // The ticks of every run of the table.
+        let cycles = self.shorten(self.cycles, quick) as u64;
+        let fast = self.shorten(self.fast_cycles, quick) as u64;
+        let mut budget = limits::Budget::default();
+        match table {
+            "ff-vs-ct" => budget.add("ffct_cycles", 2 * self.ffct_cycles as u64, ls)?,
+            "init" => {
+                budget.add("babbling", 1, babbling_len)?;
+                budget.add("cycles", 6 * cycles, ls)?;
+                budget.add("FF", 2, ls)?;
+            }
+            "pd" => {
+                budget.add("PD", 2, ls)?;
+                budget.add("cycles", 2 * cycles, ls)?;
+            }
+            "payload" => {
+                budget.add("cycles", 8 * cycles, ls)?;
+                budget.add("FF", 6, ls)?;
+            }
+            _ => {
+                budget.add("cycles", 4 * cycles, ls)?;
+                budget.add("fast_cycles", 4 * fast, lf)?;
+                budget.add("FF", 2, lf)?;
+            }
+        }
+        Ok(budget.total())
+    }
+
+    /// The SOGP settings: the `[sogp]` table (GpConfig keys) with `capacity` from above.
+    fn gp_config(&self) -> Result<GpConfig, ExperimentError> {
+        let mut gp = match &self.sogp {
+            Some(v) => GpConfig::from_toml_str(&toml::to_string(v).map_err(cfg_err)?)
+                .map_err(|e| cfg_err(format!("sogp: {e}")))?,
+            None => GpConfig::default(),
+        };
+        gp.capacity = Some(self.capacity);
+        Ok(gp)
+    }
+}
+
+/// Parses and validates a chapter-6 definition.
+fn prepare(text: &str, opts: &RunOptions) -> Result<Ch6Config, ExperimentError> {
+    let cfg: Ch6Config = toml::from_str(text).map_err(cfg_err)?;
+    cfg.validate(opts.quick)?;
+    Ok(cfg)
+}
+
+/// Checks a chapter-6 definition whole, as [`run`] does before simulating anything
+/// (the robot and the IK of the trajectories are checked by [`run`] before its first
+/// run, too).
+pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
+    prepare(text, opts).map(drop)
+}
+
+/// Runs a chapter-6 experiment from its TOML text.
+pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let wall = Instant::now();
+    let cfg = prepare(text, opts)?;
+    let cycles = cfg.shorten(cfg.cycles, opts.quick);
+    let fast_cycles = cfg.shorten(cfg.fast_cycles, opts.quick);
     let full = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
     if full.dof() < 3 {
         return Err(cfg_err("chapter 6 needs a robot with at least 3 joints"));
@@ -330,13 +455,18 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let mut lwpr = LwprConfig::from_toml_str(&toml::to_string(&cfg.lwpr).map_err(cfg_err)?)
         .map_err(cfg_err)?;
     resolve_lwpr_norm(&mut lwpr, &slow_traj)?;
-    let mut gp = match &cfg.sogp {
-        Some(v) => {
-            GpConfig::from_toml_str(&toml::to_string(v).map_err(cfg_err)?).map_err(cfg_err)?
+    let gp = cfg.gp_config()?;
+    // Every payload on the plant, checked before any run (the runs attach them).
+    for (i, &p) in cfg.payloads.iter().enumerate() {
+        if p > 0.0 {
+            plant
+                .with_point_payload(p, flange)
+                .map_err(|e| cfg_err(format!("payloads[{i}] = {p} kg: {e}")))?;
         }
-        None => GpConfig::default(),
-    };
-    gp.capacity = Some(cfg.capacity);
+    }
+    // The sensors are built by every run; check their settings once before any run.
+    invdyn_sim::Sensors::new(&plant, DT, cfg.sensors.clone())
+        .map_err(|e| cfg_err(format!("sensors: {e}")))?;
     let mut bench = Bench {
         slow_path: tool_path(&plant, &slow_traj)?,
         fast_path: tool_path(&plant, &fast_traj)?,
@@ -749,8 +879,9 @@ fn write_log(
     runs: &[RunResult],
 ) -> Result<std::path::PathBuf, ExperimentError> {
     std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
-    let path = dir.join("run.mcap");
-    let mut log = invdyn_sim::McapLog::create(&path).map_err(ExperimentError::sim)?;
+    // Written under a temporary name, renamed once complete (removed on any error).
+    let file = crate::atomic::TempFile::new(&dir.join("run.mcap"));
+    let mut log = invdyn_sim::McapLog::create(file.path()).map_err(ExperimentError::sim)?;
     for r in runs {
         let ch = log
             .add_channel(&format!("/cycles/{}", r.label), &["joint_deg", "task_mm"])
@@ -760,5 +891,5 @@ fn write_log(
         }
     }
     log.finish().map_err(ExperimentError::sim)?;
-    Ok(path)
+    file.commit().map_err(ExperimentError::io)
 }

@@ -3,8 +3,8 @@
 //! learner with its initialisation), and a run as a sequence of phases (so many cycles of
 //! a figure-8, with or without a payload) measured cycle by cycle.
 //!
-//! Every run is self-contained and seeded, so runs go on parallel threads and the
-//! results do not depend on scheduling.
+//! Every run is self-contained and seeded, so runs go on a bounded pool of threads and
+//! the results do not depend on scheduling or on the pool's size.
 
 use std::sync::Arc;
 
@@ -442,14 +442,15 @@ impl Bench {
         Ok(out)
     }
 
-    /// Runs several specs on parallel threads (each with its own seed stream).
+    /// Runs several specs on a bounded pool of threads (see [`super::pool`]; each run
+    /// with its own seed stream, results in spec order and independent of the pool).
     pub fn run_all(&self, specs: &[RunSpec], seed: u64) -> Result<Vec<RunResult>, ExperimentError> {
         let jobs: Vec<_> = specs
             .iter()
             .enumerate()
             .map(|(i, spec)| move || self.run(spec, seed.wrapping_add(i as u64)))
             .collect();
-        super::in_parallel("a run", jobs)
+        super::pool::in_parallel("a run", jobs)
     }
 
     /// Motor babbling on the plant under FF control with the erroneous model: the

@@ -5,8 +5,9 @@
 //! A claim is an inequality between cells of our tables (the same cells the thesis
 //! argues from); it is "reproduced" when our numbers satisfy it. The experiments run
 //! with the options given (`--quick` runs the quick variants, whose verdicts can differ
-//! from the full runs'), in parallel. The prediction-time claim is judged on wall-clock
-//! measurements and so may change from run to run; its verdict is kept under `timing`.
+//! from the full runs'), in parallel on the bounded pool of [`super::pool`]. The
+//! prediction-time claim is judged on wall-clock measurements and so may change from run
+//! to run; its verdict is kept under `timing`.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -503,18 +504,45 @@ fn prediction_time_claim(b: &mut Builder<'_>) {
     }
 }
 
-/// Runs the claims report from its TOML text.
-pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
-    let wall = Instant::now();
+/// Parses and checks the report's definition: `kind`, and every experiment a shipped
+/// one other than a claims report.
+fn prepare(text: &str) -> Result<ClaimsConfig, ExperimentError> {
     let cfg: ClaimsConfig =
         toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
-    if let Some(bad) = cfg.experiments.iter().find(|e| {
-        e.as_str() == cfg.name || !super::EXPERIMENTS.iter().any(|x| x.name == e.as_str())
-    }) {
+    if cfg.kind != "claims" {
         return Err(ExperimentError::Config(format!(
-            "experiments: `{bad}` is not a shipped experiment (or is this report itself)"
+            "`kind` must be `claims`, got `{}`",
+            cfg.kind
         )));
     }
+    if cfg.experiments.is_empty() {
+        return Err(ExperimentError::Config(
+            "`experiments` must name at least one experiment".into(),
+        ));
+    }
+    if let Some(bad) = cfg.experiments.iter().find(|e| {
+        e.as_str() == cfg.name
+            || !super::EXPERIMENTS
+                .iter()
+                .any(|x| x.name == e.as_str() && !x.config.contains("kind = \"claims\""))
+    }) {
+        return Err(ExperimentError::Config(format!(
+            "experiments: `{bad}` is not a shipped experiment (or is a claims report itself)"
+        )));
+    }
+    Ok(cfg)
+}
+
+/// Checks the report's definition, as [`run`] does before running anything.
+pub fn check(text: &str) -> Result<(), ExperimentError> {
+    prepare(text).map(drop)
+}
+
+/// Runs the claims report from its TOML text: every experiment it lists, then every
+/// claim evaluated on their tables.
+pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let wall = Instant::now();
+    let cfg = prepare(text)?;
     let sub = RunOptions {
         out: None,
         config: None,
@@ -522,17 +550,21 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         seeds: 1,
         ..opts.clone()
     };
-    // Two at a time: the machine has two cores and the chapter-6 runs spread over both.
+    // On the bounded pool (see `pool`): at most as many at once as the machine has
+    // cores, results in the listed order; their own parallel runs share the same cores.
     let mut outcomes = Outcomes::new();
-    for chunk in cfg.experiments.chunks(2) {
-        let sub = &sub;
-        let jobs: Vec<_> = chunk
-            .iter()
-            .map(|name| move || super::run(name, sub))
-            .collect();
-        for (name, o) in chunk.iter().zip(super::in_parallel("an experiment", jobs)?) {
-            outcomes.insert(name.clone(), o);
-        }
+    let sub = &sub;
+    let jobs: Vec<_> = cfg
+        .experiments
+        .iter()
+        .map(|name| move || super::run(name, sub))
+        .collect();
+    for (name, o) in cfg
+        .experiments
+        .iter()
+        .zip(super::pool::in_parallel("an experiment", jobs)?)
+    {
+        outcomes.insert(name.clone(), o);
     }
     let claims = evaluate(&outcomes);
     let rows = claims

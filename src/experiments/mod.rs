@@ -10,6 +10,17 @@
 //! `invdyn`; wall-clock figures only under `timing`), `table.md` and, for chapters 4 and
 //! 6, an MCAP log `run.mcap` (chapter 4: every evaluation; chapter 6: every cycle).
 //!
+//! # Checks, limits and outputs
+//!
+//! A definition is validated whole before anything is simulated (types, ranges,
+//! finiteness, what its table needs, its learner settings, and the ticks it will
+//! simulate against the documented limits of [`limits`]). Parallel runs (`--seeds K`,
+//! the runs of a chapter-6 experiment, the experiments of `thesis-claims`) share a pool
+//! of at most `std::thread::available_parallelism()` threads ([`pool`]); `--seeds` is at
+//! most [`limits::MAX_SEEDS`]. Every cell of a table must be finite, or the run fails
+//! naming the row and column. The files of `--out` are written under temporary names
+//! and renamed when complete, so a failing run leaves no output file behind.
+//!
 //! # Signals
 //!
 //! Besides the table, a summary may carry `signals`: a JSON object of named arrays for
@@ -36,6 +47,8 @@ pub mod ch6;
 pub mod ch6_runs;
 pub mod claims;
 pub mod closed_loop;
+pub mod limits;
+pub mod pool;
 pub mod report;
 pub mod setup;
 
@@ -215,7 +228,10 @@ pub const EXPERIMENTS: &[Experiment] = &[
     },
 ];
 
-/// Runs an experiment by name.
+/// Runs an experiment by name: checks the definition whole (and `opts.seeds` against
+/// [`limits::MAX_SEEDS`]) before anything is simulated, runs it, refuses a table with a
+/// non-finite cell, and writes the outputs of `opts.out` atomically (a failing run
+/// leaves no output file, and removes the output folder if it created it).
 pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let exp =
         EXPERIMENTS
@@ -229,75 +245,152 @@ pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     .collect::<Vec<_>>()
                     .join(", "),
             })?;
+    limits::seeds(opts.seeds)?;
     let text = match &opts.config {
         Some(p) => std::fs::read_to_string(p)
             .map_err(|e| ExperimentError::Config(format!("{}: {e}", p.display())))?,
         None => exp.config.to_string(),
     };
+    check(&text, opts)?;
+    let created = opts.out.as_ref().filter(|d| !d.exists()).cloned();
+    let result = run_checked(&text, opts);
+    if result.is_err()
+        && let Some(dir) = created
+    {
+        // Only an empty folder goes: everything in it was written atomically.
+        let _ = std::fs::remove_dir(dir);
+    }
+    result
+}
+
+fn run_checked(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let mut outcome = if opts.seeds > 1 {
-        over_seeds(&text, opts)?
+        over_seeds(text, opts)?
     } else {
-        dispatch(&text, opts)?
+        dispatch(text, opts)?
     };
-    outcome.summary["invdyn"] = crate::provenance();
-    if let Some(dir) = &opts.out {
-        write_outputs(dir, &outcome)?;
+    let checked = finite_table(&outcome.table);
+    let written = checked.and_then(|()| {
+        outcome.summary["invdyn"] = crate::provenance();
+        match &opts.out {
+            Some(dir) => write_outputs(dir, &outcome),
+            None => Ok(()),
+        }
+    });
+    if let Err(e) = written {
+        if let Some(p) = &outcome.log_path {
+            let _ = std::fs::remove_file(p);
+        }
+        return Err(e);
     }
     Ok(outcome)
 }
 
-/// A definition's `kind` key picks its runner (`prediction-time`); without one,
-/// chapter-5 definitions carry a `prior` key and the others are chapter 4's.
-fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+/// Every cell of our figures (and their standard deviations) is finite.
+fn finite_table(t: &Table) -> Result<(), ExperimentError> {
+    for r in &t.rows {
+        for (what, cells) in [("", &r.ours), (" (sd over seeds)", &r.sd)] {
+            for (c, v) in cells.iter().enumerate() {
+                if let Some(v) = v
+                    && !v.is_finite()
+                {
+                    let col = t
+                        .columns
+                        .get(c)
+                        .map_or(String::new(), |c| format!(" `{c}`"));
+                    return Err(ExperimentError::Failed {
+                        part: "result",
+                        message: format!(
+                            "row `{}`, column {}{col}{what}: the value is {v}, not a finite number",
+                            r.label,
+                            c + 1
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Which runner a definition selects.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Ch4,
+    Ch5,
+    Timing,
+    Ch6,
+    Claims,
+}
+
+/// A definition's `kind` key picks its runner (`prediction-time`, `ch6`, `claims`);
+/// without one, chapter-5 definitions carry a `prior` key and the others are chapter 4's.
+fn kind(text: &str) -> Result<Kind, ExperimentError> {
     let value: toml::Value =
         toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
-    match value.get("kind").and_then(|k| k.as_str()) {
-        Some("prediction-time") => ch5_timing::run(text, opts),
-        Some("ch6") => ch6::run(text, opts),
-        Some("claims") => claims::run(text, opts),
-        Some(other) => Err(ExperimentError::Config(format!(
-            "kind `{other}` is not one of: prediction-time, ch6, claims"
-        ))),
-        None if value.get("prior").is_some() => ch5::run(text, opts),
-        None => ch4::run(text, opts),
+    match value.get("kind") {
+        None if value.get("prior").is_some() => Ok(Kind::Ch5),
+        None => Ok(Kind::Ch4),
+        Some(k) => match k.as_str() {
+            Some("prediction-time") => Ok(Kind::Timing),
+            Some("ch6") => Ok(Kind::Ch6),
+            Some("claims") => Ok(Kind::Claims),
+            _ => Err(ExperimentError::Config(format!(
+                "kind `{}` is not one of: prediction-time, ch6, claims",
+                k.as_str().map_or_else(|| k.to_string(), str::to_string)
+            ))),
+        },
     }
 }
 
-/// Runs every job on its own scoped thread and returns their results in order, or the
-/// first error in that order; a job that panics is an error naming `what`.
-pub(crate) fn in_parallel<T: Send>(
-    what: &str,
-    jobs: Vec<impl FnOnce() -> Result<T, ExperimentError> + Send>,
-) -> Result<Vec<T>, ExperimentError> {
-    std::thread::scope(|s| {
-        let handles: Vec<_> = jobs.into_iter().map(|j| s.spawn(j)).collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join()
-                    .unwrap_or_else(|_| Err(ExperimentError::Config(format!("{what} panicked"))))
-            })
-            .collect()
-    })
+/// Checks a definition (TOML text) whole, as `run` does before simulating anything:
+/// types, ranges, finiteness, consistency, learner settings and the simulated ticks
+/// against [`limits`].
+pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
+    limits::seeds(opts.seeds)?;
+    match kind(text)? {
+        Kind::Ch4 => ch4::check(text, opts),
+        Kind::Ch5 => ch5::check(text, opts),
+        Kind::Timing => ch5_timing::check(text, opts),
+        Kind::Ch6 => ch6::check(text, opts),
+        Kind::Claims => claims::check(text),
+    }
 }
 
-/// Runs `opts.seeds` copies with consecutive seeds on parallel threads and reports the
-/// mean and standard deviation of every cell.
+fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    match kind(text)? {
+        Kind::Ch4 => ch4::run(text, opts),
+        Kind::Ch5 => ch5::run(text, opts),
+        Kind::Timing => ch5_timing::run(text, opts),
+        Kind::Ch6 => ch6::run(text, opts),
+        Kind::Claims => claims::run(text, opts),
+    }
+}
+
+/// Runs `opts.seeds` copies with consecutive seeds on the bounded pool of [`pool`] and
+/// reports the mean and standard deviation of every cell (the summary is the first
+/// seed's; the others keep only their tables).
 fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let k = opts.seeds;
     let jobs: Vec<_> = (0..k)
         .map(|i| {
             let o = RunOptions {
-                seed: opts.seed + i as u64,
+                seed: opts.seed.wrapping_add(i as u64),
                 out: None,
                 progress: false,
                 seeds: 1,
                 ..opts.clone()
             };
-            move || dispatch(text, &o)
+            move || {
+                let mut out = dispatch(text, &o)?;
+                if i > 0 {
+                    out.summary = Value::Null;
+                }
+                Ok(out)
+            }
         })
         .collect();
-    let runs: Vec<Outcome> = in_parallel("a seed's run", jobs)?;
+    let runs: Vec<Outcome> = pool::in_parallel("a seed's run", jobs)?;
     let mut table = runs[0].table.clone();
     for (r, row) in table.rows.iter_mut().enumerate() {
         row.sd = vec![None; row.ours.len()];
@@ -315,7 +408,11 @@ fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError>
         }
     }
     let mut summary = runs[0].summary.clone();
-    summary["seeds"] = serde_json::json!((0..k).map(|i| opts.seed + i as u64).collect::<Vec<_>>());
+    summary["seeds"] = serde_json::json!(
+        (0..k)
+            .map(|i| opts.seed.wrapping_add(i as u64))
+            .collect::<Vec<_>>()
+    );
     summary["table"] = serde_json::to_value(&table).map_err(ExperimentError::io)?;
     summary["per_seed_tables"] =
         serde_json::to_value(runs.iter().map(|o| &o.table).collect::<Vec<_>>())
@@ -327,11 +424,12 @@ fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError>
     })
 }
 
+/// Writes `summary.json` and `table.md` into `dir`, each under a temporary name renamed
+/// when complete.
 fn write_outputs(dir: &Path, o: &Outcome) -> Result<(), ExperimentError> {
     std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
     // Compact: the signals make a pretty-printed summary several megabytes.
     let summary = serde_json::to_string(&o.summary).map_err(ExperimentError::io)?;
-    std::fs::write(dir.join("summary.json"), summary).map_err(ExperimentError::io)?;
     let mut md = o.table.to_markdown();
     if let Some(notes) = o.summary["notes"].as_array() {
         md.push_str("\nNotes:\n\n");
@@ -347,6 +445,14 @@ fn write_outputs(dir: &Path, o: &Outcome) -> Result<(), ExperimentError> {
     for d in &dis {
         md.push_str(&format!("- {d}\n"));
     }
-    std::fs::write(dir.join("table.md"), md).map_err(ExperimentError::io)?;
+    let io = |file: &str, e: std::io::Error| {
+        ExperimentError::io(format!("{}: {e}", dir.join(file).display()))
+    };
+    crate::atomic::write(&dir.join("summary.json"), summary.as_bytes())
+        .map_err(|e| io("summary.json", e))?;
+    if let Err(e) = crate::atomic::write(&dir.join("table.md"), md.as_bytes()) {
+        let _ = std::fs::remove_file(dir.join("summary.json"));
+        return Err(io("table.md", e));
+    }
     Ok(())
 }

@@ -117,6 +117,30 @@ pub fn resolve_lwpr_norm(
     Ok(())
 }
 
+/// Checks an LWPR configuration of a definition before anything runs, by building the
+/// model once (every key, size and value the LWPR crate checks; `norm_in = "std"` with
+/// placeholder factors, since the trajectory resolves it later; `norm_out = "std"` is
+/// refused as [`resolve_lwpr_norm`] refuses it).
+pub fn check_lwpr(
+    key: &str,
+    cfg: &invdyn_lwpr::LwprConfig,
+    n_in: usize,
+    n_out: usize,
+) -> Result<(), ExperimentError> {
+    let mut c = cfg.clone();
+    if matches!(c.norm_out, invdyn_lwpr::NormSpec::Keyword(_)) {
+        return Err(ExperimentError::Config(format!(
+            "{key}: norm_out = \"std\" cannot be resolved before the run; give numbers"
+        )));
+    }
+    if c.needs_std() {
+        c.resolve_std(&vec![1.0; n_in], &[]);
+    }
+    invdyn_lwpr::Lwpr::new(c, n_in, n_out)
+        .map(drop)
+        .map_err(|e| ExperimentError::Config(format!("{key}: {e}")))
+}
+
 /// The deterministic clock of the chapter 5 and 6 controllers: 20 us per control law,
 /// 50 us per learner update and 200 us per background step (estimates of the learners'
 /// costs at M = 35), so that the scheduler's budget decisions, and with them the

@@ -51,6 +51,38 @@ impl Split {
     pub fn target_std(&self) -> Vec<f64> {
         std_columns(&self.targets, self.target_names.len())
     }
+
+    /// Checks that the variance of every column is a finite number (every learner
+    /// normalises by it or scores against it): a value so large that its square
+    /// overflows is an error naming the column and the row of its largest value.
+    pub fn check_magnitudes(&self, path: &Path) -> Result<(), FitError> {
+        for (names, v) in [
+            (&self.input_names, &self.inputs),
+            (&self.target_names, &self.targets),
+        ] {
+            let d = names.len();
+            for (j, s) in std_columns(v, d).iter().enumerate() {
+                if s.is_finite() {
+                    continue;
+                }
+                let rows = v.len() / d.max(1);
+                let r = (0..rows)
+                    .max_by(|&a, &b| v[a * d + j].abs().total_cmp(&v[b * d + j].abs()))
+                    .unwrap_or(0);
+                return Err(data_err(
+                    path,
+                    format!(
+                        "row {}, column `{}`: {:e} is too large (the column's variance \
+                         overflows double precision)",
+                        r + 1,
+                        names[j],
+                        v[r * d + j]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Population standard deviation of every column of the row-major `v` with `d` columns.

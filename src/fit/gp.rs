@@ -16,9 +16,9 @@ use invdyn_sogp::{GpConfig, Gpr, Sogp, Spgp};
 use nalgebra::DMatrix;
 use serde_json::{Value, json};
 
-use super::FitError;
 use super::data::Split;
 use super::learner::{FitModel, ModelKind};
+use super::{FitError, MAX_GP_CAPACITY, MAX_GP_MATRIX_ENTRIES, MAX_GP_WINDOW};
 
 enum Inner {
     Sogp(Sogp),
@@ -47,6 +47,70 @@ fn gp_err(e: invdyn_sogp::GpError) -> FitError {
     }
 }
 
+/// Checks the sizes of a GP configuration against the data (`rows` training rows) and
+/// the documented limits before anything is allocated: a `capacity` is at most the rows
+/// (a GP holds no more distinct points than it is given) and [`MAX_GP_CAPACITY`], a
+/// `window` at most [`MAX_GP_WINDOW`], and the largest matrix of the fit (an exact GP's
+/// `rows x rows`, SPGP's `rows x capacity`) at most [`MAX_GP_MATRIX_ENTRIES`].
+fn check_sizes(kind: ModelKind, cfg: &GpConfig, rows: usize) -> Result<(), FitError> {
+    let name = kind_name(kind);
+    if let Some(c) = cfg.capacity {
+        if c == 0 {
+            return Err(FitError::Config(format!(
+                "{name}: `capacity` must be at least 1"
+            )));
+        }
+        if c > rows {
+            return Err(FitError::Config(format!(
+                "{name}: `capacity` = {c} is more than the {rows} training rows; a GP holds at \
+                 most one point per row (use at most {rows})"
+            )));
+        }
+        if c > MAX_GP_CAPACITY {
+            return Err(FitError::Config(format!(
+                "{name}: `capacity` = {c} is more than MAX_GP_CAPACITY = {MAX_GP_CAPACITY}"
+            )));
+        }
+    }
+    if let Some(w) = cfg.window
+        && (w == 0 || w > MAX_GP_WINDOW)
+    {
+        return Err(FitError::Config(format!(
+            "{name}: `window` = {w} must lie in 1..={MAX_GP_WINDOW} (MAX_GP_WINDOW)"
+        )));
+    }
+    let entries = match kind {
+        ModelKind::Gpr => rows.checked_mul(rows),
+        ModelKind::Spgp => rows.checked_mul(cfg.capacity.unwrap_or(35)),
+        _ => Some(0),
+    };
+    if entries.is_none_or(|e| e > MAX_GP_MATRIX_ENTRIES) {
+        return Err(FitError::Config(format!(
+            "{name} on {rows} training rows needs a {rows} x {} matrix, more than \
+             MAX_GP_MATRIX_ENTRIES = {MAX_GP_MATRIX_ENTRIES} entries; use fewer rows{}",
+            if kind == ModelKind::Gpr {
+                rows
+            } else {
+                cfg.capacity.unwrap_or(35)
+            },
+            if kind == ModelKind::Gpr {
+                " or a sparse GP (sogp, spgp)"
+            } else {
+                " or a smaller capacity"
+            }
+        )));
+    }
+    Ok(())
+}
+
+fn kind_name(kind: ModelKind) -> &'static str {
+    match kind {
+        ModelKind::Sogp => "sogp",
+        ModelKind::Spgp => "spgp",
+        _ => "gpr",
+    }
+}
+
 impl GpFit {
     /// Reads the configuration (TOML with the keys of `GpConfig`) and builds the model.
     pub fn new(kind: ModelKind, config: Option<&Path>, data: &Split) -> Result<Self, FitError> {
@@ -59,6 +123,7 @@ impl GpFit {
             None => GpConfig::default(),
         };
         let (n_in, n_out) = (data.input_names.len(), data.target_names.len());
+        check_sizes(kind, &cfg, data.rows())?;
         let learn_every = cfg.learn_every.max(1);
         let conf = |e: invdyn_sogp::GpError| FitError::Config(e.to_string());
         let inner = match kind {
@@ -165,12 +230,21 @@ impl FitModel for GpFit {
         }
     }
 
-    fn save(&self, path: &Path) -> Result<(), FitError> {
+    fn to_json(&self) -> Result<String, FitError> {
         match &self.inner {
-            Inner::Sogp(m) => m.save(path),
-            Inner::Spgp(m) => m.save(path),
-            Inner::Gpr(m) => m.save(path),
+            Inner::Sogp(m) => m.to_json(),
+            Inner::Spgp(m) => m.to_json(),
+            Inner::Gpr(m) => m.to_json(),
         }
         .map_err(gp_err)
+    }
+
+    fn first_non_finite(&self) -> Option<(String, f64)> {
+        use super::finite::first_non_finite;
+        match &self.inner {
+            Inner::Sogp(m) => first_non_finite(m),
+            Inner::Spgp(m) => first_non_finite(m),
+            Inner::Gpr(m) => first_non_finite(m),
+        }
     }
 }

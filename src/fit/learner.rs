@@ -45,8 +45,28 @@ pub trait FitModel {
     fn predict(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), FitError>;
     /// Model size for the report.
     fn size(&self) -> Value;
-    /// Saves the trained model as JSON.
-    fn save(&self, path: &Path) -> Result<(), FitError>;
+    /// The trained model as JSON (what `--save` writes).
+    fn to_json(&self) -> Result<String, FitError>;
+    /// Where the model holds its first non-finite number, and the number, if anywhere
+    /// (see [`super::finite::first_non_finite`]).
+    fn first_non_finite(&self) -> Option<(String, f64)>;
+    /// Saves the trained model as JSON, atomically (a temporary file in the same folder,
+    /// renamed when complete). A model holding a NaN or an infinity is refused, naming
+    /// the field: JSON would write `null`, which no loader accepts.
+    fn save(&self, path: &Path) -> Result<(), FitError> {
+        if let Some((field, value)) = self.first_non_finite() {
+            return Err(FitError::NonFinite(format!(
+                "refusing to save the {} model to {}: `{field}` is {value}",
+                self.name(),
+                path.display()
+            )));
+        }
+        let text = self.to_json()?;
+        crate::atomic::write(path, text.as_bytes()).map_err(|e| FitError::Save {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })
+    }
 }
 
 /// Builds the requested learner from its configuration file (or defaults).
@@ -115,7 +135,10 @@ impl FitModel for LwprFit {
     fn size(&self) -> Value {
         json!({ "unit": "receptive fields per output", "per_output": self.model.rfs_per_output() })
     }
-    fn save(&self, path: &Path) -> Result<(), FitError> {
-        self.model.save(path).map_err(lwpr_err)
+    fn to_json(&self) -> Result<String, FitError> {
+        self.model.to_json().map_err(lwpr_err)
+    }
+    fn first_non_finite(&self) -> Option<(String, f64)> {
+        super::finite::first_non_finite(&self.model)
     }
 }

@@ -1,6 +1,5 @@
 //! Ordinary least squares with an intercept, the baseline of `invdyn fit`.
 
-use std::path::Path;
 use std::time::Instant;
 
 use nalgebra::DMatrix;
@@ -82,16 +81,25 @@ impl FitModel for LinearFit {
     fn size(&self) -> Value {
         json!({ "unit": "coefficients per output", "per_output": vec![self.n_in + 1; self.n_out] })
     }
-    fn save(&self, path: &Path) -> Result<(), FitError> {
-        let w = self.weights.as_ref().map(|w| {
+    fn to_json(&self) -> Result<String, FitError> {
+        Ok(
+            json!({ "model": "linear", "weights_with_intercept_last": self.weights_by_output() })
+                .to_string(),
+        )
+    }
+    fn first_non_finite(&self) -> Option<(String, f64)> {
+        super::finite::first_non_finite(&self.weights_by_output())
+            .map(|(p, v)| (format!("weights_with_intercept_last{p}"), v))
+    }
+}
+
+impl LinearFit {
+    /// Per output, the input weights and then the intercept (`None` before fitting).
+    fn weights_by_output(&self) -> Option<Vec<Vec<f64>>> {
+        self.weights.as_ref().map(|w| {
             (0..self.n_out)
                 .map(|j| (0..=self.n_in).map(|i| w[(i, j)]).collect::<Vec<_>>())
                 .collect::<Vec<_>>()
-        });
-        let text = json!({ "model": "linear", "weights_with_intercept_last": w }).to_string();
-        std::fs::write(path, text).map_err(|e| FitError::Learner {
-            model: "linear",
-            message: format!("{}: {e}", path.display()),
         })
     }
 }
