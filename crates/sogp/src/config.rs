@@ -4,6 +4,19 @@
 //! [`crate::Gpr`]); keys a model does not use are ignored by it. Every key is optional;
 //! unset hyperparameters are chosen from the training data (see [`crate::init`]).
 //!
+//! Limits ([`crate::limits`]): `capacity` is `1..=`[`MAX_CAPACITY`], `window`
+//! `0..=`[`MAX_WINDOW`], `max_iterations` `0..=`[`MAX_ITERATIONS`],
+//! `line_search_iterations` `0..=`[`MAX_LINE_SEARCH_ITERATIONS`], and the buffers the
+//! model needs for `capacity`, `window`, `n_in` (at most
+//! [`MAX_INPUTS`](crate::limits::MAX_INPUTS)) and `n_out` (at most
+//! [`MAX_OUTPUTS`](crate::limits::MAX_OUTPUTS)) must fit the memory budget
+//! [`MAX_MODEL_BYTES`](crate::limits::MAX_MODEL_BYTES); all checked before anything is
+//! allocated. Numbers must be finite: `lengthscales`, `signal_variance` and
+//! `noise_variance` in [`MIN_HYPERPARAMETER`]`..=`[`MAX_HYPERPARAMETER`], `noise_floor`
+//! in `0..=`[`MAX_HYPERPARAMETER`], `norm_in` and `norm_out` in
+//! [`MIN_NORM`]`..=`[`MAX_NORM`], `jitter` in `0..=`[`MAX_JITTER`], `novelty` in
+//! `0..=`[`MAX_NOVELTY`], `tolerance` non-negative, `outlier_gate` positive.
+//!
 //! ```
 //! let cfg = invdyn_sogp::GpConfig::from_toml_str(r#"
 //!     capacity = 35
@@ -18,9 +31,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{GpError, Result};
+use crate::error::{GpError, Result, fmt_num};
 use crate::hyperlearn::LearnObjective;
 use crate::kernel::KernelKind;
+use crate::limits::{
+    MAX_CAPACITY, MAX_HYPERPARAMETER, MAX_ITERATIONS, MAX_JITTER, MAX_LINE_SEARCH_ITERATIONS,
+    MAX_NORM, MAX_NOVELTY, MAX_WINDOW, MIN_HYPERPARAMETER, MIN_NORM, check_size,
+};
 use crate::ncg::NcgOptions;
 
 /// Settings of a GP model. Key names are the config-file keys.
@@ -29,39 +46,50 @@ use crate::ncg::NcgOptions;
 pub struct GpConfig {
     /// Basis vectors (SOGP, default 35), pseudo-inputs (SPGP, default 35), or training
     /// points an exact GP can hold (default: 1000, or the size of the `fit` batch).
+    /// `1..=`[`MAX_CAPACITY`] and within the memory budget
+    /// [`MAX_MODEL_BYTES`](crate::limits::MAX_MODEL_BYTES).
     pub capacity: Option<usize>,
     /// `"se-ard"` (default) or `"se"` (isotropic), (3.11).
     pub kernel: KernelKind,
-    /// Initial lengthscales in normalised input units: one value or one per input.
-    /// Default: from the training data.
+    /// Initial lengthscales in normalised input units: one value or one per input, each
+    /// in [`MIN_HYPERPARAMETER`]`..=`[`MAX_HYPERPARAMETER`]. Default: from the training
+    /// data.
     pub lengthscales: Option<Vec<f64>>,
-    /// Initial `sf^2` in normalised output units. Default: from the training data.
+    /// Initial `sf^2` in normalised output units
+    /// ([`MIN_HYPERPARAMETER`]`..=`[`MAX_HYPERPARAMETER`]). Default: from the training
+    /// data.
     pub signal_variance: Option<f64>,
-    /// Initial `sn^2` in normalised output units. Default: from the training data.
+    /// Initial `sn^2` in normalised output units
+    /// ([`MIN_HYPERPARAMETER`]`..=`[`MAX_HYPERPARAMETER`]). Default: from the training
+    /// data.
     pub noise_variance: Option<f64>,
-    /// Lower bound of the noise variance, normalised units (default `1e-6`).
+    /// Lower bound of the noise variance, normalised units (default `1e-6`;
+    /// `0..=`[`MAX_HYPERPARAMETER`]).
     pub noise_floor: f64,
     /// Learn the hyperparameters (default `true`).
     pub optimise: bool,
-    /// NCG iterations per optimisation (default 50).
+    /// NCG iterations per optimisation (default 50; at most [`MAX_ITERATIONS`]).
     pub max_iterations: usize,
     /// NCG stop: gradient norm relative to the initial one (default `1e-4`).
     pub tolerance: f64,
-    /// Secant steps per line search, `j_max` (default 10; the thesis uses 25).
+    /// Secant steps per line search, `j_max` (default 10; the thesis uses 25; at most
+    /// [`MAX_LINE_SEARCH_ITERATIONS`]).
     pub line_search_iterations: usize,
     /// Recent samples used by online optimisation: SOGP's window (default 100), SPGP's
     /// incremental data buffer (default 2000), the subset an exact GP optimises on
-    /// (default 1000).
+    /// (default 1000). At most [`MAX_WINDOW`] and within the memory budget.
     pub window: Option<usize>,
-    /// Inputs are divided by these (one per input) before anything else (default 1).
+    /// Inputs are divided by these (one per input, or one for all) before anything else
+    /// (default 1; each in [`MIN_NORM`]`..=`[`MAX_NORM`]).
     pub norm_in: Option<Vec<f64>>,
-    /// Outputs are divided by these (one per output) before anything else (default 1).
+    /// Outputs are divided by these (one per output, or one for all) before anything else
+    /// (default 1; each in [`MIN_NORM`]`..=`[`MAX_NORM`]).
     pub norm_out: Option<Vec<f64>>,
     /// SOGP novelty threshold `eps_tol`, relative to `k(x, x)` (default `1e-4`): a point
     /// with `gamma < eps_tol k(x, x)` (and `gamma < sn^2 / 100`) gets the projected
     /// update. Much smaller values let
     /// near-duplicate BVs in and make `K_B` ill-conditioned (round-off in `gamma` then
-    /// exceeds the threshold itself).
+    /// exceeds the threshold itself). `0..=`[`MAX_NOVELTY`].
     pub novelty: f64,
     /// Scale the projected update by `eta = 1 / (1 + gamma r)` (default `true`; Csato's
     /// toolbox) or use `eta = 1` (the paper and Algorithm 3).
@@ -70,7 +98,8 @@ pub struct GpConfig {
     /// (default 500; 0 never).
     pub rebuild_every: usize,
     /// Jitter `jitter * sf^2` added to the diagonal of kernel matrices that are
-    /// factorised (default: `1e-8` for SOGP's rebuilt `K_B`, `1e-6` for SPGP's `K_M`).
+    /// factorised (default: `1e-8` for SOGP's rebuilt `K_B`, `1e-6` for SPGP's `K_M`;
+    /// `0..=`[`MAX_JITTER`]).
     pub jitter: Option<f64>,
     /// During `fit` of a SOGP, one hyperparameter step every this many samples
     /// (default 10).
@@ -111,6 +140,17 @@ pub struct GpConfig {
     pub restart_growth: f64,
     /// Seed for everything random (SPGP's initial pseudo-inputs, subsets).
     pub seed: u64,
+    /// Optional outlier gate (off by default): `update` refuses a sample whose
+    /// standardised residual `|y_j - mean_j(x)| / sqrt(var_j(x) + sn_j^2)` (the
+    /// prediction before the sample, in any output `j`, latent variance plus noise)
+    /// exceeds this many standard deviations, with [`GpError::Outlier`]; the model is
+    /// unchanged except that the statistics count the outlier (`outliers` of
+    /// [`crate::SogpStats`], [`crate::SpgpStats`], [`crate::GprStats`]). Not applied by
+    /// `fit`. Values of 4 to 6 suit noisy data; the gate judges by the hyperparameters
+    /// in use, so before they have been learned (or with a noise variance that is much
+    /// too small) it refuses more. Positive.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outlier_gate: Option<f64>,
 }
 
 impl Default for GpConfig {
@@ -138,6 +178,7 @@ impl Default for GpConfig {
             validate_swap: true,
             restart_growth: 2.0,
             seed: 0,
+            outlier_gate: None,
         }
     }
 }
@@ -167,55 +208,98 @@ impl GpConfig {
         }
     }
 
-    /// Checks the values that do not depend on the data dimensions.
+    /// Checks the values that do not depend on the data dimensions: sizes against
+    /// [`MAX_CAPACITY`], [`MAX_WINDOW`], [`MAX_ITERATIONS`] and
+    /// [`MAX_LINE_SEARCH_ITERATIONS`] (the memory budget [`MAX_MODEL_BYTES`] needs the
+    /// dimensions and is checked by the models' constructors), and every number finite
+    /// and in its documented range. The error names the key, the value and the limit.
+    ///
+    /// [`MAX_MODEL_BYTES`]: crate::limits::MAX_MODEL_BYTES
     pub fn validate(&self) -> Result<()> {
-        let positive = |field: &'static str, v: f64| -> Result<()> {
-            if v > 0.0 && v.is_finite() {
+        let range = |field: &'static str, v: f64, lo: f64, hi: f64, what: &str| -> Result<()> {
+            if v.is_finite() && v >= lo && v <= hi {
                 Ok(())
             } else {
                 Err(GpError::InvalidConfig {
                     field,
-                    reason: format!("must be positive and finite, got {v}"),
+                    reason: format!(
+                        "{field} = {} must be finite and in {}..={} ({what})",
+                        fmt_num(v),
+                        fmt_num(lo),
+                        fmt_num(hi)
+                    ),
                 })
             }
         };
-        if let Some(c) = self.capacity
-            && c == 0
-        {
-            return Err(GpError::InvalidConfig {
-                field: "capacity",
-                reason: "must be at least 1".into(),
-            });
+        let hyper = "MIN_HYPERPARAMETER..=MAX_HYPERPARAMETER";
+        if let Some(c) = self.capacity {
+            if c == 0 {
+                return Err(GpError::InvalidConfig {
+                    field: "capacity",
+                    reason: "capacity = 0 must be at least 1".into(),
+                });
+            }
+            check_size("capacity", c, MAX_CAPACITY, "MAX_CAPACITY")?;
         }
+        if let Some(w) = self.window {
+            check_size("window", w, MAX_WINDOW, "MAX_WINDOW")?;
+        }
+        check_size(
+            "max_iterations",
+            self.max_iterations,
+            MAX_ITERATIONS,
+            "MAX_ITERATIONS",
+        )?;
+        check_size(
+            "line_search_iterations",
+            self.line_search_iterations,
+            MAX_LINE_SEARCH_ITERATIONS,
+            "MAX_LINE_SEARCH_ITERATIONS",
+        )?;
         if let Some(ls) = &self.lengthscales {
+            if ls.is_empty() {
+                return Err(GpError::InvalidConfig {
+                    field: "lengthscales",
+                    reason: "needs at least one value".into(),
+                });
+            }
             for &l in ls {
-                positive("lengthscales", l)?;
+                range(
+                    "lengthscales",
+                    l,
+                    MIN_HYPERPARAMETER,
+                    MAX_HYPERPARAMETER,
+                    hyper,
+                )?;
             }
         }
         if let Some(v) = self.signal_variance {
-            positive("signal_variance", v)?;
+            range(
+                "signal_variance",
+                v,
+                MIN_HYPERPARAMETER,
+                MAX_HYPERPARAMETER,
+                hyper,
+            )?;
         }
         if let Some(v) = self.noise_variance {
-            positive("noise_variance", v)?;
+            range(
+                "noise_variance",
+                v,
+                MIN_HYPERPARAMETER,
+                MAX_HYPERPARAMETER,
+                hyper,
+            )?;
         }
-        if !(self.noise_floor >= 0.0 && self.noise_floor.is_finite()) {
-            return Err(GpError::InvalidConfig {
-                field: "noise_floor",
-                reason: format!("must be non-negative and finite, got {}", self.noise_floor),
-            });
-        }
-        if !(self.tolerance >= 0.0 && self.tolerance.is_finite()) {
-            return Err(GpError::InvalidConfig {
-                field: "tolerance",
-                reason: format!("must be non-negative and finite, got {}", self.tolerance),
-            });
-        }
-        if !(self.novelty >= 0.0 && self.novelty.is_finite()) {
-            return Err(GpError::InvalidConfig {
-                field: "novelty",
-                reason: format!("must be non-negative and finite, got {}", self.novelty),
-            });
-        }
+        range(
+            "noise_floor",
+            self.noise_floor,
+            0.0,
+            MAX_HYPERPARAMETER,
+            "0..=MAX_HYPERPARAMETER",
+        )?;
+        range("tolerance", self.tolerance, 0.0, f64::MAX, "non-negative")?;
+        range("novelty", self.novelty, 0.0, MAX_NOVELTY, "0..=MAX_NOVELTY")?;
         if !(self.restart_growth == 0.0
             || self.restart_growth > 1.0 && self.restart_growth.is_finite())
         {
@@ -227,20 +311,24 @@ impl GpConfig {
                 ),
             });
         }
-        if let Some(j) = self.jitter
-            && !(j >= 0.0 && j.is_finite())
-        {
-            return Err(GpError::InvalidConfig {
-                field: "jitter",
-                reason: format!("must be non-negative and finite, got {j}"),
-            });
+        if let Some(j) = self.jitter {
+            range("jitter", j, 0.0, MAX_JITTER, "0..=MAX_JITTER")?;
         }
         for (field, norm) in [("norm_in", &self.norm_in), ("norm_out", &self.norm_out)] {
             if let Some(v) = norm {
+                if v.is_empty() {
+                    return Err(GpError::InvalidConfig {
+                        field,
+                        reason: "needs at least one value".into(),
+                    });
+                }
                 for &a in v {
-                    positive(field, a)?;
+                    range(field, a, MIN_NORM, MAX_NORM, "MIN_NORM..=MAX_NORM")?;
                 }
             }
+        }
+        if let Some(k) = self.outlier_gate {
+            range("outlier_gate", k, f64::MIN_POSITIVE, f64::MAX, "positive")?;
         }
         Ok(())
     }

@@ -14,14 +14,18 @@
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::error::{GpError, Result};
+use crate::error::{GpError, Result, all_finite, at_most, invalid_model, max_abs};
 use crate::evidence::EvidenceWorkspace;
 use crate::kernel::{Hyperparameters, SeKernel};
+use crate::limits::{
+    MAX_CAPACITY, MAX_INPUTS, MAX_MAGNITUDE, MAX_MODEL_BYTES, MAX_STATE, gpr_bytes,
+};
 use crate::linalg;
 use crate::ncg::{Ncg, NcgOptions};
+use crate::online::{check_bounded, check_hyperparameters, hyperparameters_ok};
 use crate::rng::SplitMix64;
 use crate::scratch::Scratch;
-use crate::stats::OptimiseReport;
+use crate::stats::{OptimiseReport, finite_or_max};
 
 /// An exact GP for one output on normalised inputs.
 #[derive(Debug, Clone)]
@@ -47,7 +51,7 @@ pub struct ExactGp {
 /// lower triangle of `L` packed by columns), so that a loaded model predicts exactly as
 /// the saved one however it was built (batch or incrementally).
 #[derive(Serialize, Deserialize)]
-struct ExactGpState {
+pub(crate) struct ExactGpState {
     hyperparameters: Hyperparameters,
     capacity: usize,
     x: Vec<f64>,
@@ -141,8 +145,22 @@ impl ExactGp {
         r
     }
 
+    /// Whether `alpha` and `L^{-1} y` are finite and at most [`MAX_STATE`].
+    fn is_sane(&self) -> bool {
+        let n = self.n;
+        max_abs(&self.alpha[..n]) <= MAX_STATE && max_abs(&self.z[..n]) <= MAX_STATE
+    }
+
     /// Replaces the hyperparameters and refactorises; on failure the old ones stay.
+    /// Hyperparameters of another shape or with a non-finite or non-positive kernel or
+    /// noise are refused.
     pub fn set_hyperparameters(&mut self, hp: Hyperparameters) -> Result<()> {
+        if !(hp.kind == self.hp.kind && hyperparameters_ok(&hp, self.hp.n_in)) {
+            return Err(GpError::InvalidConfig {
+                field: "hyperparameters",
+                reason: "must have the model's shape and a finite positive kernel and noise".into(),
+            });
+        }
         let old = std::mem::replace(&mut self.hp, hp);
         self.kernel.set_from(&self.hp);
         if let Err(e) = self.factorise() {
@@ -172,12 +190,19 @@ impl ExactGp {
         linalg::solve_lower(&self.l, ld, n, &mut self.z[..n]);
         self.alpha[..n].copy_from_slice(&self.z[..n]);
         linalg::solve_lower_transpose(&self.l, ld, n, &mut self.alpha[..n]);
+        if !self.is_sane() {
+            return Err(GpError::NonFiniteUpdate {
+                output: 0,
+                field: "alpha",
+            });
+        }
         Ok(())
     }
 
     /// Appends one point (normalised input `x`, target minus prior `y`) by extending the
     /// Cholesky factor, `O(N^2)`, allocation-free. Fails, leaving the model unchanged,
-    /// when the capacity is exhausted or the new pivot is not positive.
+    /// when the capacity is exhausted, the new pivot is not positive, or `L^{-1} y` or
+    /// `alpha` would be non-finite or larger than [`MAX_STATE`].
     pub fn add(&mut self, x: &[f64], y: f64) -> Result<()> {
         let (n, ld, d) = (self.n, self.capacity, self.hp.n_in);
         if n == self.capacity {
@@ -195,17 +220,33 @@ impl ExactGp {
             return Err(GpError::NotPositiveDefinite("K + sn^2 I (new point)"));
         }
         let dn = pivot.sqrt();
+        let zn = (y - linalg::dot(&k[..n], &self.z[..n])) / dn;
+        if !at_most(zn.abs(), MAX_STATE) {
+            return Err(GpError::NonFiniteUpdate {
+                output: 0,
+                field: "z",
+            });
+        }
+        // Everything below writes only beyond the first `n` points until `n` grows.
         for j in 0..n {
             self.l[n + j * ld] = k[j];
         }
         self.l[n + n * ld] = dn;
-        self.z[n] = (y - linalg::dot(&k[..n], &self.z[..n])) / dn;
+        self.z[n] = zn;
+        let m = n + 1;
+        // The new alpha, in scratch first: committed only if it is finite.
+        k[..m].copy_from_slice(&self.z[..m]);
+        linalg::solve_lower_transpose(&self.l, ld, m, &mut k[..m]);
+        if !at_most(max_abs(&k[..m]), MAX_STATE) {
+            return Err(GpError::NonFiniteUpdate {
+                output: 0,
+                field: "alpha",
+            });
+        }
+        self.alpha[..m].copy_from_slice(&k[..m]);
         self.x[n * d..(n + 1) * d].copy_from_slice(x);
         self.y[n] = y;
-        self.n = n + 1;
-        let m = self.n;
-        self.alpha[..m].copy_from_slice(&self.z[..m]);
-        linalg::solve_lower_transpose(&self.l, ld, m, &mut self.alpha[..m]);
+        self.n = m;
         Ok(())
     }
 
@@ -302,7 +343,7 @@ pub(crate) fn optimise_evidence(
         ws.nlml(&hp, x, y, n, Some(g)).unwrap_or(f64::NAN)
     };
     let status = ncg.minimise(&mut objective);
-    if !ncg.best_value().is_finite() {
+    if !ncg.best_value().is_finite() || !all_finite(ncg.best()) {
         return Err(GpError::NotPositiveDefinite(
             "K + sn^2 I at the initial hyperparameters",
         ));
@@ -312,8 +353,8 @@ pub(crate) fn optimise_evidence(
     Ok((
         best,
         OptimiseReport {
-            initial_nlml: ncg.initial_value(),
-            final_nlml: ncg.best_value(),
+            initial_nlml: finite_or_max(ncg.initial_value()),
+            final_nlml: finite_or_max(ncg.best_value()),
             iterations: ncg.iterations(),
             evaluations: ncg.evaluations(),
             status,
@@ -342,31 +383,164 @@ impl Serialize for ExactGp {
     }
 }
 
-impl<'de> Deserialize<'de> for ExactGp {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
-        let st = ExactGpState::deserialize(d)?;
-        let n = st.y.len();
-        if st.x.len() != n * st.hyperparameters.n_in
-            || n > st.capacity
-            || st.l_packed.len() != n * (n + 1) / 2
-            || st.z.len() != n
-            || st.alpha.len() != n
-            || !st.hyperparameters.is_finite()
-        {
-            return Err(serde::de::Error::custom("inconsistent exact GP state"));
+impl ExactGpState {
+    /// The capacity (points) this state asks for.
+    pub(crate) fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Builds the GP, checking the sizes (against [`MAX_CAPACITY`], [`MAX_INPUTS`] and
+    /// the memory budget for one output) before allocating; then validates it
+    /// ([`ExactGp::validate`]). `path` names it in errors.
+    pub(crate) fn into_gp(self, path: &str) -> Result<ExactGp> {
+        let f = |field: &str| format!("{path}.{field}");
+        let d = self.hyperparameters.n_in;
+        if d == 0 || d > MAX_INPUTS {
+            return Err(invalid_model(
+                f("hyperparameters.n_in"),
+                format!("{d} is not in 1..=MAX_INPUTS"),
+            ));
         }
-        let mut gp = ExactGp::new(st.hyperparameters, st.capacity);
+        let cap = self.capacity;
+        if cap > MAX_CAPACITY || gpr_bytes(cap, d, 1, 0).is_none_or(|b| b > MAX_MODEL_BYTES) {
+            return Err(invalid_model(
+                f("capacity"),
+                format!("{cap} is above MAX_CAPACITY or needs more than MAX_MODEL_BYTES"),
+            ));
+        }
+        let n = self.y.len();
+        if n > cap {
+            return Err(invalid_model(
+                f("y"),
+                format!("{n} points exceed the capacity {cap}"),
+            ));
+        }
+        for (field, got, expected) in [
+            ("x", self.x.len(), n * d),
+            ("l_packed", self.l_packed.len(), n * (n + 1) / 2),
+            ("z", self.z.len(), n),
+            ("alpha", self.alpha.len(), n),
+        ] {
+            if got != expected {
+                return Err(invalid_model(
+                    f(field),
+                    format!("has {got} values, expected {expected} ({n} points)"),
+                ));
+            }
+        }
+        check_hyperparameters(&f("hyperparameters"), &self.hyperparameters, d)?;
+        let mut gp = ExactGp::new(self.hyperparameters, cap);
         let ld = gp.capacity;
         let mut off = 0;
         for j in 0..n {
-            gp.l[j + j * ld..n + j * ld].copy_from_slice(&st.l_packed[off..off + n - j]);
+            gp.l[j + j * ld..n + j * ld].copy_from_slice(&self.l_packed[off..off + n - j]);
             off += n - j;
         }
-        gp.x[..st.x.len()].copy_from_slice(&st.x);
-        gp.y[..n].copy_from_slice(&st.y);
-        gp.z[..n].copy_from_slice(&st.z);
-        gp.alpha[..n].copy_from_slice(&st.alpha);
+        gp.x[..self.x.len()].copy_from_slice(&self.x);
+        gp.y[..n].copy_from_slice(&self.y);
+        gp.z[..n].copy_from_slice(&self.z);
+        gp.alpha[..n].copy_from_slice(&self.alpha);
         gp.n = n;
+        gp.validate(path)?;
         Ok(gp)
+    }
+}
+
+impl ExactGp {
+    /// Checks a loaded exact GP: every number finite and within its bound, `L` the
+    /// Cholesky factor of `K + sn^2 I` of the held points (to round-off, `O(N^3)`),
+    /// `L^{-1} y` and `alpha` consistent with it. `path` names it in errors.
+    pub(crate) fn validate(&self, path: &str) -> Result<()> {
+        let f = |field: &str| format!("{path}.{field}");
+        let (n, ld, d) = (self.n, self.capacity, self.hp.n_in);
+        check_bounded(&f("x"), &self.x[..n * d], MAX_MAGNITUDE)?;
+        check_bounded(&f("y"), &self.y[..n], MAX_MAGNITUDE)?;
+        check_bounded(&f("z"), &self.z[..n], MAX_STATE)?;
+        check_bounded(&f("alpha"), &self.alpha[..n], MAX_STATE)?;
+        let sn2 = self.hp.noise_variance();
+        let scale = self.kernel.diag() + sn2;
+        for j in 0..n {
+            let col = &self.l[j * ld..j * ld + n];
+            if !(col[j] > 0.0 && col[j].is_finite()) {
+                return Err(invalid_model(
+                    f("l_packed"),
+                    format!("diagonal {j} of the Cholesky factor is {}", col[j]),
+                ));
+            }
+            if let Some(i) = (j..n).find(|&i| !at_most(col[i].abs(), MAX_STATE)) {
+                return Err(invalid_model(
+                    f("l_packed"),
+                    format!("entry ({i}, {j}) of the Cholesky factor is {}", col[i]),
+                ));
+            }
+        }
+        // L L^T = K + sn^2 I to round-off (a backward-stable factorisation, batch or
+        // incremental, is within a few n eps of it).
+        let tol = 1e-8 * scale;
+        for j in 0..n {
+            let xj = &self.x[j * d..(j + 1) * d];
+            for i in j..n {
+                let mut s = 0.0;
+                for k in 0..=j {
+                    s += self.l[i + k * ld] * self.l[j + k * ld];
+                }
+                let kij = if i == j {
+                    self.kernel.diag() + sn2
+                } else {
+                    self.kernel.eval(&self.x[i * d..(i + 1) * d], xj)
+                };
+                if !at_most((s - kij).abs(), tol) {
+                    return Err(invalid_model(
+                        f("l_packed"),
+                        format!(
+                            "is not the Cholesky factor of K + sn^2 I of the points: \
+                             (L L^T)({i}, {j}) = {s}, K + sn^2 I = {kij}"
+                        ),
+                    ));
+                }
+            }
+        }
+        // L z = y and L^T alpha = z, to round-off.
+        for i in 0..n {
+            let (mut s, mut a) = (0.0, 0.0);
+            for k in 0..=i {
+                let t = self.l[i + k * ld] * self.z[k];
+                s += t;
+                a += t.abs();
+            }
+            if !at_most(
+                (s - self.y[i]).abs(),
+                1e-8 * (a + self.y[i].abs()) + f64::MIN_POSITIVE,
+            ) {
+                return Err(invalid_model(
+                    format!("{path}.z[{i}]"),
+                    "does not solve L z = y",
+                ));
+            }
+            let (mut s, mut a) = (0.0, 0.0);
+            for k in i..n {
+                let t = self.l[k + i * ld] * self.alpha[k];
+                s += t;
+                a += t.abs();
+            }
+            if !at_most(
+                (s - self.z[i]).abs(),
+                1e-8 * (a + self.z[i].abs()) + f64::MIN_POSITIVE,
+            ) {
+                return Err(invalid_model(
+                    format!("{path}.alpha[{i}]"),
+                    "does not solve L^T alpha = z",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<'de> Deserialize<'de> for ExactGp {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        ExactGpState::deserialize(d)?
+            .into_gp("exact GP")
+            .map_err(serde::de::Error::custom)
     }
 }

@@ -25,14 +25,17 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::{GpError, Result, all_finite, at_most, invalid_model, max_abs};
 use crate::hyperlearn::LearnStatus;
 use crate::kernel::{Hyperparameters, SeKernel};
+use crate::limits::{MAX_CAPACITY, MAX_JITTER, MAX_MAGNITUDE, MAX_STATE, MAX_WINDOW};
 use crate::linalg;
 use crate::ncg::{Ncg, NcgOptions, NcgStatus};
+use crate::online::{check_bounded, check_hyperparameters, hyperparameters_ok};
 use crate::rng::SplitMix64;
 use crate::scratch::Scratch;
 use crate::sparse_evidence::{SparseObjective, SparseWorkspace};
-use crate::stats::OptimiseReport;
+use crate::stats::{OptimiseReport, finite_or_max};
 use crate::window::Window;
 
 /// Largest magnitude of a log-hyperparameter explored.
@@ -94,13 +97,26 @@ impl Posterior {
     /// Adds one sample to `B_w` and `b_w` (rank-one Cholesky update); call
     /// [`Posterior::solve`] afterwards.
     fn absorb(&mut self, kernel: &SeKernel, sn2: f64, z: &[f64], x: &[f64], y: f64) {
+        let gamma = self.whiten(kernel, sn2, z, x);
+        self.absorb_whitened(gamma, y);
+    }
+
+    /// First half of [`Posterior::absorb`]: `v = L^{-1} k_M(x)` into `self.v`; returns
+    /// `gamma_n`.
+    fn whiten(&mut self, kernel: &SeKernel, sn2: f64, z: &[f64], x: &[f64]) -> f64 {
         let (m, ld) = (self.m, self.ld);
         let v = &mut self.v[..m];
         kernel.cross(z, m, x, v);
         linalg::solve_lower(&self.l, ld, m, v);
         let qnn = linalg::dot(v, v);
         // (3.14) with k(x_n, x_n): lambda_n = k_nn - q_nn; gamma_n = lambda_n + sn^2.
-        let gamma = (kernel.diag() - qnn).max(0.0) + sn2;
+        (kernel.diag() - qnn).max(0.0) + sn2
+    }
+
+    /// Second half of [`Posterior::absorb`], with `self.v` from [`Posterior::whiten`].
+    fn absorb_whitened(&mut self, gamma: f64, y: f64) {
+        let (m, ld) = (self.m, self.ld);
+        let v = &mut self.v[..m];
         let c = y / gamma;
         for (b, vi) in self.bw[..m].iter_mut().zip(v.iter()) {
             *b += c * vi;
@@ -111,6 +127,20 @@ impl Posterior {
         }
         linalg::cholesky_rank1_update(&mut self.lb, ld, m, v);
         self.samples += 1;
+    }
+
+    /// Whether the leading blocks of `L`, `L_B` (lower triangles), `b_w` and `w` are
+    /// finite and at most [`MAX_STATE`] in magnitude, `O(M^2)`.
+    fn is_sane(&self) -> bool {
+        let (m, ld) = (self.m, self.ld);
+        for j in 0..m {
+            if !(max_abs(&self.l[j * ld + j..j * ld + m]) <= MAX_STATE
+                && max_abs(&self.lb[j * ld + j..j * ld + m]) <= MAX_STATE)
+            {
+                return false;
+            }
+        }
+        max_abs(&self.bw[..m]) <= MAX_STATE && max_abs(&self.w[..m]) <= MAX_STATE
     }
 
     /// `w = L^{-T} L_B^{-T} L_B^{-1} b_w`.
@@ -151,6 +181,59 @@ pub struct FitcGp {
     sparse: Option<SparseWorkspace>,
     #[serde(skip)]
     scratch: Scratch,
+    /// What the last [`FitcGp::commit`] changed, to undo it.
+    #[serde(skip)]
+    undo: Undo,
+    /// The prepared update.
+    #[serde(skip)]
+    plan: AddPlan,
+}
+
+/// What [`FitcGp::prepare`] decided.
+#[derive(Debug, Clone, Copy, Default)]
+struct AddPlan {
+    ready: bool,
+    /// The sample becomes a pseudo-input (the posterior is rebuilt from the buffer).
+    novel: bool,
+    /// `gamma_n` of the rank-one update (`post.v` holds `v`).
+    gamma: f64,
+}
+
+/// Preallocated copies of what an update changes, so that a committed update can be
+/// undone bit for bit (when it turns out non-finite, or another output refuses).
+#[derive(Debug, Clone, Default)]
+struct Undo {
+    active: bool,
+    /// The whole posterior was saved (pseudo-input added), not only `L_B`, `b_w`, `w`.
+    full: bool,
+    m: usize,
+    samples: u64,
+    l: Vec<f64>,
+    lb: Vec<f64>,
+    bw: Vec<f64>,
+    w: Vec<f64>,
+    z_row: Vec<f64>,
+    /// The window slot the push overwrote: `(y, id, head, len)`, and its input.
+    slot: Option<(f64, u64, usize, usize)>,
+    slot_x: Vec<f64>,
+}
+
+impl Undo {
+    fn new(ld: usize, d: usize) -> Self {
+        Self {
+            l: vec![0.0; ld * ld],
+            lb: vec![0.0; ld * ld],
+            bw: vec![0.0; ld],
+            w: vec![0.0; ld],
+            z_row: vec![0.0; d],
+            slot_x: vec![0.0; d],
+            ..Self::default()
+        }
+    }
+
+    fn fits(&self, ld: usize, d: usize) -> bool {
+        self.l.len() == ld * ld && self.z_row.len() == d
+    }
 }
 
 impl FitcGp {
@@ -187,6 +270,8 @@ impl FitcGp {
             last: None,
             sparse: Some(SparseWorkspace::new(window, capacity, d)),
             scratch: Scratch::new(capacity),
+            undo: Undo::new(capacity, d),
+            plan: AddPlan::default(),
         }
     }
 
@@ -194,6 +279,10 @@ impl FitcGp {
     pub(crate) fn restore(&mut self) {
         self.post.v.resize(self.capacity, 0.0);
         self.scratch.ensure(self.capacity);
+        if !self.undo.fits(self.capacity, self.hp.n_in) {
+            self.undo = Undo::new(self.capacity, self.hp.n_in);
+        }
+        self.plan = AddPlan::default();
         if self.sparse.is_none() {
             self.sparse = Some(SparseWorkspace::new(
                 self.data.capacity(),
@@ -216,6 +305,11 @@ impl FitcGp {
     /// Capacity `M`.
     pub fn capacity(&self) -> usize {
         self.capacity
+    }
+
+    /// The jitter on `K_M` (relative to `sf^2`).
+    pub fn jitter(&self) -> f64 {
+        self.jitter
     }
 
     /// Samples in the posterior (since the last rebuild).
@@ -257,7 +351,7 @@ impl FitcGp {
             self.post.absorb(&self.kernel, sn2, &self.z, x, y);
         }
         self.post.solve();
-        true
+        self.post.is_sane()
     }
 
     /// Replaces the pseudo-inputs (`m <= M` row-major rows) and rebuilds the posterior
@@ -296,26 +390,140 @@ impl FitcGp {
     /// Incremental update with one sample (normalised input, target minus prior):
     /// `O(M^2 + M D)`, allocation-free. The sample is also buffered for learning; while
     /// fewer than `M` pseudo-inputs exist, a novel sample becomes one (and the posterior
-    /// is rebuilt from the buffer).
-    pub fn add(&mut self, x: &[f64], y: f64) {
-        self.data.push(x, y, self.post.samples + 1);
+    /// is rebuilt from the buffer). A sample that would make the posterior non-finite or
+    /// larger than [`MAX_STATE`] is refused: nothing changes and the result is `false`.
+    pub fn add(&mut self, x: &[f64], y: f64) -> bool {
+        self.prepare(x, y).is_ok() && self.commit(x, y).is_ok()
+    }
+
+    /// First half of an update: decides whether `x` becomes a pseudo-input, else
+    /// computes the whitened `v` and checks (in `O(M)` beyond the solve) that the
+    /// update of `b_w` stays finite and within [`MAX_STATE`]. Changes nothing but
+    /// scratch. Returns the quantity that would overflow.
+    pub(crate) fn prepare(&mut self, x: &[f64], y: f64) -> std::result::Result<(), &'static str> {
+        self.plan = AddPlan::default();
         let m = self.post.m;
-        if m < self.capacity && self.is_novel(x) {
-            let d = self.hp.n_in;
+        let novel = m < self.capacity && self.is_novel(x);
+        let mut gamma = 0.0;
+        if !novel && m > 0 {
+            gamma = self
+                .post
+                .whiten(&self.kernel, self.hp.noise_variance(), &self.z, x);
+            let c = y / gamma;
+            let s = 1.0 / gamma.sqrt();
+            let v = &self.post.v[..m];
+            if !(gamma > 0.0 && c.is_finite() && s.is_finite() && all_finite(v)) {
+                return Err("lb");
+            }
+            for (b, vi) in self.post.bw[..m].iter().zip(v) {
+                if !at_most((b + c * vi).abs(), MAX_STATE) {
+                    return Err("bw");
+                }
+            }
+        }
+        self.plan = AddPlan {
+            ready: true,
+            novel,
+            gamma,
+        };
+        Ok(())
+    }
+
+    /// Second half of an update: applies what [`FitcGp::prepare`] planned, saving what
+    /// it changes first; if the posterior comes out non-finite or above [`MAX_STATE`],
+    /// undoes it (bit for bit) and returns the quantity.
+    pub(crate) fn commit(&mut self, x: &[f64], y: f64) -> std::result::Result<(), &'static str> {
+        let plan = self.plan;
+        debug_assert!(plan.ready, "commit without prepare");
+        self.plan.ready = false;
+        let m = self.post.m;
+        let (ld, d) = (self.capacity, self.hp.n_in);
+        // Save the window slot the push overwrites.
+        let u = &mut self.undo;
+        u.slot = self.data.next_slot().map(|(sx, sy, id, head, len)| {
+            u.slot_x.copy_from_slice(sx);
+            (sy, id, head, len)
+        });
+        u.active = true;
+        u.full = plan.novel;
+        u.m = m;
+        u.samples = self.post.samples;
+        if plan.novel {
+            // The rebuild rewrites the leading (m + 1) blocks of L and L_B, b_w and w.
+            let mm = m + 1;
+            for j in 0..mm {
+                let r = j * ld..j * ld + mm;
+                u.l[r.clone()].copy_from_slice(&self.post.l[r.clone()]);
+                u.lb[r.clone()].copy_from_slice(&self.post.lb[r]);
+            }
+            u.bw[..mm].copy_from_slice(&self.post.bw[..mm]);
+            u.w[..mm].copy_from_slice(&self.post.w[..mm]);
+            u.z_row.copy_from_slice(&self.z[m * d..(m + 1) * d]);
+        } else if m > 0 {
+            // The rank-one update changes the lower triangle of L_B, b_w and w.
+            for j in 0..m {
+                let r = j * ld + j..j * ld + m;
+                u.lb[r.clone()].copy_from_slice(&self.post.lb[r]);
+            }
+            u.bw[..m].copy_from_slice(&self.post.bw[..m]);
+            u.w[..m].copy_from_slice(&self.post.w[..m]);
+        }
+        self.data.push(x, y, self.post.samples + 1);
+        if plan.novel {
             self.z[m * d..(m + 1) * d].copy_from_slice(x);
             self.post.m = m + 1;
             if !self.rebuild_from_buffer() {
                 self.post.m = m;
-                self.rebuild_from_buffer();
+                if !self.rebuild_from_buffer() {
+                    self.rollback();
+                    return Err("w");
+                }
             }
-            return;
+            return Ok(());
         }
         if m == 0 {
+            return Ok(());
+        }
+        self.post.absorb_whitened(plan.gamma, y);
+        self.post.solve();
+        if !self.post.is_sane() {
+            self.rollback();
+            return Err("w");
+        }
+        Ok(())
+    }
+
+    /// Undoes the last [`FitcGp::commit`] (once), bit for bit.
+    pub(crate) fn rollback(&mut self) {
+        let u = &mut self.undo;
+        if !u.active {
             return;
         }
-        self.post
-            .absorb(&self.kernel, self.hp.noise_variance(), &self.z, x, y);
-        self.post.solve();
+        u.active = false;
+        let (ld, d, m) = (self.capacity, self.hp.n_in, u.m);
+        if let Some((y, id, head, len)) = u.slot {
+            self.data.undo_push(&u.slot_x, y, id, head, len);
+        }
+        if u.full {
+            let mm = m + 1;
+            for j in 0..mm {
+                let r = j * ld..j * ld + mm;
+                self.post.l[r.clone()].copy_from_slice(&u.l[r.clone()]);
+                self.post.lb[r.clone()].copy_from_slice(&u.lb[r]);
+            }
+            self.post.bw[..mm].copy_from_slice(&u.bw[..mm]);
+            self.post.w[..mm].copy_from_slice(&u.w[..mm]);
+            self.z[m * d..(m + 1) * d].copy_from_slice(&u.z_row);
+        } else if m > 0 {
+            for j in 0..m {
+                let r = j * ld + j..j * ld + m;
+                self.post.lb[r.clone()].copy_from_slice(&u.lb[r]);
+            }
+            self.post.bw[..m].copy_from_slice(&u.bw[..m]);
+            self.post.w[..m].copy_from_slice(&u.w[..m]);
+        }
+        self.post.m = m;
+        self.post.samples = u.samples;
     }
 
     /// Whether `x` is far enough from the pseudo-inputs to become one.
@@ -330,13 +538,21 @@ impl FitcGp {
 
     /// Replaces the posterior by the one of `n` row-major samples (normalised inputs,
     /// targets minus prior), `O(N M^2)`; the last `window` of them fill the buffer.
+    /// Returns `false` if `K_M` is singular or the posterior is not finite (or above
+    /// [`MAX_STATE`]).
     pub fn fit_posterior(&mut self, x: &[f64], y: &[f64], n: usize) -> bool {
+        self.fit_posterior_checked(x, y, n).is_ok()
+    }
+
+    /// [`FitcGp::fit_posterior`] with the reason of a failure: `K_M` singular, or the
+    /// posterior not finite (output 0).
+    pub(crate) fn fit_posterior_checked(&mut self, x: &[f64], y: &[f64], n: usize) -> Result<()> {
         let d = self.hp.n_in;
         if !self
             .post
             .reset(&self.kernel, self.jitter, &self.z, self.post.m)
         {
-            return false;
+            return Err(GpError::NotPositiveDefinite("K_M"));
         }
         self.data.clear();
         let sn2 = self.hp.noise_variance();
@@ -346,7 +562,13 @@ impl FitcGp {
             self.data.push(xt, y[t], t as u64 + 1);
         }
         self.post.solve();
-        true
+        if !self.post.is_sane() {
+            return Err(GpError::NonFiniteUpdate {
+                output: 0,
+                field: "w",
+            });
+        }
+        Ok(())
     }
 
     /// Posterior mean of the residual at `x`: `k*^T w`, `O(M D)`, no scratch.
@@ -445,7 +667,7 @@ impl FitcGp {
         let trial = &mut self.trial_hp;
         let (sx, sy, jitter) = (&self.snap_x, &self.snap_y, self.jitter);
         let mut objective = |p: &[f64], g: &mut [f64]| {
-            if p[..np].iter().any(|v| v.abs() > MAX_LOG) {
+            if p[..np].iter().any(|v| !at_most(v.abs(), MAX_LOG)) || !all_finite(&p[np..]) {
                 return f64::NAN;
             }
             trial.set_params(&p[..np]);
@@ -474,8 +696,8 @@ impl FitcGp {
         self.running = false;
         self.runs += 1;
         self.last = Some(OptimiseReport {
-            initial_nlml: self.ncg.initial_value(),
-            final_nlml: self.ncg.best_value(),
+            initial_nlml: finite_or_max(self.ncg.initial_value()),
+            final_nlml: finite_or_max(self.ncg.best_value()),
             iterations: self.ncg.iterations(),
             evaluations: self.ncg.evaluations(),
             status,
@@ -489,6 +711,13 @@ impl FitcGp {
         let best = self.ncg.best();
         self.params.copy_from_slice(best);
         self.trial_hp.assign(&self.hp); // backup
+        self.trial_hp.set_params(&self.params[..np]);
+        let ok = hyperparameters_ok(&self.trial_hp, self.hp.n_in) && all_finite(&self.params);
+        self.trial_hp.assign(&self.hp);
+        if !ok {
+            // Never swap in non-finite hyperparameters or pseudo-inputs.
+            return LearnStatus::Kept;
+        }
         self.hp.set_params(&self.params[..np]);
         self.kernel.set_from(&self.hp);
         // Swap Z with the candidate (params[np..] receives the old Z).
@@ -534,6 +763,152 @@ impl FitcGp {
         }
     }
 
+    /// Checks a loaded SPGP output: shapes consistent with `n_in`, the capacity and the
+    /// buffer, counts within them, every number finite and within its bound,
+    /// hyperparameters positive, `L` the Cholesky factor of `K_M` of the pseudo-inputs
+    /// (recomputed), `L_B` a factor of a matrix `>= I`, `w` the solution from `b_w`.
+    /// `path` names it in errors.
+    pub(crate) fn validate(&self, path: &str, n_in: usize) -> Result<()> {
+        let f = |field: &str| format!("{path}.{field}");
+        check_hyperparameters(&f("hp"), &self.hp, n_in)?;
+        if self.kernel != self.hp.kernel() {
+            return Err(invalid_model(
+                f("kernel"),
+                "does not match the hyperparameters `hp`",
+            ));
+        }
+        check_hyperparameters(&f("trial_hp"), &self.trial_hp, n_in)?;
+        if self.trial_hp.kind != self.hp.kind {
+            return Err(invalid_model(
+                f("trial_hp.kind"),
+                "differs from the model's kernel",
+            ));
+        }
+        let (cap, d) = (self.capacity, n_in);
+        if cap == 0 || cap > MAX_CAPACITY {
+            return Err(invalid_model(
+                f("capacity"),
+                format!("{cap} is not in 1..=MAX_CAPACITY"),
+            ));
+        }
+        if !(self.jitter.is_finite() && (0.0..=MAX_JITTER).contains(&self.jitter)) {
+            return Err(invalid_model(
+                f("jitter"),
+                format!("{} is not in 0..=MAX_JITTER", self.jitter),
+            ));
+        }
+        let w = self.data.capacity();
+        if w > MAX_WINDOW {
+            return Err(invalid_model(
+                f("data.capacity"),
+                format!("{w} is above MAX_WINDOW"),
+            ));
+        }
+        self.data.validate(&f("data"), d, w, MAX_MAGNITUDE)?;
+        let p = &self.post;
+        if p.ld != cap || p.m > cap {
+            return Err(invalid_model(
+                f("post"),
+                format!(
+                    "ld = {} and m = {} do not fit the capacity {cap}",
+                    p.ld, p.m
+                ),
+            ));
+        }
+        let np = self.hp.n_params() + cap * d;
+        for (field, got, expected) in [
+            ("z", self.z.len(), cap * d),
+            ("post.l", p.l.len(), cap * cap),
+            ("post.lb", p.lb.len(), cap * cap),
+            ("post.bw", p.bw.len(), cap),
+            ("post.w", p.w.len(), cap),
+            ("params", self.params.len(), np),
+            ("snap_x", self.snap_x.len(), w * d),
+            ("snap_y", self.snap_y.len(), w),
+        ] {
+            if got != expected {
+                return Err(invalid_model(
+                    f(field),
+                    format!("has {got} values, expected {expected}"),
+                ));
+            }
+        }
+        if self.n_snap > w {
+            return Err(invalid_model(
+                f("n_snap"),
+                format!("{} exceeds the buffer of {w}", self.n_snap),
+            ));
+        }
+        for (field, v, limit) in [
+            ("z", &self.z, f64::MAX),
+            ("post.l", &p.l, MAX_STATE),
+            ("post.lb", &p.lb, MAX_STATE),
+            ("post.bw", &p.bw, MAX_STATE),
+            ("post.w", &p.w, MAX_STATE),
+            ("params", &self.params, f64::MAX),
+            ("snap_x", &self.snap_x, f64::MAX),
+            ("snap_y", &self.snap_y, f64::MAX),
+        ] {
+            check_bounded(&f(field), v, limit)?;
+        }
+        self.ncg.validate(&f("ncg"), np)?;
+        crate::limits::check_counts(
+            path,
+            &[
+                ("post.samples", p.samples),
+                ("runs", self.runs),
+                ("swaps", self.swaps),
+            ],
+        )?;
+        let (m, ld) = (p.m, cap);
+        if m > 0 {
+            // L must be the factor of K_M + jitter sf^2 I of the pseudo-inputs in use.
+            let mut fresh = Posterior::new(ld);
+            if !fresh.reset(&self.kernel, self.jitter, &self.z, m) {
+                return Err(invalid_model(
+                    f("z"),
+                    "K_M of the pseudo-inputs is not positive definite",
+                ));
+            }
+            let scale = (self.kernel.diag() * (1.0 + self.jitter)).sqrt();
+            for j in 0..m {
+                for i in j..m {
+                    let (a, b) = (p.l[i + j * ld], fresh.l[i + j * ld]);
+                    if !at_most((a - b).abs(), 1e-8 * scale) {
+                        return Err(invalid_model(
+                            format!("{path}.post.l[{}]", i + j * ld),
+                            format!("{a} is not the Cholesky factor of K_M ({b})"),
+                        ));
+                    }
+                }
+                // B_w = I + sum v v^T / gamma >= I: the diagonal of its factor is >= 1.
+                let lbjj = p.lb[j + j * ld];
+                if !at_most(1.0 - 1e-12, lbjj) {
+                    return Err(invalid_model(
+                        format!("{path}.post.lb[{}]", j + j * ld),
+                        format!("diagonal {lbjj} of the factor of B_w is below 1"),
+                    ));
+                }
+            }
+            // w = L^-T L_B^-T L_B^-1 b_w.
+            fresh.lb.copy_from_slice(&p.lb);
+            fresh.bw.copy_from_slice(&p.bw);
+            fresh.l.copy_from_slice(&p.l);
+            fresh.m = m;
+            fresh.solve();
+            let wmax = max_abs(&fresh.w[..m]);
+            for i in 0..m {
+                if !at_most((p.w[i] - fresh.w[i]).abs(), 1e-9 * wmax) {
+                    return Err(invalid_model(
+                        format!("{path}.post.w[{i}]"),
+                        format!("{} does not follow from b_w ({})", p.w[i], fresh.w[i]),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Runs a whole optimisation on `n` row-major samples (at most the window size;
     /// typically a subset of a batch), swapping the result in if it improved the
     /// likelihood. The posterior is rebuilt from the buffer; call
@@ -549,5 +924,61 @@ impl FitcGp {
                 return self.last.clone();
             }
         }
+    }
+}
+
+#[cfg(test)]
+impl FitcGp {
+    /// Puts a NaN into the factor `L_B` (which an update's checks before the commit do
+    /// not read), for the tests of the rollback.
+    pub(crate) fn poison_lb(&mut self) {
+        self.post.lb[1] = f64::NAN;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::KernelKind;
+
+    fn gp() -> FitcGp {
+        let hp = Hyperparameters::new(KernelKind::SeArd, 2, &[0.8], 1.0, 0.05, 1e-6).unwrap();
+        FitcGp::new(hp, 4, 6, 1e-6, NcgOptions::default())
+    }
+
+    fn state(gp: &FitcGp) -> String {
+        serde_json::to_string(gp).unwrap()
+    }
+
+    #[test]
+    fn a_failed_rank_one_update_is_rolled_back_bit_for_bit() {
+        let mut g = gp();
+        for i in 0..12 {
+            let x = [(i as f64 * 0.7).sin() * 2.0, (i as f64 * 1.3).cos() * 2.0];
+            assert!(g.add(&x, x[0].sin()));
+        }
+        assert_eq!(g.post.m, 4);
+        g.poison_lb();
+        let before = state(&g);
+        // The checks before the commit pass; L_B's NaN makes w NaN: undone.
+        assert!(g.prepare(&[0.3, 0.1], 0.5).is_ok());
+        assert_eq!(g.commit(&[0.3, 0.1], 0.5), Err("w"));
+        assert_eq!(state(&g), before);
+        assert!(!g.add(&[0.3, 0.1], 0.5));
+        assert_eq!(state(&g), before);
+    }
+
+    #[test]
+    fn a_failed_pseudo_input_addition_is_rolled_back_bit_for_bit() {
+        let mut g = gp();
+        assert!(g.add(&[0.0, 0.0], 1.0));
+        assert!(g.add(&[1.5, 0.0], 0.5));
+        assert_eq!(g.post.m, 2);
+        // A NaN in the buffer makes every rebuild from it fail: the new pseudo-input,
+        // the window push and the posterior are all undone.
+        g.data.push(&[0.5, 0.5], f64::NAN, 99);
+        let before = state(&g);
+        assert!(!g.add(&[-1.5, 1.0], 0.2));
+        assert_eq!(state(&g), before);
     }
 }

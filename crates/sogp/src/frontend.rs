@@ -5,7 +5,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::GpConfig;
-use crate::error::{GpError, Result, check_finite, check_len, check_vector};
+use crate::error::{GpError, Result, check_finite, check_len, check_vector, invalid_model};
+use crate::limits::{MAX_MAGNITUDE, MAX_NORM, MIN_NORM, check_dims};
 use crate::normalise::Normaliser;
 use crate::prior::SharedPrior;
 
@@ -33,12 +34,7 @@ impl std::fmt::Debug for Frontend {
 impl Frontend {
     pub fn new(cfg: &GpConfig, n_in: usize, n_out: usize) -> Result<Self> {
         cfg.validate()?;
-        if n_in == 0 || n_out == 0 {
-            return Err(GpError::InvalidConfig {
-                field: if n_in == 0 { "n_in" } else { "n_out" },
-                reason: "must be at least 1".into(),
-            });
-        }
+        check_dims(n_in, n_out)?;
         Ok(Self {
             n_in,
             n_out,
@@ -51,6 +47,64 @@ impl Frontend {
     pub fn input(&self, x: &[f64], xs: &mut [f64]) -> Result<()> {
         check_vector("x", x, self.n_in)?;
         self.norm.input(x, xs);
+        Ok(())
+    }
+
+    /// As [`Frontend::input`] for a training sample: also `|x_d|` and `|x_d / norm_in_d|`
+    /// at most [`MAX_MAGNITUDE`]. Allocation-free.
+    pub fn training_input(&self, x: &[f64], xs: &mut [f64]) -> Result<()> {
+        self.input(x, xs)?;
+        for (index, (&v, &n)) in x.iter().zip(xs.iter()).enumerate() {
+            if !(v.abs() <= MAX_MAGNITUDE && n.abs() <= MAX_MAGNITUDE) {
+                return Err(GpError::TooLarge {
+                    name: "x",
+                    index,
+                    value: v,
+                    normalised: n,
+                    limit: MAX_MAGNITUDE,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that the predictions are finite (`NonFiniteResult` otherwise).
+    pub fn check_results(&self, mean_out: &[f64], var_out: Option<&[f64]>) -> Result<()> {
+        for (name, v) in [("mean_out", Some(mean_out)), ("var_out", var_out)] {
+            if let Some(v) = v
+                && let Some(index) = v.iter().position(|a| !a.is_finite())
+            {
+                return Err(GpError::NonFiniteResult {
+                    name,
+                    index,
+                    value: v[index],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Validates a loaded front end (`path` names it in errors).
+    pub fn validate(&self, path: &str) -> Result<()> {
+        check_dims(self.n_in, self.n_out)
+            .map_err(|e| invalid_model(format!("{path}.n_in/n_out"), e.to_string()))?;
+        for (field, v, n) in [
+            ("norm_in", &self.norm.norm_in, self.n_in),
+            ("norm_out", &self.norm.norm_out, self.n_out),
+        ] {
+            if v.len() != n {
+                return Err(invalid_model(
+                    format!("{path}.norm.{field}"),
+                    format!("has {} values, expected {n}", v.len()),
+                ));
+            }
+            if let Some(i) = v.iter().position(|a| !(MIN_NORM..=MAX_NORM).contains(a)) {
+                return Err(invalid_model(
+                    format!("{path}.norm.{field}[{i}]"),
+                    format!("{} is not in MIN_NORM..=MAX_NORM", v[i]),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -74,7 +128,8 @@ impl Frontend {
     }
 
     /// Validates `x`, `y` and the prior; writes the normalised input into `xs`, the
-    /// normalised residuals into `r`.
+    /// normalised residuals into `r`. Everything finite, and inputs, targets and
+    /// their normalised values at most [`MAX_MAGNITUDE`]. Allocation-free.
     pub fn residuals(
         &self,
         x: &[f64],
@@ -83,11 +138,22 @@ impl Frontend {
         xs: &mut [f64],
         r: &mut [f64],
     ) -> Result<()> {
-        self.input(x, xs)?;
+        self.training_input(x, xs)?;
         check_vector("y", y, self.n_out)?;
         self.prior_mean(x, given, r)?;
         for ((r, &y), s) in r.iter_mut().zip(y).zip(&self.norm.norm_out) {
             *r = (y - *r) / s;
+        }
+        for (index, (&v, &n)) in y.iter().zip(r.iter()).enumerate() {
+            if !(v.abs() <= MAX_MAGNITUDE && n.abs() <= MAX_MAGNITUDE) {
+                return Err(GpError::TooLarge {
+                    name: "y",
+                    index,
+                    value: v,
+                    normalised: n,
+                    limit: MAX_MAGNITUDE,
+                });
+            }
         }
         Ok(())
     }

@@ -39,14 +39,16 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::GpConfig;
+use crate::error::{Result, at_most, invalid_model};
 use crate::evidence::EvidenceWorkspace;
 use crate::init::initial_hyperparameters_into;
 use crate::kernel::Hyperparameters;
 use crate::ncg::{Ncg, NcgOptions, NcgStatus};
 use crate::online::SparseOnlineGp;
+use crate::online::check_hyperparameters;
 use crate::rebuild::collect_data;
 use crate::sparse_evidence::{SparseObjective, SparseWorkspace};
-use crate::stats::OptimiseReport;
+use crate::stats::{OptimiseReport, finite_or_max};
 
 /// The objective online hyperparameter learning minimises (config key `learn_objective`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -273,6 +275,92 @@ impl HyperLearner {
         }
     }
 
+    /// Checks a loaded learner of `gp`: buffers sized for its BVs and window, counts
+    /// within them, hyperparameters of the same shape, a consistent optimiser state,
+    /// every number finite. `path` names it in errors.
+    pub(crate) fn validate(&self, path: &str, gp: &SparseOnlineGp) -> Result<()> {
+        let f = |field: &str| format!("{path}.{field}");
+        let d = gp.hyperparameters().n_in;
+        check_hyperparameters(&f("trial"), &self.trial, d)?;
+        if self.trial.kind != gp.hyperparameters().kind {
+            return Err(invalid_model(
+                f("trial.kind"),
+                "differs from the model's kernel",
+            ));
+        }
+        let np = self.trial.n_params();
+        if self.params.len() != np {
+            return Err(invalid_model(
+                f("params"),
+                format!("has {} values, expected {np}", self.params.len()),
+            ));
+        }
+        self.ncg.validate(&f("ncg"), np)?;
+        let cap = gp.capacity() + 1 + gp.settings().window;
+        for (field, got, expected) in [
+            ("data_x", self.data_x.len(), cap * d),
+            ("data_y", self.data_y.len(), cap),
+        ] {
+            if got != expected {
+                return Err(invalid_model(
+                    f(field),
+                    format!("has {got} values, expected {expected} (BVs + 1 + window)"),
+                ));
+            }
+        }
+        if self.n_data > cap || self.n_bv > self.n_data.min(gp.capacity() + 1) {
+            return Err(invalid_model(
+                f("n_data"),
+                format!(
+                    "n_data = {} and n_bv = {} do not fit {cap} points",
+                    self.n_data, self.n_bv
+                ),
+            ));
+        }
+        for (field, v) in [
+            ("data_x", &self.data_x),
+            ("data_y", &self.data_y),
+            ("params", &self.params),
+        ] {
+            if let Some(i) = v.iter().position(|a| !a.is_finite()) {
+                return Err(invalid_model(
+                    format!("{path}.{field}[{i}]"),
+                    "is not finite",
+                ));
+            }
+        }
+        if !(self.jitter.is_finite() && self.jitter >= 0.0) {
+            return Err(invalid_model(
+                f("jitter"),
+                format!("{} is not finite and non-negative", self.jitter),
+            ));
+        }
+        if !(self.restart_growth == 0.0
+            || self.restart_growth > 1.0 && self.restart_growth.is_finite())
+        {
+            return Err(invalid_model(
+                f("restart_growth"),
+                format!("{} is not 0 or a finite value above 1", self.restart_growth),
+            ));
+        }
+        if !self.check_new.is_finite() {
+            return Err(invalid_model(f("check_new"), "is not finite"));
+        }
+        crate::limits::check_counts(
+            path,
+            &[
+                ("runs", self.runs),
+                ("swaps", self.swaps),
+                ("start_points", self.start_points as u64),
+            ],
+        )?;
+        if let Some(cfg) = &self.auto_init {
+            cfg.validate()
+                .map_err(|e| invalid_model(f("auto_init"), e.to_string()))?;
+        }
+        Ok(())
+    }
+
     /// Whether an optimisation (or the validation of its result) is in progress.
     pub fn is_running(&self) -> bool {
         self.running || self.check != Check::Idle
@@ -439,7 +527,7 @@ impl HyperLearner {
         let kind = self.objective.sparse();
         let (evidence, sparse) = (&mut self.evidence, &mut self.sparse);
         let mut objective = |p: &[f64], g: &mut [f64]| {
-            if p.iter().any(|v| v.abs() > MAX_LOG) {
+            if p.iter().any(|v| !at_most(v.abs(), MAX_LOG)) {
                 return f64::NAN;
             }
             trial.set_params(p);
@@ -463,8 +551,8 @@ impl HyperLearner {
         self.auto_init = None;
         let improved = self.ncg.best_value() < self.ncg.initial_value();
         self.last = Some(OptimiseReport {
-            initial_nlml: self.ncg.initial_value(),
-            final_nlml: self.ncg.best_value(),
+            initial_nlml: finite_or_max(self.ncg.initial_value()),
+            final_nlml: finite_or_max(self.ncg.best_value()),
             iterations: self.ncg.iterations(),
             evaluations: self.ncg.evaluations(),
             status,
@@ -474,6 +562,9 @@ impl HyperLearner {
             return LearnStatus::Kept;
         }
         self.trial.set_params(self.ncg.best());
+        if !self.trial.is_finite() {
+            return LearnStatus::Kept;
+        }
         let changed = self.trial != *gp.hyperparameters();
         if !(improved || changed) {
             return LearnStatus::Kept;

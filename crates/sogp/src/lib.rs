@@ -31,9 +31,19 @@
 //! `save` / `load` / `to_json` / `from_json`, an optional prior mean `m(x)`
 //! ([`PriorMean`]; predictions are `m(x*) + k*^T alpha`, thesis 5.3) and
 //! `update_with_prior` / `predict_with_prior` for callers that evaluate the prior
-//! themselves. Bad input (wrong lengths, NaN, infinities, also from the prior) is a
-//! [`GpError`] and leaves the model unchanged. Configuration keys ([`GpConfig`]) are the
-//! config-file keys of `invdyn fit --config`.
+//! themselves. Configuration keys ([`GpConfig`]) are the config-file keys of
+//! `invdyn fit --config`.
+//!
+//! Hardening: every size a user gives (`n_in`, `n_out`, `capacity`, `window`, a batch)
+//! is checked against the documented limits of [`limits`], including a memory budget,
+//! before anything is allocated, and the whole configuration is validated first. `update`
+//! is transactional: bad input (wrong lengths, NaN, infinities, also from the prior;
+//! values above [`MAX_MAGNITUDE`]), a sample that would make a model quantity
+//! non-finite, and (with the optional [`GpConfig::outlier_gate`]) an outlier are a
+//! [`GpError`] and leave the model unchanged, bit for bit, without allocating.
+//! Predictions that would not be finite are errors. `from_json` / `load` validate every
+//! array length and invariant of a saved model and name the field that is wrong;
+//! `to_json` / `save` refuse a model that would not load.
 //!
 //! ```
 //! use std::sync::Arc;
@@ -80,6 +90,7 @@ pub mod gpr;
 pub mod hyperlearn;
 pub mod init;
 pub mod kernel;
+pub mod limits;
 pub mod linalg;
 pub mod ncg;
 pub mod normalise;
@@ -103,6 +114,9 @@ pub use fitc::FitcGp;
 pub use gpr::{Gpr, GprStats};
 pub use hyperlearn::{HyperLearner, LearnObjective, LearnStatus};
 pub use kernel::{Hyperparameters, KernelKind, SeKernel};
+pub use limits::{
+    MAX_CAPACITY, MAX_INPUTS, MAX_MAGNITUDE, MAX_MODEL_BYTES, MAX_OUTPUTS, MAX_STATE, MAX_WINDOW,
+};
 pub use ncg::{Ncg, NcgOptions, NcgStatus, Objective};
 pub use online::{SogpCounters, SogpSettings, SparseOnlineGp, StepKind};
 pub use prior::{PriorMean, SharedPrior};

@@ -24,6 +24,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::all_finite;
+
 /// A function to minimise: value and gradient at `x` in one evaluation.
 pub trait Objective {
     /// Returns `f(x)` and writes `f'(x)` into `grad`. A non-finite value marks a point
@@ -181,6 +183,73 @@ impl Ncg {
         self.backoffs = 0;
     }
 
+    /// Checks a loaded optimiser of dimension `dim`: every vector of that length, every
+    /// number finite, the options valid. `path` names it in errors.
+    pub(crate) fn validate(&self, path: &str, dim: usize) -> crate::error::Result<()> {
+        use crate::error::invalid_model;
+        let f = |field: &str| format!("{path}.{field}");
+        for (field, v) in [
+            ("x", &self.x),
+            ("xp", &self.xp),
+            ("g", &self.g),
+            ("r", &self.r),
+            ("d", &self.d),
+            ("best_x", &self.best_x),
+        ] {
+            if v.len() != dim {
+                return Err(invalid_model(
+                    f(field),
+                    format!("has {} values, expected {dim}", v.len()),
+                ));
+            }
+            if let Some(i) = v.iter().position(|a| !a.is_finite()) {
+                return Err(invalid_model(
+                    format!("{path}.{field}[{i}]"),
+                    "is not finite",
+                ));
+            }
+        }
+        for (field, v) in [
+            ("delta_new", self.delta_new),
+            ("delta0", self.delta0),
+            ("delta_d", self.delta_d),
+            ("step", self.step),
+            ("eta_prev", self.eta_prev),
+            ("sigma", self.sigma),
+            ("best_f", self.best_f.unwrap_or(0.0)),
+            ("initial_f", self.initial_f.unwrap_or(0.0)),
+        ] {
+            if !v.is_finite() {
+                return Err(invalid_model(f(field), "is not finite"));
+            }
+        }
+        crate::limits::check_counts(
+            path,
+            &[
+                ("iterations", self.iterations as u64),
+                ("ls_steps", self.ls_steps as u64),
+                ("since_restart", self.since_restart as u64),
+                ("evaluations", self.evaluations as u64),
+                ("backoffs", self.backoffs as u64),
+            ],
+        )?;
+        let o = &self.options;
+        let ok = o.tolerance.is_finite()
+            && o.tolerance >= 0.0
+            && o.line_search_tolerance.is_finite()
+            && o.line_search_tolerance >= 0.0
+            && o.sigma0.is_finite()
+            && o.sigma0 > 0.0
+            && o.max_step.is_none_or(|m| m.is_finite() && m > 0.0)
+            && o.max_iterations <= crate::limits::MAX_ITERATIONS
+            && o.line_search_iterations <= crate::limits::MAX_LINE_SEARCH_ITERATIONS
+            && o.max_evaluations <= 100 * crate::limits::MAX_ITERATIONS.max(1);
+        if !ok {
+            return Err(invalid_model(f("options"), "are out of range"));
+        }
+        Ok(())
+    }
+
     /// The options in use.
     pub fn options(&self) -> &NcgOptions {
         &self.options
@@ -283,6 +352,11 @@ impl Ncg {
         let f = objective.evaluate(&self.x, &mut self.g);
         self.evaluations += 1;
         if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
+            // The gradient scratch of a failed evaluation is never read; keep the state
+            // finite (and so savable).
+            if !all_finite(&self.g) {
+                self.g.fill(0.0);
+            }
             return self.finish(NcgStatus::Failed);
         }
         self.initial_f = Some(f);
@@ -324,6 +398,11 @@ impl Ncg {
         let f = objective.evaluate(&self.xp, &mut self.g);
         self.evaluations += 1;
         if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
+            // The gradient scratch of a failed evaluation is never read; keep the state
+            // finite (and so savable).
+            if !all_finite(&self.g) {
+                self.g.fill(0.0);
+            }
             self.backoffs += 1;
             if self.backoffs > MAX_BACKOFF {
                 return self.give_up();
@@ -382,6 +461,11 @@ impl Ncg {
         let f = objective.evaluate(&self.x, &mut self.g);
         self.evaluations += 1;
         if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
+            // The gradient scratch of a failed evaluation is never read; keep the state
+            // finite (and so savable).
+            if !all_finite(&self.g) {
+                self.g.fill(0.0);
+            }
             self.backoffs += 1;
             if self.backoffs > MAX_BACKOFF {
                 return self.give_up();

@@ -23,7 +23,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::kernel::{Hyperparameters, SeKernel};
+use crate::error::{GpError, Result, at_most, invalid_model, max_abs};
+use crate::kernel::{Hyperparameters, KernelKind, SeKernel};
+use crate::limits::{
+    MAX_CAPACITY, MAX_HYPERPARAMETER, MAX_JITTER, MAX_MAGNITUDE, MAX_NOVELTY, MAX_STATE,
+    MAX_WINDOW, check_counts,
+};
 use crate::linalg;
 use crate::rebuild::RebuildWork;
 use crate::scratch::Scratch;
@@ -55,6 +60,9 @@ pub enum StepKind {
     Full,
     /// The point was projected onto the BV span (Algorithm 3, lines 4-7).
     Projected,
+    /// The point was refused: it would have made `alpha`, `C` or `Q` non-finite or
+    /// larger than [`MAX_STATE`]; nothing changed.
+    Refused,
 }
 
 /// Settings of a [`SparseOnlineGp`].
@@ -93,6 +101,27 @@ pub struct SogpCounters {
     pub recoveries: u64,
 }
 
+/// What [`SparseOnlineGp::prepare`] computed for the sample being learned, and the
+/// bounds on `|C|` and `|Q|` after it (the work vectors hold `k`, `C k`, `e_hat`, `s`).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Plan {
+    /// Whether a sample was prepared (and not yet committed).
+    ready: bool,
+    /// A forced step ([`SparseOnlineGp::update_forced`]): no deletion, no rebuild.
+    forced: bool,
+    full: bool,
+    qn: f64,
+    rn: f64,
+    gamma: f64,
+    eta: f64,
+    /// Predictive mean of the residual and latent variance at the sample (before it).
+    pub(crate) mu: f64,
+    pub(crate) var: f64,
+    /// Upper bounds of `max |C_ij|` and `max |Q_ij|` after the update (and deletion).
+    mag_c: f64,
+    mag_q: f64,
+}
+
 /// One output of a sparse online GP on normalised inputs (targets minus the prior mean).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SparseOnlineGp {
@@ -127,12 +156,27 @@ pub struct SparseOnlineGp {
     pub(crate) rebuild_work: RebuildWork,
     #[serde(skip)]
     scratch: Scratch,
+    /// Upper bounds of `max |C_ij|` and `max |Q_ij|` over the `n x n` blocks, kept up to
+    /// date by every update (conservatively) and recomputed exactly by rebuilds, loads
+    /// and whenever a bound would exceed [`MAX_STATE`].
+    #[serde(skip)]
+    pub(crate) mag_c: f64,
+    #[serde(skip)]
+    pub(crate) mag_q: f64,
+    /// The prepared update.
+    #[serde(skip)]
+    pub(crate) plan: Plan,
 }
 
 impl SparseOnlineGp {
-    /// An empty SOGP with hyperparameters `hp`.
+    /// An empty SOGP with hyperparameters `hp`. The settings are the caller's
+    /// responsibility (the multi-output models check them against
+    /// [`crate::limits`] first); a capacity of `usize::MAX` panics.
     pub fn new(hp: Hyperparameters, settings: SogpSettings) -> Self {
-        let ld = settings.capacity + 1;
+        let ld = settings
+            .capacity
+            .checked_add(1)
+            .expect("SOGP capacity + 1 overflows");
         let d = hp.n_in;
         Self {
             kernel: hp.kernel(),
@@ -153,6 +197,9 @@ impl SparseOnlineGp {
             rebuild_work: RebuildWork::new(ld, settings.window, d),
             scratch: Scratch::new(ld),
             settings,
+            mag_c: 0.0,
+            mag_q: 0.0,
+            plan: Plan::default(),
         }
     }
 
@@ -165,6 +212,14 @@ impl SparseOnlineGp {
             self.rebuild_work = RebuildWork::new(ld, self.settings.window, self.hp.n_in);
         }
         self.scratch.ensure(ld);
+        self.rescan();
+        self.plan = Plan::default();
+    }
+
+    /// Recomputes the bounds `mag_c`, `mag_q` exactly, `O(M^2)`.
+    pub(crate) fn rescan(&mut self) {
+        self.mag_c = block_max_abs(&self.c, self.ld, self.n);
+        self.mag_q = block_max_abs(&self.q, self.ld, self.n);
     }
 
     /// The hyperparameters in use.
@@ -254,15 +309,28 @@ impl SparseOnlineGp {
     }
 
     /// Processes one sample: normalised input `x`, target minus prior mean `y`, with the
-    /// step chosen by the novelty rule and deletion beyond the capacity.
+    /// step chosen by the novelty rule and deletion beyond the capacity. A sample that
+    /// would make `alpha`, `C` or `Q` non-finite or larger than [`MAX_STATE`] changes
+    /// nothing and returns [`StepKind::Refused`] (see [`SparseOnlineGp::try_update`]).
     pub fn update(&mut self, x: &[f64], y: f64) -> StepKind {
-        self.update_inner(x, y, None)
+        self.try_update(x, y).unwrap_or(StepKind::Refused)
+    }
+
+    /// As [`SparseOnlineGp::update`], with the refusal as an error
+    /// ([`GpError::NonFiniteUpdate`] naming the quantity, output 0). Allocation-free.
+    pub fn try_update(&mut self, x: &[f64], y: f64) -> Result<StepKind> {
+        self.prepare(x, y, None)
+            .map_err(|field| GpError::NonFiniteUpdate { output: 0, field })?;
+        Ok(self.commit(x, y))
     }
 
     /// As [`SparseOnlineGp::update`] with the step forced and no deletion (for tests of
     /// the update algebra).
     pub fn update_forced(&mut self, x: &[f64], y: f64, step: StepKind) -> StepKind {
-        self.update_inner(x, y, Some(step))
+        if self.prepare(x, y, Some(step)).is_err() {
+            return StepKind::Refused;
+        }
+        self.commit(x, y)
     }
 
     /// Computes `k = k_B(x)` and `C k` into the work vectors; returns `(k^T alpha,
@@ -279,7 +347,20 @@ impl SparseOnlineGp {
         )
     }
 
-    fn update_inner(&mut self, x: &[f64], y: f64, forced: Option<StepKind>) -> StepKind {
+    /// First half of an update: computes everything the update of `alpha`, `C`, `Q`
+    /// (and a deletion beyond the capacity) needs and checks, in `O(M)` beyond the
+    /// projection, that nothing it writes can be non-finite or exceed [`MAX_STATE`]
+    /// (with the tracked bounds on `|C|` and `|Q|`, recomputed exactly if they come
+    /// close). Changes nothing but the work vectors and the plan, except that a broken
+    /// posterior (negative predictive variance) is first rebuilt from the BVs and
+    /// window, as before. Returns the quantity that would overflow.
+    pub(crate) fn prepare(
+        &mut self,
+        x: &[f64],
+        y: f64,
+        forced: Option<StepKind>,
+    ) -> std::result::Result<(), &'static str> {
+        self.plan.ready = false;
         let kss = self.kernel.diag();
         let (mut mu, mut s2_raw) = self.project(x);
         // A negative predictive variance is impossible in exact arithmetic: the posterior
@@ -288,6 +369,9 @@ impl SparseOnlineGp {
         {
             self.counters.recoveries += 1;
             (mu, s2_raw) = self.project(x);
+        }
+        if !(mu.is_finite() && s2_raw.is_finite()) {
+            return Err("alpha");
         }
         let n = self.n;
         let ld = self.ld;
@@ -313,15 +397,199 @@ impl SparseOnlineGp {
         let full = match forced {
             Some(StepKind::Full) => gamma > 0.0,
             Some(StepKind::Projected) => n == 0,
+            Some(StepKind::Refused) => return Err("alpha"),
             None => gamma >= threshold || n == 0,
         };
+        if !(gamma.is_finite() && qn.is_finite() && rn.is_finite()) {
+            return Err("alpha");
+        }
+        if full && n >= ld {
+            // No free slot (after forced full steps beyond the capacity).
+            return Err("bv");
+        }
+        let mut plan = Plan {
+            ready: true,
+            forced: forced.is_some(),
+            full,
+            qn,
+            rn,
+            gamma,
+            eta: 1.0,
+            mu,
+            var: s2_raw.max(0.0),
+            mag_c: 0.0,
+            mag_q: 0.0,
+        };
+        if full {
+            // s = [C k; 1], e = [e_hat; -1] (as the commit uses them).
+            s[..n].copy_from_slice(&ck[..n]);
+            s[n] = 1.0;
+            e_hat[n] = -1.0;
+            let inv_gamma = 1.0 / gamma;
+            let smax = max_abs(&s[..=n]);
+            let emax = max_abs(&e_hat[..=n]);
+            if !(inv_gamma.is_finite() && smax.is_finite() && emax.is_finite()) {
+                return Err("q");
+            }
+            // alpha = [alpha; 0] + q s, exactly as committed.
+            let mut amax = 0.0f64;
+            for i in 0..=n {
+                let a0 = if i < n { self.alpha[i] } else { 0.0 };
+                let a = a0 + qn * s[i];
+                if !at_most(a.abs(), MAX_STATE) {
+                    return Err("alpha");
+                }
+                amax = amax.max(a.abs());
+            }
+            plan.mag_c = self.bound_c(rn.abs() * smax * smax)?;
+            plan.mag_q = self.bound_q(inv_gamma * emax * emax)?;
+            if forced.is_none() && n + 1 > self.settings.capacity {
+                self.plan_deletion(&mut plan, inv_gamma, amax)?;
+            }
+        } else {
+            // Projected step: s = C k + e_hat, eta = 1 / (1 + gamma r).
+            for i in 0..n {
+                s[i] = ck[i] + e_hat[i];
+            }
+            let eta = if self.settings.eta_scaling {
+                1.0 / (1.0 + gamma * rn)
+            } else {
+                1.0
+            };
+            let smax = max_abs(&s[..n]);
+            if !(eta.is_finite() && smax.is_finite()) {
+                return Err("c");
+            }
+            for (a, sv) in self.alpha[..n].iter().zip(&s[..n]) {
+                if !at_most((a + qn * eta * sv).abs(), MAX_STATE) {
+                    return Err("alpha");
+                }
+            }
+            plan.eta = eta;
+            plan.mag_c = self.bound_c((rn * eta).abs() * smax * smax)?;
+            plan.mag_q = self.mag_q;
+        }
+        self.plan = plan;
+        Ok(())
+    }
+
+    /// The bound on `|C|` after adding at most `inc` to every entry, rescanning `C` if
+    /// the tracked bound comes close to [`MAX_STATE`].
+    fn bound_c(&mut self, inc: f64) -> std::result::Result<f64, &'static str> {
+        if !at_most(up(self.mag_c + inc), MAX_STATE) {
+            self.mag_c = block_max_abs(&self.c, self.ld, self.n);
+        }
+        let b = up(self.mag_c + inc);
+        if b <= MAX_STATE { Ok(b) } else { Err("c") }
+    }
+
+    /// As [`SparseOnlineGp::bound_c`] for `Q`.
+    fn bound_q(&mut self, inc: f64) -> std::result::Result<f64, &'static str> {
+        if !at_most(up(self.mag_q + inc), MAX_STATE) {
+            self.mag_q = block_max_abs(&self.q, self.ld, self.n);
+        }
+        let b = up(self.mag_q + inc);
+        if b <= MAX_STATE { Ok(b) } else { Err("q") }
+    }
+
+    /// For a full step at capacity: finds the BV the commit will delete (the same
+    /// arithmetic as [`SparseOnlineGp::least_informative`] on the state after the
+    /// step, computed entry by entry without writing it) and adds the deletion's
+    /// increments to the bounds, `O(M)`.
+    fn plan_deletion(
+        &self,
+        plan: &mut Plan,
+        inv_gamma: f64,
+        amax: f64,
+    ) -> std::result::Result<(), &'static str> {
+        let (n, ld) = (self.n, self.ld);
+        let m = n + 1;
+        let (_, rest) = self.work.split_at(ld);
+        let (_, rest) = rest.split_at(ld);
+        let (e, rest) = rest.split_at(ld);
+        let s = &rest[..ld];
+        let (qn, rn) = (plan.qn, plan.rn);
+        // Entries of alpha, C and Q after the full step (the new row and column `n` were
+        // zeroed before the rank-one updates).
+        let alpha_after = |i: usize| (if i < n { self.alpha[i] } else { 0.0 }) + qn * s[i];
+        let c_after = |i: usize, j: usize| {
+            let base = if i < n && j < n {
+                self.c[i + j * ld]
+            } else {
+                0.0
+            };
+            base + rn * (s[i] * s[j])
+        };
+        let q_after = |i: usize, j: usize| {
+            let base = if i < n && j < n {
+                self.q[i + j * ld]
+            } else {
+                0.0
+            };
+            base + inv_gamma * (e[i] * e[j])
+        };
+        let mut best = 0;
+        let mut best_score = f64::INFINITY;
+        for j in 0..m {
+            let den = q_after(j, j) + c_after(j, j);
+            let a = alpha_after(j);
+            let score = if den > 0.0 {
+                a * a / den
+            } else {
+                f64::INFINITY
+            };
+            if score < best_score {
+                best_score = score;
+                best = j;
+            }
+        }
+        let a_star = alpha_after(best);
+        let q_star = q_after(best, best);
+        let den = q_star + c_after(best, best);
+        let (inv_q, inv_den) = (1.0 / q_star, 1.0 / den);
+        let (mut qmax, mut pmax) = (0.0f64, 0.0f64);
+        for i in (0..m).filter(|&i| i != best) {
+            let (qi, ci) = (q_after(i, best), c_after(i, best));
+            qmax = qmax.max(qi.abs());
+            pmax = pmax.max((qi + ci).abs());
+        }
+        let dq = qmax * qmax * inv_q.abs();
+        let dc = dq + pmax * pmax * inv_den.abs();
+        let da = pmax * a_star.abs() * inv_den.abs();
+        let (mag_c, mag_q, mag_a) = (up(plan.mag_c + dc), up(plan.mag_q + dq), up(amax + da));
+        if !at_most(mag_a, MAX_STATE) {
+            return Err("alpha");
+        }
+        if !at_most(mag_c, MAX_STATE) {
+            return Err("c");
+        }
+        if !at_most(mag_q, MAX_STATE) {
+            return Err("q");
+        }
+        plan.mag_c = mag_c;
+        plan.mag_q = mag_q;
+        Ok(())
+    }
+
+    /// Second half of an update: applies the step [`SparseOnlineGp::prepare`] planned
+    /// (the arithmetic of the update as it always was), the deletion beyond the capacity
+    /// and the periodic rebuild of `Q`.
+    pub(crate) fn commit(&mut self, x: &[f64], y: f64) -> StepKind {
+        let plan = self.plan;
+        debug_assert!(plan.ready, "commit without prepare");
+        self.plan.ready = false;
+        let n = self.n;
+        let ld = self.ld;
+        let (_, rest) = self.work.split_at_mut(ld);
+        let (_, rest) = rest.split_at_mut(ld);
+        let (e_hat, rest) = rest.split_at_mut(ld);
+        let (s, _) = rest.split_at_mut(ld);
+        let (qn, rn) = (plan.qn, plan.rn);
         self.counters.updates += 1;
         let id = self.counters.updates;
         self.window.push(x, y, id);
-        let kind = if full {
+        let kind = if plan.full {
             // (3.19): s = [C k; 1], alpha = [alpha; 0] + q s, C = [C 0; 0 0] + r s s^T.
-            s[..n].copy_from_slice(&ck[..n]);
-            s[n] = 1.0;
             let m = n + 1;
             self.alpha[n] = 0.0;
             for j in 0..m {
@@ -335,8 +603,7 @@ impl SparseOnlineGp {
             }
             linalg::sym_rank1(&mut self.c, ld, m, rn, s);
             // Q = [Q 0; 0 0] + (1/gamma) [e_hat; -1][e_hat; -1]^T
-            e_hat[n] = -1.0;
-            linalg::sym_rank1(&mut self.q, ld, m, 1.0 / gamma, e_hat);
+            linalg::sym_rank1(&mut self.q, ld, m, 1.0 / plan.gamma, e_hat);
             let d = self.hp.n_in;
             self.bv[n * d..m * d].copy_from_slice(x);
             self.bv_target[n] = y;
@@ -346,14 +613,7 @@ impl SparseOnlineGp {
             StepKind::Full
         } else {
             // Projected step: s = C k + e_hat, eta = 1 / (1 + gamma r).
-            for i in 0..n {
-                s[i] = ck[i] + e_hat[i];
-            }
-            let eta = if self.settings.eta_scaling {
-                1.0 / (1.0 + gamma * rn)
-            } else {
-                1.0
-            };
+            let eta = plan.eta;
             for (a, sv) in self.alpha[..n].iter_mut().zip(&s[..n]) {
                 *a += qn * eta * sv;
             }
@@ -361,10 +621,18 @@ impl SparseOnlineGp {
             self.counters.projected_steps += 1;
             StepKind::Projected
         };
-        if forced.is_none() {
+        self.mag_c = plan.mag_c;
+        self.mag_q = plan.mag_q;
+        if !plan.forced {
+            let mut deletions = 0;
             while self.n > self.settings.capacity {
                 let j = self.least_informative();
-                self.delete(j);
+                self.delete_inner(j);
+                deletions += 1;
+            }
+            if deletions > 1 {
+                // Only one deletion was planned (a model loaded over its capacity).
+                self.rescan();
             }
             self.since_rebuild += 1;
             if self.settings.rebuild_every > 0 && self.since_rebuild >= self.settings.rebuild_every
@@ -400,7 +668,29 @@ impl SparseOnlineGp {
     /// without entry `j`:
     /// `alpha <- alpha - (q + c) a* / (q* + c*)`,
     /// `C <- C + q q^T / q* - (q + c)(q + c)^T / (q* + c*)`, `Q <- Q - q q^T / q*`.
-    pub fn delete(&mut self, j: usize) {
+    /// A deletion that would make a value non-finite or larger than [`MAX_STATE`] (a
+    /// non-positive `q*` or `q* + c*` of a broken posterior) is undone (this direct call
+    /// copies the state; the deletions of `update` are checked before they are made);
+    /// returns whether it was made.
+    pub fn delete(&mut self, j: usize) -> bool {
+        if j >= self.n {
+            return false;
+        }
+        let saved = self.clone();
+        self.delete_inner(j);
+        self.rescan();
+        let ok = self.mag_c <= MAX_STATE
+            && self.mag_q <= MAX_STATE
+            && max_abs(&self.alpha[..self.n]) <= MAX_STATE;
+        if !ok {
+            *self = saved;
+            self.rescan();
+        }
+        ok
+    }
+
+    /// [`SparseOnlineGp::delete`] without checks (the update planned it).
+    fn delete_inner(&mut self, j: usize) {
         let n = self.n;
         if j >= n {
             return;
@@ -448,10 +738,14 @@ impl SparseOnlineGp {
     }
 
     /// Recomputes `Q = (K_B + jitter sf^2 I)^{-1}` from the BVs (raising the jitter
-    /// tenfold up to four times if the factorisation fails, else keeping the old `Q`).
+    /// tenfold up to four times if the factorisation fails, else keeping the old `Q`;
+    /// the old `Q` is also kept if the new one is not finite or exceeds [`MAX_STATE`]).
     pub fn rebuild_q(&mut self) {
         self.since_rebuild = 0;
         let (n, ld, d) = (self.n, self.ld, self.hp.n_in);
+        if !self.rebuild_work.fits(ld, self.settings.window) {
+            self.rebuild_work = RebuildWork::new(ld, self.settings.window, d);
+        }
         let sf2 = self.kernel.diag();
         let mut jitter = self.settings.jitter;
         for _ in 0..5 {
@@ -464,7 +758,16 @@ impl SparseOnlineGp {
                 }
             }
             if linalg::cholesky(a, ld, n) {
-                linalg::inverse_from_cholesky(a, ld, n, &mut self.q, ld);
+                let qt = &mut self.rebuild_work.qt;
+                linalg::inverse_from_cholesky(a, ld, n, qt, ld);
+                let mag = block_max_abs(qt, ld, n);
+                if !at_most(mag, MAX_STATE) {
+                    return;
+                }
+                for j in 0..n {
+                    self.q[j * ld..j * ld + n].copy_from_slice(&qt[j * ld..j * ld + n]);
+                }
+                self.mag_q = mag;
                 self.counters.q_rebuilds += 1;
                 return;
             }
@@ -477,5 +780,271 @@ impl SparseOnlineGp {
     pub fn symmetrise(&mut self) {
         linalg::symmetrise(&mut self.c, self.ld, self.n);
         linalg::symmetrise(&mut self.q, self.ld, self.n);
+    }
+
+    /// Checks a loaded SOGP: shapes consistent with `n_in` and the settings, counts
+    /// within the capacity, every number finite and within its bound, `C` and `Q`
+    /// symmetric, `Q` positive definite. `path` names it in errors.
+    pub(crate) fn validate(&self, path: &str, n_in: usize) -> Result<()> {
+        let f = |field: &str| format!("{path}.{field}");
+        check_hyperparameters(&f("hp"), &self.hp, n_in)?;
+        if self.kernel != self.hp.kernel() {
+            return Err(invalid_model(
+                f("kernel"),
+                "does not match the hyperparameters `hp`",
+            ));
+        }
+        let st = &self.settings;
+        if st.capacity == 0 || st.capacity > MAX_CAPACITY {
+            return Err(invalid_model(
+                f("settings.capacity"),
+                format!("{} is not in 1..=MAX_CAPACITY", st.capacity),
+            ));
+        }
+        if st.window > MAX_WINDOW {
+            return Err(invalid_model(
+                f("settings.window"),
+                format!("{} is above MAX_WINDOW", st.window),
+            ));
+        }
+        if !(st.novelty.is_finite() && (0.0..=MAX_NOVELTY).contains(&st.novelty)) {
+            return Err(invalid_model(
+                f("settings.novelty"),
+                format!("{} is not in 0..=MAX_NOVELTY", st.novelty),
+            ));
+        }
+        if !(st.jitter.is_finite() && (0.0..=MAX_JITTER).contains(&st.jitter)) {
+            return Err(invalid_model(
+                f("settings.jitter"),
+                format!("{} is not in 0..=MAX_JITTER", st.jitter),
+            ));
+        }
+        let ld = st.capacity + 1;
+        if self.ld != ld {
+            return Err(invalid_model(
+                f("ld"),
+                format!("is {}, expected capacity + 1 = {ld}", self.ld),
+            ));
+        }
+        if self.n > st.capacity {
+            return Err(invalid_model(
+                f("n"),
+                format!(
+                    "{} basis vectors exceed the capacity {}",
+                    self.n, st.capacity
+                ),
+            ));
+        }
+        let d = n_in;
+        for (field, got, expected) in [
+            ("bv", self.bv.len(), ld * d),
+            ("bv_target", self.bv_target.len(), ld),
+            ("bv_id", self.bv_id.len(), ld),
+            ("alpha", self.alpha.len(), ld),
+            ("c", self.c.len(), ld * ld),
+            ("q", self.q.len(), ld * ld),
+        ] {
+            if got != expected {
+                return Err(invalid_model(
+                    f(field),
+                    format!("has {got} values, expected {expected}"),
+                ));
+            }
+        }
+        for (field, v, limit) in [
+            ("bv", &self.bv, MAX_MAGNITUDE),
+            ("bv_target", &self.bv_target, MAX_MAGNITUDE),
+            ("alpha", &self.alpha, MAX_STATE),
+            ("c", &self.c, MAX_STATE),
+            ("q", &self.q, MAX_STATE),
+        ] {
+            check_bounded(&f(field), v, limit)?;
+        }
+        self.window
+            .validate(&f("window"), d, st.window, MAX_MAGNITUDE)?;
+        let c = &self.counters;
+        check_counts(
+            path,
+            &[
+                ("counters.updates", c.updates),
+                ("counters.full_steps", c.full_steps),
+                ("counters.projected_steps", c.projected_steps),
+                ("counters.deletions", c.deletions),
+                ("counters.q_rebuilds", c.q_rebuilds),
+                ("counters.swaps", c.swaps),
+                ("counters.recoveries", c.recoveries),
+                ("since_rebuild", self.since_rebuild as u64),
+            ],
+        )?;
+        let n = self.n;
+        for (field, a) in [("c", &self.c), ("q", &self.q)] {
+            check_symmetric(&f(field), a, ld, n)?;
+        }
+        if n > 0 {
+            let mut l = vec![0.0; n * n];
+            for j in 0..n {
+                l[j * n..(j + 1) * n].copy_from_slice(&self.q[j * ld..j * ld + n]);
+            }
+            if !linalg::cholesky(&mut l, n, n) {
+                return Err(invalid_model(f("q"), "Q = K_B^-1 is not positive definite"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `v` rounded up by a few ulps, so that a tracked bound stays an upper bound of the
+/// quantities whose increments it adds (each computed with round-off) and grows even by
+/// increments below its ulp.
+#[inline]
+fn up(v: f64) -> f64 {
+    v * (1.0 + 4.0 * f64::EPSILON)
+}
+
+/// `max |a_ij|` over the `n x n` block (`+inf` if an entry is not finite).
+pub(crate) fn block_max_abs(a: &[f64], ld: usize, n: usize) -> f64 {
+    let mut m = 0.0f64;
+    for j in 0..n {
+        m = m.max(max_abs(&a[j * ld..j * ld + n]));
+    }
+    m
+}
+
+/// Checks that every entry of `v` is finite and at most `limit` in magnitude.
+pub(crate) fn check_bounded(field: &str, v: &[f64], limit: f64) -> Result<()> {
+    if let Some(i) = v.iter().position(|a| !at_most(a.abs(), limit)) {
+        return Err(invalid_model(
+            format!("{field}[{i}]"),
+            format!("{} is not finite or above {limit:e}", v[i]),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that the `n x n` block of `a` is symmetric (to round-off).
+pub(crate) fn check_symmetric(field: &str, a: &[f64], ld: usize, n: usize) -> Result<()> {
+    for j in 0..n {
+        for i in j + 1..n {
+            let (u, v) = (a[i + j * ld], a[j + i * ld]);
+            if (u - v).abs() > 1e-9 * u.abs().max(v.abs()) {
+                return Err(invalid_model(
+                    field,
+                    format!("is not symmetric: ({i}, {j}) = {u}, ({j}, {i}) = {v}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Whether `hp` has `n_in` inputs, the right number of lengthscales and a finite
+/// positive kernel and noise (allocation-free form of [`check_hyperparameters`]).
+pub(crate) fn hyperparameters_ok(hp: &Hyperparameters, n_in: usize) -> bool {
+    let nl = match hp.kind {
+        KernelKind::SeArd => n_in,
+        KernelKind::Se => 1,
+    };
+    let pos = |v: f64| v.is_finite() && v > 0.0;
+    hp.n_in == n_in
+        && hp.log_lengthscales.len() == nl
+        && hp.log_signal.is_finite()
+        && pos(hp.signal_variance())
+        && hp.log_lengthscales.iter().all(|&l| {
+            let e = l.exp();
+            l.is_finite() && pos(e) && pos(1.0 / (e * e))
+        })
+        && hp.noise_floor.is_finite()
+        && (0.0..=MAX_HYPERPARAMETER).contains(&hp.noise_floor)
+        && hp.log_noise_excess.is_finite()
+        && pos(hp.noise_variance())
+}
+
+/// Checks loaded hyperparameters: `n_in` inputs, the right number of lengthscales for
+/// the kernel, and a finite positive kernel and noise.
+pub(crate) fn check_hyperparameters(path: &str, hp: &Hyperparameters, n_in: usize) -> Result<()> {
+    if hp.n_in != n_in {
+        return Err(invalid_model(
+            format!("{path}.n_in"),
+            format!("is {}, expected {n_in}", hp.n_in),
+        ));
+    }
+    let nl = match hp.kind {
+        KernelKind::SeArd => n_in,
+        KernelKind::Se => 1,
+    };
+    if hp.log_lengthscales.len() != nl {
+        return Err(invalid_model(
+            format!("{path}.log_lengthscales"),
+            format!("has {} values, expected {nl}", hp.log_lengthscales.len()),
+        ));
+    }
+    let pos = |v: f64| v.is_finite() && v > 0.0;
+    if !pos(hp.signal_variance()) || !hp.log_signal.is_finite() {
+        return Err(invalid_model(
+            format!("{path}.log_signal"),
+            format!("{} gives no finite positive signal variance", hp.log_signal),
+        ));
+    }
+    for (i, &l) in hp.log_lengthscales.iter().enumerate() {
+        let e = l.exp();
+        if !(l.is_finite() && pos(e) && pos(1.0 / (e * e))) {
+            return Err(invalid_model(
+                format!("{path}.log_lengthscales[{i}]"),
+                format!("{l} gives no finite positive lengthscale"),
+            ));
+        }
+    }
+    if !(hp.noise_floor.is_finite() && (0.0..=MAX_HYPERPARAMETER).contains(&hp.noise_floor)) {
+        return Err(invalid_model(
+            format!("{path}.noise_floor"),
+            format!("{} is not in 0..=MAX_HYPERPARAMETER", hp.noise_floor),
+        ));
+    }
+    if !(hp.log_noise_excess.is_finite() && pos(hp.noise_variance())) {
+        return Err(invalid_model(
+            format!("{path}.log_noise_excess"),
+            format!(
+                "{} gives no finite positive noise variance",
+                hp.log_noise_excess
+            ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stale_bound_is_rescanned_instead_of_refusing() {
+        let hp = Hyperparameters::new(KernelKind::SeArd, 1, &[1.0], 1.0, 0.1, 0.0).unwrap();
+        let settings = SogpSettings {
+            capacity: 3,
+            novelty: 1e-4,
+            eta_scaling: true,
+            rebuild_every: 0,
+            jitter: 1e-8,
+            window: 0,
+        };
+        let mut a = SparseOnlineGp::new(hp, settings);
+        for i in 0..6 {
+            a.update(&[i as f64 * 0.8], (i as f64).sin());
+        }
+        let mut b = a.clone();
+        // Bounds at the limit, far above the true |C|, |Q| (as after very many
+        // conservative increments): the next increment triggers an exact rescan.
+        b.mag_c = MAX_STATE;
+        b.mag_q = MAX_STATE;
+        for i in 0..4 {
+            let x = [i as f64 * 0.3 + 0.1];
+            assert_eq!(a.update(&x, 1.0), b.update(&x, 1.0));
+        }
+        assert_eq!(a.alpha(), b.alpha());
+        assert_eq!(a.c_matrix(), b.c_matrix());
+        assert!(b.mag_c < 1e3 && b.mag_q < 1e6, "{} {}", b.mag_c, b.mag_q);
+        // The tracked bounds are never below the true maxima.
+        assert!(b.mag_c >= block_max_abs(&b.c, b.ld, b.n));
+        assert!(b.mag_q >= block_max_abs(&b.q, b.ld, b.n));
     }
 }

@@ -16,9 +16,11 @@
 //! given the BVs kept before them) are dropped from the BV set (their samples stay in
 //! `D`). `O(M^2 |D| + M^3)`, allocation-free with a [`RebuildWork`].
 
+use crate::error::{all_finite, max_abs};
 use crate::kernel::{Hyperparameters, SeKernel};
+use crate::limits::MAX_STATE;
 use crate::linalg;
-use crate::online::{SparseOnlineGp, novelty_threshold};
+use crate::online::{SparseOnlineGp, block_max_abs, hyperparameters_ok, novelty_threshold};
 
 /// Scratch memory for rebuilding a SOGP with capacity `M` (`ld = M + 1`) and a window
 /// of `W` samples; every SOGP owns one, so rebuilds do not allocate.
@@ -32,7 +34,7 @@ pub struct RebuildWork {
     lw: Vec<f64>,
     g: Vec<f64>,
     ct: Vec<f64>,
-    qt: Vec<f64>,
+    pub(crate) qt: Vec<f64>,
     v: Vec<f64>,
     b: Vec<f64>,
     sel: Vec<usize>,
@@ -105,6 +107,9 @@ impl SparseOnlineGp {
     }
 
     fn rebuild_from_memory(&mut self, hp: Option<&Hyperparameters>) -> bool {
+        if hp.is_some_and(|hp| !self.accepts(hp)) {
+            return false;
+        }
         let mut work = std::mem::take(&mut self.rebuild_work);
         if !work.fits(self.ld, self.settings.window) {
             work = RebuildWork::new(self.ld, self.settings.window, self.hp.n_in);
@@ -131,6 +136,15 @@ impl SparseOnlineGp {
         data_y: &[f64],
         n_data: usize,
     ) -> bool {
+        let d = self.hp.n_in;
+        if !self.accepts(hp)
+            || data_x.len() < n_data * d
+            || data_y.len() < n_data
+            || !all_finite(&data_x[..n_data * d])
+            || !all_finite(&data_y[..n_data])
+        {
+            return false;
+        }
         let mut work = std::mem::take(&mut self.rebuild_work);
         if !work.fits(self.ld, self.settings.window) {
             work = RebuildWork::new(self.ld, self.settings.window, self.hp.n_in);
@@ -138,6 +152,15 @@ impl SparseOnlineGp {
         let ok = self.rebuild_impl(Some(hp), data_x, data_y, n_data, &mut work);
         self.rebuild_work = work;
         ok
+    }
+
+    /// Whether `hp` can replace the hyperparameters in use: the same shape, every value
+    /// finite, a finite positive kernel and noise.
+    fn accepts(&self, hp: &Hyperparameters) -> bool {
+        hp.n_in == self.hp.n_in
+            && hp.kind == self.hp.kind
+            && hp.log_lengthscales.len() == self.hp.log_lengthscales.len()
+            && hyperparameters_ok(hp, self.hp.n_in)
     }
 
     fn rebuild_impl(
@@ -219,7 +242,11 @@ impl SparseOnlineGp {
             linalg::solve_lower_transpose(&work.lb, ld, m, &mut work.ct[j * ld..j * ld + m]);
         }
         linalg::symmetrise(&mut work.ct, ld, m);
-        if work.b[..m].iter().any(|v| !v.is_finite()) || work.ct.iter().any(|v| !v.is_finite()) {
+        let (mag_c, mag_q) = (
+            block_max_abs(&work.ct, ld, m),
+            block_max_abs(&work.qt, ld, m),
+        );
+        if !(max_abs(&work.b[..m]) <= MAX_STATE && mag_c <= MAX_STATE && mag_q <= MAX_STATE) {
             return false;
         }
         // Commit.
@@ -242,6 +269,8 @@ impl SparseOnlineGp {
             self.counters.swaps += 1;
         }
         self.since_rebuild = 0;
+        self.mag_c = mag_c;
+        self.mag_q = mag_q;
         true
     }
 }

@@ -8,11 +8,13 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::config::GpConfig;
-use crate::error::Result;
+use crate::error::{GpError, Result, at_most, invalid_model};
 use crate::frontend::Frontend;
 use crate::hyperlearn::{HyperLearner, LearnStatus};
 use crate::init::{initial_hyperparameters, needs_data};
 use crate::kernel::Hyperparameters;
+use crate::limits::{Model, check_memory};
+use crate::normalise::Normaliser;
 use crate::online::{SogpCounters, SogpSettings, SparseOnlineGp};
 use crate::persist;
 use crate::prior::SharedPrior;
@@ -48,6 +50,13 @@ pub struct SogpOutputStats {
 pub struct SogpStats {
     /// Per output.
     pub outputs: Vec<SogpOutputStats>,
+    /// Samples refused by the outlier gate ([`GpConfig::outlier_gate`]).
+    #[serde(default)]
+    pub outliers: u64,
+}
+
+pub(crate) fn is_zero(v: &u64) -> bool {
+    *v == 0
 }
 
 /// Sparse online GP regression with `n_out` outputs.
@@ -76,6 +85,9 @@ pub struct Sogp {
     outputs: Vec<SparseOnlineGp>,
     learners: Vec<HyperLearner>,
     next_learner: usize,
+    /// Samples refused by the outlier gate.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    outliers: u64,
     #[serde(skip)]
     scratch: Scratch,
 }
@@ -84,8 +96,14 @@ impl Sogp {
     /// A model with no data for `n_in` inputs and `n_out` outputs. Hyperparameters not
     /// given in `config` start at `l = 1`, `sf^2 = 1`, `sn^2 = 0.1` (normalised units) and,
     /// with `optimise`, the first online optimisation restarts them from its data.
+    ///
+    /// The configuration is validated whole first ([`GpConfig::validate`]), and the
+    /// sizes (`n_in`, `n_out`, `capacity`, `window`) against [`crate::limits`], including
+    /// the memory budget [`MAX_MODEL_BYTES`](crate::limits::MAX_MODEL_BYTES) for all
+    /// buffers, before anything is allocated.
     pub fn new(config: GpConfig, n_in: usize, n_out: usize) -> Result<Self> {
         let front = Frontend::new(&config, n_in, n_out)?;
+        Self::check_memory(&config, n_in, n_out)?;
         let hp = initial_hyperparameters(&config, &[], &[], 0, n_in)?;
         let settings = Self::settings(&config);
         let outputs: Vec<SparseOnlineGp> = (0..n_out)
@@ -115,7 +133,20 @@ impl Sogp {
             outputs,
             learners,
             next_learner: 0,
+            outliers: 0,
         })
+    }
+
+    fn check_memory(config: &GpConfig, n_in: usize, n_out: usize) -> Result<()> {
+        check_memory(
+            Model::Sogp,
+            config,
+            config.capacity.unwrap_or(DEFAULT_CAPACITY),
+            config.window.unwrap_or(DEFAULT_WINDOW),
+            n_in,
+            n_out,
+            (DEFAULT_CAPACITY, DEFAULT_WINDOW),
+        )
     }
 
     fn settings(config: &GpConfig) -> SogpSettings {
@@ -166,8 +197,24 @@ impl Sogp {
     }
 
     /// Learns from one sample with the attached prior (zero without one):
-    /// `O(M^2 + M D)` per output, allocation-free. Bad input (wrong length, NaN or
-    /// infinite values, also in the prior's output) is rejected and the model is unchanged.
+    /// `O(M^2 + M D)` per output, allocation-free (also when it refuses).
+    ///
+    /// The update is transactional: the model is unchanged (bit for bit) when it returns
+    /// an error, which it does for
+    /// - wrong lengths ([`GpError::WrongLength`]) and NaN or infinite values, also in the
+    ///   prior's output ([`GpError::NonFinite`]);
+    /// - finite values too large to learn safely ([`GpError::TooLarge`]): `|x_d|`,
+    ///   `|x_d / norm_in_d|`, `|y_j|` or `|(y_j - m_j(x)) / norm_out_j|` above
+    ///   [`MAX_MAGNITUDE`](crate::limits::MAX_MAGNITUDE);
+    /// - a sample that would make `alpha`, `C` or `Q` of any output non-finite or larger
+    ///   than [`MAX_STATE`](crate::limits::MAX_STATE) ([`GpError::NonFiniteUpdate`]):
+    ///   every output's step (and deletion) is planned and checked in `O(M)` before any
+    ///   output is changed;
+    /// - with [`GpConfig::outlier_gate`], an outlier ([`GpError::Outlier`]; counted in
+    ///   [`SogpStats::outliers`]).
+    ///
+    /// (A posterior found broken by round-off at `x`, with a negative predictive
+    /// variance, is still rebuilt from the BVs and window first, as before.)
     pub fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
         self.update_inner(x, y, None)
     }
@@ -182,15 +229,38 @@ impl Sogp {
         let buf = self.scratch.get_mut(n_in + n_out);
         let (xs, r) = buf.split_at_mut(n_in);
         self.front.residuals(x, y, prior, xs, r)?;
+        for (output, (gp, &rj)) in self.outputs.iter_mut().zip(r.iter()).enumerate() {
+            gp.prepare(xs, rj, None)
+                .map_err(|field| GpError::NonFiniteUpdate { output, field })?;
+        }
+        if let Some(limit) = self.config.outlier_gate {
+            let mut worst: Option<(usize, f64)> = None;
+            for (j, (gp, &rj)) in self.outputs.iter().zip(r.iter()).enumerate() {
+                let sn2 = gp.hyperparameters().noise_variance();
+                let score = (rj - gp.plan.mu).abs() / (gp.plan.var + sn2).sqrt();
+                if !at_most(score, limit) && worst.is_none_or(|(_, w)| score > w) {
+                    worst = Some((j, score));
+                }
+            }
+            if let Some((output, score)) = worst {
+                self.outliers += 1;
+                return Err(GpError::Outlier {
+                    output,
+                    score,
+                    limit,
+                });
+            }
+        }
         for (gp, &rj) in self.outputs.iter_mut().zip(r.iter()) {
-            gp.update(xs, rj);
+            gp.commit(xs, rj);
         }
         Ok(())
     }
 
     /// Predictive mean `m(x) + k^T alpha` and latent variance (never negative) of every
     /// output, `O(M^2 + M D)` per output, allocation-free. Add
-    /// [`Sogp::noise_variance`] for the variance of a new observation.
+    /// [`Sogp::noise_variance`] for the variance of a new observation. A result that
+    /// would not be finite is an error ([`GpError::NonFiniteResult`]).
     pub fn predict(&self, x: &[f64], mean_out: &mut [f64], var_out: &mut [f64]) -> Result<()> {
         self.predict_inner(x, None, mean_out, Some(var_out))
     }
@@ -234,7 +304,8 @@ impl Sogp {
                 }
             }
             Ok(())
-        })
+        })?;
+        self.front.check_results(mean_out, var_out.as_deref())
     }
 
     /// One bounded step of online hyperparameter learning: advances the optimisation of
@@ -263,7 +334,10 @@ impl Sogp {
     /// Streams a batch (rows are samples) through [`Sogp::update`], taking one learning
     /// step per output every `learn_every` samples when `optimise`. If the model has
     /// seen no data yet, hyperparameters missing from the configuration are first chosen
-    /// from the whole batch. Bad rows are rejected before anything is learned.
+    /// from the whole batch. Bad rows (non-finite or too large values, wrong shapes) are
+    /// rejected before anything is learned, with an error naming the row. A row whose
+    /// update would overflow is skipped, as `update` would refuse it, and counted in
+    /// [`FitReport::refused`]; the outlier gate does not apply.
     pub fn fit(&mut self, x: &DMatrix<f64>, y: &DMatrix<f64>) -> Result<FitReport> {
         let (xs, res) = self.front.batch(x, y)?;
         let n = x.nrows();
@@ -286,10 +360,20 @@ impl Sogp {
             }
         }
         let every = self.config.learn_every.max(1);
+        let mut refused = 0;
         for i in 0..n {
             let xi = &xs[i * d..(i + 1) * d];
-            for (j, gp) in self.outputs.iter_mut().enumerate() {
-                gp.update(xi, res[j][i]);
+            let ok = self
+                .outputs
+                .iter_mut()
+                .enumerate()
+                .all(|(j, gp)| gp.prepare(xi, res[j][i], None).is_ok());
+            if ok {
+                for (j, gp) in self.outputs.iter_mut().enumerate() {
+                    gp.commit(xi, res[j][i]);
+                }
+            } else {
+                refused += 1;
             }
             if (i + 1) % every == 0 {
                 for (l, gp) in self.learners.iter_mut().zip(&mut self.outputs) {
@@ -299,6 +383,7 @@ impl Sogp {
         }
         Ok(FitReport {
             samples: n,
+            refused,
             optimisations: (0..self.front.n_out)
                 .map(|j| self.learners.get(j).and_then(|l| l.last_report().cloned()))
                 .collect(),
@@ -327,31 +412,106 @@ impl Sogp {
                     hyperparameters: gp.hyperparameters().clone(),
                 })
                 .collect(),
+            outliers: self.outliers,
         }
     }
 
     /// The model as JSON (everything needed to resume learning, except the prior).
+    /// Refuses ([`GpError::InvalidModel`], naming the field) a model that
+    /// [`Sogp::from_json`] would refuse, e.g. one holding a non-finite number.
     pub fn to_json(&self) -> Result<String> {
+        self.validate()?;
         persist::to_json(self)
     }
 
-    /// A model from JSON (re-attach the prior with [`Sogp::set_prior`]).
+    /// A model from JSON (re-attach the prior with [`Sogp::set_prior`]). The model is
+    /// validated whole before anything is allocated for it: sizes against
+    /// [`crate::limits`], every array length consistent with `n_in`, `n_out`, the
+    /// capacity and the window, counts within the capacity, every number finite and
+    /// within its bound, hyperparameters positive, the configuration valid and
+    /// consistent with the outputs, `C` and `Q` symmetric and `Q` positive definite; the
+    /// error ([`GpError::InvalidModel`]) names the field.
     pub fn from_json(s: &str) -> Result<Self> {
         let mut m: Self = persist::from_json(s)?;
+        m.validate()?;
         m.restore();
         Ok(m)
     }
 
-    /// Saves the model as JSON.
+    /// Saves the model as JSON (refusing as [`Sogp::to_json`] does).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
-        persist::save_json(self, path.as_ref())
+        persist::save_text(&self.to_json()?, path.as_ref())
     }
 
-    /// Loads a model saved by [`Sogp::save`].
+    /// Loads a model saved by [`Sogp::save`], validated as by [`Sogp::from_json`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
-        let mut m: Self = persist::load_json(path.as_ref())?;
-        m.restore();
-        Ok(m)
+        Self::from_json(&persist::read_text(path.as_ref())?)
+    }
+
+    /// The checks of [`Sogp::from_json`].
+    fn validate(&self) -> Result<()> {
+        let cfg = &self.config;
+        cfg.validate()
+            .map_err(|e| invalid_model("config", e.to_string()))?;
+        self.front.validate("front")?;
+        crate::limits::check_counts("", &[("outliers", self.outliers)])?;
+        let (n_in, n_out) = (self.front.n_in, self.front.n_out);
+        Self::check_memory(cfg, n_in, n_out).map_err(|e| invalid_model("config", e.to_string()))?;
+        match Normaliser::from_config(cfg, n_in, n_out) {
+            Ok(norm) if norm == self.front.norm => {}
+            _ => {
+                return Err(invalid_model(
+                    "front.norm",
+                    "does not match norm_in / norm_out of the configuration",
+                ));
+            }
+        }
+        if self.outputs.len() != n_out {
+            return Err(invalid_model(
+                "outputs",
+                format!(
+                    "has {} outputs, expected n_out = {n_out}",
+                    self.outputs.len()
+                ),
+            ));
+        }
+        let settings = Self::settings(cfg);
+        for (j, gp) in self.outputs.iter().enumerate() {
+            if gp.settings != settings {
+                return Err(invalid_model(
+                    format!("outputs[{j}].settings"),
+                    "do not match the configuration",
+                ));
+            }
+            gp.validate(&format!("outputs[{j}]"), n_in)?;
+        }
+        let expected = if cfg.optimise { n_out } else { 0 };
+        if self.learners.len() != expected {
+            return Err(invalid_model(
+                "learners",
+                format!(
+                    "has {} learners, expected {expected} (optimise = {})",
+                    self.learners.len(),
+                    cfg.optimise
+                ),
+            ));
+        }
+        for (j, (l, gp)) in self.learners.iter().zip(&self.outputs).enumerate() {
+            if l.objective() != cfg.learn_objective {
+                return Err(invalid_model(
+                    format!("learners[{j}].objective"),
+                    "does not match learn_objective of the configuration",
+                ));
+            }
+            l.validate(&format!("learners[{j}]"), gp)?;
+        }
+        if self.next_learner >= self.learners.len().max(1) {
+            return Err(invalid_model(
+                "next_learner",
+                format!("{} is not an output", self.next_learner),
+            ));
+        }
+        Ok(())
     }
 
     fn restore(&mut self) {
@@ -361,6 +521,36 @@ impl Sogp {
         }
         for (l, gp) in self.learners.iter_mut().zip(&self.outputs) {
             l.restore(gp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saving_refuses_a_non_finite_number_naming_the_field() {
+        let cfg = GpConfig {
+            capacity: Some(4),
+            ..GpConfig::default()
+        };
+        let mut m = Sogp::new(cfg, 2, 2).unwrap();
+        m.update(&[0.1, 0.2], &[1.0, 2.0]).unwrap();
+        assert!(m.to_json().is_ok());
+        // serde_json would write these as `null`, which `load` refuses.
+        for (j, v) in [(0, f64::NAN), (1, f64::INFINITY)] {
+            let mut bad = m.clone();
+            bad.outputs[j].alpha[0] = v;
+            match bad.to_json() {
+                Err(GpError::InvalidModel { field, .. }) => {
+                    assert_eq!(field, format!("outputs[{j}].alpha[0]"));
+                }
+                other => panic!("{other:?}"),
+            }
+            let path = std::env::temp_dir().join(format!("sogp-nan-{}-{j}", std::process::id()));
+            assert!(bad.save(&path).is_err());
+            assert!(!path.exists(), "nothing is written");
         }
     }
 }

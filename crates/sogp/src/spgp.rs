@@ -7,15 +7,18 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::config::GpConfig;
-use crate::error::{GpError, Result};
+use crate::error::{GpError, Result, at_most, invalid_model};
 use crate::fitc::FitcGp;
 use crate::frontend::Frontend;
 use crate::hyperlearn::LearnStatus;
 use crate::init::initial_hyperparameters;
+use crate::limits::{Model, check_memory};
+use crate::normalise::Normaliser;
 use crate::persist;
 use crate::prior::SharedPrior;
 use crate::rng::SplitMix64;
 use crate::scratch::Scratch;
+use crate::sogp::is_zero;
 use crate::stats::FitReport;
 
 /// Default number of pseudo-inputs (thesis 5.3.1: 35).
@@ -49,6 +52,9 @@ pub struct SpgpOutputStats {
 pub struct SpgpStats {
     /// Per output.
     pub outputs: Vec<SpgpOutputStats>,
+    /// Samples refused by the outlier gate ([`GpConfig::outlier_gate`]).
+    #[serde(default)]
+    pub outliers: u64,
 }
 
 /// SPGP / FITC regression with `n_out` outputs.
@@ -73,6 +79,9 @@ pub struct Spgp {
     front: Frontend,
     outputs: Vec<FitcGp>,
     next_learner: usize,
+    /// Samples refused by the outlier gate.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    outliers: u64,
     #[serde(skip)]
     scratch: Scratch,
 }
@@ -81,8 +90,14 @@ impl Spgp {
     /// A model with no data for `n_in` inputs and `n_out` outputs. The first `capacity`
     /// distinct samples of [`Spgp::update`] become pseudo-inputs; [`Spgp::fit`] chooses
     /// them (and unset hyperparameters) from a batch instead.
+    ///
+    /// The configuration is validated whole first ([`GpConfig::validate`]), and the
+    /// sizes (`n_in`, `n_out`, `capacity`, `window`) against [`crate::limits`], including
+    /// the memory budget [`MAX_MODEL_BYTES`](crate::limits::MAX_MODEL_BYTES) for all
+    /// buffers, before anything is allocated.
     pub fn new(config: GpConfig, n_in: usize, n_out: usize) -> Result<Self> {
         let front = Frontend::new(&config, n_in, n_out)?;
+        Self::check_memory(&config, n_in, n_out)?;
         let hp = initial_hyperparameters(&config, &[], &[], 0, n_in)?;
         let outputs = (0..n_out)
             .map(|_| Self::make(&config, hp.clone()))
@@ -93,7 +108,20 @@ impl Spgp {
             front,
             outputs,
             next_learner: 0,
+            outliers: 0,
         })
+    }
+
+    fn check_memory(config: &GpConfig, n_in: usize, n_out: usize) -> Result<()> {
+        check_memory(
+            Model::Spgp,
+            config,
+            config.capacity.unwrap_or(DEFAULT_CAPACITY),
+            config.window.unwrap_or(DEFAULT_WINDOW),
+            n_in,
+            n_out,
+            (DEFAULT_CAPACITY, DEFAULT_WINDOW),
+        )
     }
 
     fn make(config: &GpConfig, hp: crate::kernel::Hyperparameters) -> FitcGp {
@@ -174,21 +202,36 @@ impl Spgp {
             } else {
                 None
             };
-            if !gp.fit_posterior(&xs, r, n) {
-                return Err(GpError::NotPositiveDefinite("K_M"));
-            }
+            gp.fit_posterior_checked(&xs, r, n).map_err(|e| match e {
+                GpError::NonFiniteUpdate { field, .. } => {
+                    GpError::NonFiniteUpdate { output: j, field }
+                }
+                e => e,
+            })?;
             outputs.push(gp);
             reports.push(report);
         }
         self.outputs = outputs;
         Ok(FitReport {
             samples: n,
+            refused: 0,
             optimisations: reports,
         })
     }
 
     /// Incremental update with one sample and the attached prior: `O(M^2 + M D)` per
-    /// output, allocation-free. Bad input is rejected and the model is unchanged.
+    /// output, allocation-free (also when it refuses).
+    ///
+    /// The update is transactional: the model is unchanged (bit for bit) when it returns
+    /// an error, which it does for wrong lengths ([`GpError::WrongLength`]), NaN or
+    /// infinite values, also in the prior's output ([`GpError::NonFinite`]), finite
+    /// values above [`MAX_MAGNITUDE`](crate::limits::MAX_MAGNITUDE) in original or
+    /// normalised units ([`GpError::TooLarge`]), a sample that would make the posterior
+    /// of any output non-finite or larger than [`MAX_STATE`](crate::limits::MAX_STATE)
+    /// ([`GpError::NonFiniteUpdate`]: checked before the update where possible, else the
+    /// committed outputs are rolled back from preallocated copies), and, with
+    /// [`GpConfig::outlier_gate`], an outlier ([`GpError::Outlier`]; counted in
+    /// [`SpgpStats::outliers`]).
     pub fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
         self.update_inner(x, y, None)
     }
@@ -203,8 +246,36 @@ impl Spgp {
         let buf = self.scratch.get_mut(n_in + n_out);
         let (xs, r) = buf.split_at_mut(n_in);
         self.front.residuals(x, y, prior, xs, r)?;
-        for (gp, &rj) in self.outputs.iter_mut().zip(r.iter()) {
-            gp.add(xs, rj);
+        if let Some(limit) = self.config.outlier_gate {
+            let mut worst: Option<(usize, f64)> = None;
+            for (j, (gp, &rj)) in self.outputs.iter().zip(r.iter()).enumerate() {
+                let (mu, var) = gp.predict(xs);
+                let sn2 = gp.hyperparameters().noise_variance();
+                let score = (rj - mu).abs() / (var + sn2).sqrt();
+                if !at_most(score, limit) && worst.is_none_or(|(_, w)| score > w) {
+                    worst = Some((j, score));
+                }
+            }
+            if let Some((output, score)) = worst {
+                self.outliers += 1;
+                return Err(GpError::Outlier {
+                    output,
+                    score,
+                    limit,
+                });
+            }
+        }
+        for (output, (gp, &rj)) in self.outputs.iter_mut().zip(r.iter()).enumerate() {
+            gp.prepare(xs, rj)
+                .map_err(|field| GpError::NonFiniteUpdate { output, field })?;
+        }
+        for output in 0..n_out {
+            if let Err(field) = self.outputs[output].commit(xs, r[output]) {
+                for gp in &mut self.outputs[..output] {
+                    gp.rollback();
+                }
+                return Err(GpError::NonFiniteUpdate { output, field });
+            }
         }
         Ok(())
     }
@@ -230,7 +301,8 @@ impl Spgp {
 
     /// Predictive mean and latent variance of every output (3.16): `O(M D)` mean,
     /// `O(M^2)` variance per output, allocation-free. Add [`Spgp::noise_variance`] for
-    /// the variance of a new observation.
+    /// the variance of a new observation. A result that would not be finite is an error
+    /// ([`GpError::NonFiniteResult`]).
     pub fn predict(&self, x: &[f64], mean_out: &mut [f64], var_out: &mut [f64]) -> Result<()> {
         self.predict_inner(x, None, mean_out, Some(var_out))
     }
@@ -274,7 +346,8 @@ impl Spgp {
                 }
             }
             Ok(())
-        })
+        })?;
+        self.front.check_results(mean_out, var_out.as_deref())
     }
 
     /// Noise variance of output `j` in raw output units.
@@ -302,37 +375,140 @@ impl Spgp {
                     }
                 })
                 .collect(),
+            outliers: self.outliers,
         }
     }
 
-    /// The model as JSON (re-attach the prior after loading).
+    /// The model as JSON (re-attach the prior after loading). Refuses
+    /// ([`GpError::InvalidModel`], naming the field) a model that [`Spgp::from_json`]
+    /// would refuse, e.g. one holding a non-finite number.
     pub fn to_json(&self) -> Result<String> {
+        self.validate()?;
         persist::to_json(self)
     }
 
-    /// A model from JSON.
+    /// A model from JSON. The model is validated whole before anything is allocated for
+    /// it: sizes against [`crate::limits`], every array length consistent with `n_in`,
+    /// `n_out`, the capacity and the buffer, counts within them, every number finite
+    /// and within its bound, hyperparameters positive, the configuration valid and
+    /// consistent with the outputs, `L` the Cholesky factor of `K_M` of the
+    /// pseudo-inputs; the error ([`GpError::InvalidModel`]) names the field.
     pub fn from_json(s: &str) -> Result<Self> {
         let mut m: Self = persist::from_json(s)?;
+        m.validate()?;
         m.restore();
         Ok(m)
     }
 
-    /// Saves the model as JSON.
+    /// Saves the model as JSON (refusing as [`Spgp::to_json`] does).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
-        persist::save_json(self, path.as_ref())
+        persist::save_text(&self.to_json()?, path.as_ref())
     }
 
-    /// Loads a model saved by [`Spgp::save`].
+    /// Loads a model saved by [`Spgp::save`], validated as by [`Spgp::from_json`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
-        let mut m: Self = persist::load_json(path.as_ref())?;
-        m.restore();
-        Ok(m)
+        Self::from_json(&persist::read_text(path.as_ref())?)
+    }
+
+    /// The checks of [`Spgp::from_json`].
+    fn validate(&self) -> Result<()> {
+        let cfg = &self.config;
+        cfg.validate()
+            .map_err(|e| invalid_model("config", e.to_string()))?;
+        self.front.validate("front")?;
+        crate::limits::check_counts("", &[("outliers", self.outliers)])?;
+        let (n_in, n_out) = (self.front.n_in, self.front.n_out);
+        Self::check_memory(cfg, n_in, n_out).map_err(|e| invalid_model("config", e.to_string()))?;
+        match Normaliser::from_config(cfg, n_in, n_out) {
+            Ok(norm) if norm == self.front.norm => {}
+            _ => {
+                return Err(invalid_model(
+                    "front.norm",
+                    "does not match norm_in / norm_out of the configuration",
+                ));
+            }
+        }
+        if self.outputs.len() != n_out {
+            return Err(invalid_model(
+                "outputs",
+                format!(
+                    "has {} outputs, expected n_out = {n_out}",
+                    self.outputs.len()
+                ),
+            ));
+        }
+        let capacity = cfg.capacity.unwrap_or(DEFAULT_CAPACITY);
+        let window = cfg.window.unwrap_or(DEFAULT_WINDOW);
+        let jitter = cfg.jitter.unwrap_or(DEFAULT_JITTER);
+        for (j, gp) in self.outputs.iter().enumerate() {
+            let path = format!("outputs[{j}]");
+            if gp.capacity() != capacity || gp.data().capacity() != window {
+                return Err(invalid_model(
+                    path,
+                    format!(
+                        "capacity {} and buffer {} do not match the configuration ({capacity}, {window})",
+                        gp.capacity(),
+                        gp.data().capacity()
+                    ),
+                ));
+            }
+            if gp.jitter() != jitter {
+                return Err(invalid_model(
+                    format!("{path}.jitter"),
+                    "does not match the configuration",
+                ));
+            }
+            gp.validate(&path, n_in)?;
+        }
+        if self.next_learner >= n_out {
+            return Err(invalid_model(
+                "next_learner",
+                format!("{} is not an output", self.next_learner),
+            ));
+        }
+        Ok(())
     }
 
     fn restore(&mut self) {
         self.scratch.ensure(self.front.n_in + self.front.n_out);
         for gp in &mut self.outputs {
             gp.restore();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failure_in_one_output_rolls_back_the_others() {
+        let cfg = GpConfig {
+            capacity: Some(4),
+            window: Some(10),
+            optimise: false,
+            ..GpConfig::default()
+        };
+        let mut m = Spgp::new(cfg, 2, 3).unwrap();
+        for i in 0..12 {
+            let x = [(i as f64 * 0.7).sin() * 2.0, (i as f64 * 1.3).cos() * 2.0];
+            m.update(&x, &[x[0], x[1], 1.0]).unwrap();
+        }
+        m.outputs[1].poison_lb();
+        let before = persist::to_json(&m).unwrap();
+        // Output 0 commits, output 1 fails after its commit: both are undone, output 2
+        // is never touched.
+        match m.update(&[0.3, 0.1], &[0.3, 0.1, 1.0]) {
+            Err(GpError::NonFiniteUpdate { output, field }) => {
+                assert_eq!((output, field), (1, "w"))
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(persist::to_json(&m).unwrap(), before);
+        // Saving refuses the poisoned model, naming the field.
+        match m.to_json() {
+            Err(GpError::InvalidModel { field, .. }) => assert_eq!(field, "outputs[1].post.lb[1]"),
+            other => panic!("{other:?}"),
         }
     }
 }

@@ -1,7 +1,9 @@
 //! Proves that the hot paths allocate nothing after construction: SOGP `update`,
 //! `predict`, `predict_mean` and online learning steps (including the hyperparameter
 //! swap and posterior rebuild), SPGP `update`, `predict` and incremental re-optimisation
-//! steps, exact GP `update` and `predict`. A counting global
+//! steps, exact GP `update` and `predict`; and that refusing allocates nothing either:
+//! non-finite and too large samples, updates that would overflow, the outlier gate, an
+//! exhausted exact GP and predictions that would not be finite. A counting global
 //! allocator counts the allocations of the current thread only; one test per binary.
 
 mod common;
@@ -11,7 +13,11 @@ use std::cell::Cell;
 use std::sync::Arc;
 
 use common::{Rng, f2, targets, uniform_points};
-use invdyn_sogp::{GpConfig, Gpr, LearnStatus, SharedPrior, Sogp, Spgp};
+use invdyn_sogp::{
+    ExactGp, GpConfig, GpError, Gpr, Hyperparameters, KernelKind, LearnStatus, SharedPrior, Sogp,
+    Spgp,
+};
+use serde_json::Value;
 
 struct Counting;
 
@@ -216,6 +222,122 @@ fn hot_paths_do_not_allocate() {
         }),
     ));
     assert!(spgp_swaps >= 1, "SPGP learning swapped {spgp_swaps} times");
+
+    // Refusals. SOGP: too large values (also after the prior), an update that would
+    // overflow (a valid saved model with a coefficient near MAX_STATE), the outlier gate,
+    // a prediction that would not be finite.
+    checks.push((
+        "sogp refused: too large",
+        allocations(|| {
+            let r = sogp.update(&[0.0, 0.0], &[1e200, 1e200]);
+            assert!(matches!(r, Err(GpError::TooLarge { .. })), "{r:?}");
+            let r = sogp.update(&[1e61, 0.0], &[0.0, 0.0]);
+            assert!(matches!(r, Err(GpError::TooLarge { .. })), "{r:?}");
+            let r = sogp.update_with_prior(&[0.0, 0.0], &[1e308, 0.0], &[-1e308, 0.0]);
+            assert!(matches!(r, Err(GpError::TooLarge { .. })), "{r:?}");
+        }),
+    ));
+    let mut doc: Value = serde_json::from_str(&sogp.to_json().unwrap()).unwrap();
+    doc["outputs"][1]["alpha"][0] = Value::from(9.9e199);
+    let mut near = Sogp::from_json(&doc.to_string()).unwrap();
+    let bv = near.output(1).basis_vectors()[..2].to_vec();
+    checks.push((
+        "sogp refused: would overflow",
+        allocations(|| {
+            let r = near.update(&bv, &[0.0, 0.0]);
+            assert!(
+                matches!(r, Err(GpError::NonFiniteUpdate { output: 1, .. })),
+                "{r:?}"
+            );
+        }),
+    ));
+    // A correction of ~1e300 (coefficient 9e199, norm_out 1e100) on a prior of f64::MAX.
+    let scaled = GpConfig {
+        norm_out: Some(vec![1e100]),
+        optimise: false,
+        ..cfg.clone()
+    };
+    let mut big = Sogp::new(scaled, 2, 1).unwrap();
+    big.update(&[0.0, 0.0], &[1e60]).unwrap();
+    let mut doc: Value = serde_json::from_str(&big.to_json().unwrap()).unwrap();
+    doc["outputs"][0]["alpha"][0] = Value::from(9e199);
+    let big = Sogp::from_json(&doc.to_string())
+        .unwrap()
+        .with_prior(Arc::new(|_: &[f64], m: &mut [f64]| m[0] = f64::MAX));
+    let (mut m1, mut v1) = ([0.0], [0.0]);
+    checks.push((
+        "sogp predict: not finite",
+        allocations(|| {
+            let r = big.predict(&[0.0, 0.0], &mut m1, &mut v1);
+            assert!(matches!(r, Err(GpError::NonFiniteResult { .. })), "{r:?}");
+        }),
+    ));
+    let gated_cfg = GpConfig {
+        outlier_gate: Some(4.0),
+        ..cfg.clone()
+    };
+    let mut gated = Sogp::new(gated_cfg.clone(), 2, 2).unwrap();
+    for p in &pts[..60] {
+        gated.update(p, &[f2(p), 1.0]).unwrap();
+    }
+    checks.push((
+        "sogp refused: outlier",
+        allocations(|| {
+            let r = gated.update(&[0.1, 0.1], &[f2(&[0.1, 0.1]) + 100.0, 1.0]);
+            assert!(
+                matches!(r, Err(GpError::Outlier { output: 0, .. })),
+                "{r:?}"
+            );
+        }),
+    ));
+    assert_eq!(gated.stats().outliers, 1);
+
+    // SPGP: too large, outlier.
+    let mut gated_spgp = Spgp::new(gated_cfg.clone(), 2, 2).unwrap();
+    gated_spgp.fit(&x, &y).unwrap();
+    let _ = gated_spgp.update(&pts[1], &[f2(&pts[1]), 2.0]);
+    checks.push((
+        "spgp refused: too large, not finite, outlier",
+        allocations(|| {
+            let r = spgp.update(&[0.0, 0.0], &[0.0, -1e61]);
+            assert!(matches!(r, Err(GpError::TooLarge { .. })), "{r:?}");
+            let r = spgp.update(&[0.0, f64::NAN], &[0.0, 0.0]);
+            assert!(matches!(r, Err(GpError::NonFinite { .. })), "{r:?}");
+            let r = gated_spgp.update(&[0.1, 0.1], &[f2(&[0.1, 0.1]) + 100.0, 2.0]);
+            assert!(matches!(r, Err(GpError::Outlier { .. })), "{r:?}");
+        }),
+    ));
+
+    // Exact GP: too large, outlier, exhausted; the building block's overflow refusal.
+    let mut gated_gpr = Gpr::new(
+        GpConfig {
+            capacity: Some(50),
+            optimise: false,
+            ..gated_cfg
+        },
+        2,
+        2,
+    )
+    .unwrap();
+    gated_gpr.fit(&x, &y).unwrap();
+    let _ = gated_gpr.update(&[0.2, 0.2], &[0.0, 0.0]);
+    while gpr.update(&pts[7], &[0.0, 0.0]).is_ok() {}
+    let hp = Hyperparameters::new(KernelKind::SeArd, 1, &[1.0], 1.0, 1e-6, 0.0).unwrap();
+    let mut exact = ExactGp::new(hp, 4);
+    exact.add(&[0.0], 1.0).unwrap();
+    checks.push((
+        "gpr refused: too large, outlier, exhausted, would overflow",
+        allocations(|| {
+            let r = gpr.update(&[1e300, 0.0], &[0.0, 0.0]);
+            assert!(matches!(r, Err(GpError::TooLarge { .. })), "{r:?}");
+            let r = gpr.update(&[0.0, 0.0], &[0.0, 0.0]);
+            assert!(matches!(r, Err(GpError::CapacityExhausted { .. })), "{r:?}");
+            let r = gated_gpr.update(&[0.1, 0.1], &[f2(&[0.1, 0.1]) + 100.0, 2.0]);
+            assert!(matches!(r, Err(GpError::Outlier { .. })), "{r:?}");
+            let r = exact.add(&[0.01], 1e300);
+            assert!(matches!(r, Err(GpError::NonFiniteUpdate { .. })), "{r:?}");
+        }),
+    ));
 
     let bad: Vec<_> = checks.iter().filter(|(_, n)| *n > 0).collect();
     assert!(bad.is_empty(), "allocations in hot paths: {bad:?}");
