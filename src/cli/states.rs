@@ -155,6 +155,11 @@ fn open(path: &Path) -> Result<(String, Box<dyn Read>), CliError> {
 /// with `#` are comments; blank lines are skipped.
 pub fn read(path: &Path, exp: &Expectation) -> Result<States, CliError> {
     let (path, reader) = open(path)?;
+    parse(reader, path, exp)
+}
+
+/// Parses CSV input as [`read`] does; `path` names the input in errors.
+pub fn parse(reader: impl Read, path: String, exp: &Expectation) -> Result<States, CliError> {
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
@@ -240,7 +245,8 @@ pub fn read(path: &Path, exp: &Expectation) -> Result<States, CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cli::quantity::Quantity;
+    // Relative, so that the fuzz harness (which includes this file) compiles it too.
+    use super::super::quantity::Quantity;
 
     fn exp(q: Quantity, dof: usize) -> Expectation<'static> {
         Expectation {

@@ -419,6 +419,7 @@ impl Ctx {
             schedule: Schedule {
                 update_hz: Some(self.cfg.control.update_hz),
                 learn,
+                envelope: Some(super::setup::training_envelope(&self.nominal)),
                 ..Schedule::default()
             },
         }

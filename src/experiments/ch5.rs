@@ -253,6 +253,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             schedule: Schedule {
                 update_hz: hz,
                 background_hz: Some(1.0),
+                envelope: Some(super::setup::training_envelope(&plant_model)),
                 ..Schedule::default()
             },
         };

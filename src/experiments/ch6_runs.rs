@@ -317,6 +317,7 @@ impl Bench {
                 background_hz,
                 // (6.2): the learned map is (q, qd, qdd_d) -> v_m.
                 acceleration: TrainingAcceleration::Desired,
+                envelope: Some(super::setup::training_envelope(&self.model)),
                 ..Schedule::default()
             },
         };

@@ -154,3 +154,21 @@ pub fn learning_clock() -> Box<invdyn_controller::CostClock> {
         },
     ))
 }
+
+/// The envelope of training samples the learned controllers of every chapter use: a
+/// sample is learned only if each joint's speed is within ten times the model's velocity
+/// limit (20 rad/s where it has none), its acceleration within 1000 rad/s^2 and the
+/// command within the controller's limits. Positions are not bounded (Simulation I
+/// starts past the PUMA's elbow limit, as the thesis' runs do). The bounds are far
+/// outside every shipped trajectory: they refuse only glitches (a filter transient, a
+/// diverging plant), never the motion the thesis studies.
+pub(crate) fn training_envelope(model: &Model) -> invdyn_controller::Envelope {
+    let mut e = invdyn_controller::Envelope::from_model(model, 0.0, 20.0, 1000.0);
+    e.q = None;
+    for (v, j) in e.qd_max.iter_mut().zip(model.joints()) {
+        if j.velocity_limit.is_some() {
+            *v *= 10.0;
+        }
+    }
+    e
+}

@@ -106,11 +106,20 @@ fn data_err(path: &Path, message: impl Into<String>) -> FitError {
 impl Table {
     /// Reads a CSV file with a header row; every value must be a finite number.
     pub fn read(path: &Path) -> Result<Table, FitError> {
+        let file = std::fs::File::open(path).map_err(|e| data_err(path, e.to_string()))?;
+        Self::from_reader(file, path)
+    }
+
+    /// Parses CSV bytes as [`Table::read`] does; `source` names them in errors.
+    pub fn parse(bytes: &[u8], source: &Path) -> Result<Table, FitError> {
+        Self::from_reader(bytes, source)
+    }
+
+    fn from_reader(input: impl std::io::Read, path: &Path) -> Result<Table, FitError> {
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
-            .from_path(path)
-            .map_err(|e| data_err(path, e.to_string()))?;
+            .from_reader(input);
         let names: Vec<String> = reader
             .headers()
             .map_err(|e| data_err(path, e.to_string()))?

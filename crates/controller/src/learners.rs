@@ -81,6 +81,15 @@ fn learner_err(learner: &'static str, e: impl std::fmt::Display) -> ControlError
     }
 }
 
+/// A GP learner's update error: a refusal (the model is unchanged) becomes
+/// [`ControlError::Refused`] without allocating; anything else is a learner error.
+fn gp_update_err(learner: &'static str, e: invdyn_sogp::GpError) -> ControlError {
+    match e.refusal_reason() {
+        Some(reason) => ControlError::Refused { learner, reason },
+        None => learner_err(learner, e),
+    }
+}
+
 /// LWPR as an inverse model.
 pub struct LwprModel {
     lwpr: Lwpr,
@@ -163,7 +172,7 @@ impl InverseModel for SogpModel {
         true
     }
     fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
-        self.sogp.update(x, y).map_err(|e| learner_err("sogp", e))
+        self.sogp.update(x, y).map_err(|e| gp_update_err("sogp", e))
     }
     fn background_step(&mut self) -> Result<bool> {
         Ok(self.sogp.learn_step().is_some())
@@ -209,7 +218,7 @@ impl InverseModel for SpgpModel {
         true
     }
     fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
-        self.spgp.update(x, y).map_err(|e| learner_err("spgp", e))
+        self.spgp.update(x, y).map_err(|e| gp_update_err("spgp", e))
     }
     fn background_step(&mut self) -> Result<bool> {
         Ok(self.spgp.learn_step().is_some())

@@ -1,0 +1,7 @@
+//! cargo-fuzz target `robot_file`: see `harness::robot_file`.
+#![no_main]
+
+#[path = "../harness.rs"]
+mod harness;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| harness::robot_file(data));
