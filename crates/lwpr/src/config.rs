@@ -17,10 +17,23 @@
 //!
 //! deserialises directly into [`LwprConfig`]; every key is optional and unknown keys are
 //! an error (to catch typos).
+//!
+//! [`Lwpr::new`](crate::Lwpr::new) validates the whole configuration before it allocates
+//! anything. Sizes are bounded by documented limits ([`crate::limits`]): `n_in <=`
+//! [`MAX_INPUTS`](crate::limits::MAX_INPUTS), `n_out <=`
+//! [`MAX_OUTPUTS`](crate::limits::MAX_OUTPUTS), `1 <= max_rfs <=`
+//! [`MAX_RFS`](crate::limits::MAX_RFS), and the memory the model needs (`max_rfs` slots
+//! of every per-RF array for every output, and a rollback arena of about the same size) must
+//! not exceed [`MAX_MODEL_BYTES`](crate::limits::MAX_MODEL_BYTES). Every number must be
+//! finite and in its range (given with each field below); `norm_in` / `norm_out`
+//! factors must lie in [`MIN_NORM`]`..=`
+//! [`MAX_NORM`]. An error names the key, the value and the
+//! limit.
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{LwprError, Result};
+use crate::error::{LwprError, Result, fmt_num};
+use crate::limits::{MAX_NORM, MIN_NORM};
 
 /// A matrix-valued parameter (`init_D`, `init_alpha`): a number `a` (meaning `a` in every
 /// relevant entry: `a I` for `init_D`, all entries for `init_alpha`), a list (the
@@ -104,60 +117,83 @@ pub struct LwprConfig {
     /// directions, wide initial RFs with a large rate can see entries of `D` decay to 0
     /// and become global. Narrower `init_D` or a smaller rate avoid it.
     pub init_alpha: MatrixSpec,
-    /// A receptive field is created when no RF is activated above this (default 0.1).
+    /// A receptive field is created when no RF is activated above this; in `(0, 1)`,
+    /// default 0.1.
     pub w_gen: f64,
     /// When two RFs are both activated above this, the narrower one (larger trace of `D`)
-    /// is pruned. Default 1.0, which disables pruning as in the reference.
+    /// is pruned; `> 0`. Default 1.0, which disables pruning as in the reference.
     pub w_prune: f64,
-    /// Penalty `gamma` of the cost (3.9); used as `gamma / n_in`. Default 1e-6.
+    /// Penalty `gamma` of the cost (3.9), `>= 0`; used as `gamma / n_in`. Default 1e-6.
     pub penalty: f64,
     /// Learn only the diagonal of `D` (O(d) activation and update). Default true.
     pub diag_only: bool,
     /// Meta-learn the learning rates by incremental delta-bar-delta. Default false.
     pub meta: bool,
-    /// Meta learning rate. Default 250.
+    /// Meta learning rate, `> 0`. Default 250.
     pub meta_rate: f64,
     /// Learn the distance metric at all (3.8). Default true.
     #[serde(rename = "update_D")]
     pub update_d: bool,
-    /// Initial forgetting factor of new RFs and projections. Default 0.999.
+    /// Initial forgetting factor of new RFs and projections, in `(0, 1]`. Default 0.999.
     pub init_lambda: f64,
-    /// Final forgetting factor. Default 0.99999.
+    /// Final forgetting factor, in `(0, 1]`. Default 0.99999.
     pub final_lambda: f64,
     /// Annealing rate of the forgetting factor: `lambda <- tau lambda + final (1 - tau)`.
-    /// Default 0.9999.
+    /// In `[0, 1]`, default 0.9999.
     pub tau_lambda: f64,
-    /// Initial value of the projection variances `SSs2`. Default 1e-10.
+    /// Initial value of the projection variances `SSs2`, at least `f64::MIN_POSITIVE`
+    /// (a normal number, so that its reciprocal is finite). Default 1e-10.
     #[serde(rename = "init_S2")]
     pub init_s2: f64,
     /// A PLS projection is added when the last one reduced the CV error to below this
-    /// fraction of the previous one's. Default 0.5.
+    /// fraction of the previous one's; `> 0`. Default 0.5.
     pub add_threshold: f64,
     /// Receptive-field kernel. Default Gaussian.
     pub kernel: Kernel,
-    /// Input normalisation (a number, a list, or `"std"`). Default 1.
+    /// Input normalisation (a number, a list, or `"std"`), factors in
+    /// `MIN_NORM..=MAX_NORM` (1e-100..=1e100). Default 1.
     pub norm_in: NormSpec,
-    /// Output normalisation (a number, a list, or `"std"`). Default 1.
+    /// Output normalisation (a number, a list, or `"std"`), factors in
+    /// `MIN_NORM..=MAX_NORM` (1e-100..=1e100). Default 1.
     pub norm_out: NormSpec,
     /// Prediction cutoff: RFs activated at or below it are ignored. Default 0.001 (the
-    /// value the reference examples pass to `lwpr_predict`).
+    /// value the reference examples pass to `lwpr_predict`); in `[0, 1]`.
     pub cutoff: f64,
-    /// Capacity: receptive fields per output, preallocated. Default 500.
+    /// Capacity: receptive fields per output, preallocated; `1..=MAX_RFS` (100000) and
+    /// within the memory budget `MAX_MODEL_BYTES` (2 GiB) for the whole model. Default
+    /// 500.
     pub max_rfs: usize,
     /// Capacity: PLS projections per RF (at most `n_in`). Default `min(n_in, 10)`; the
-    /// reference allows `n_in`.
+    /// reference allows `n_in`. At least 1; larger values than `n_in` mean `n_in`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_projections: Option<usize>,
     /// What to do when the RF pool of an output is full. Default `skip`.
     pub pool_full: PoolFullPolicy,
     /// Pseudo-count of a receptive field initialised from a prior (thesis 5.2): how many
     /// samples' worth of weight its linear model carries. Default `2 n_in + 1`, the least
-    /// that makes it trustworthy at once.
+    /// that makes it trustworthy at once; `> 0`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub prior_weight: Option<f64>,
     /// Perturbation step for the prior's slope when it has no analytic one (5.2), in
-    /// input units. Default 1e-5.
+    /// input units; `> 0`. Default 1e-5.
     pub prior_tol: f64,
+    /// Optional outlier gate (off by default): a training sample is refused when, for
+    /// some output, the sample lies inside the model's coverage (some receptive field is
+    /// activated above `w_gen`, so no new RF would be created), and the residual
+    /// `|y - y_hat|` exceeds `outlier_gate x conf`, where `y_hat` and `conf` are the
+    /// prediction and the confidence bound of
+    /// [`Lwpr::predict_with_confidence`](crate::Lwpr::predict_with_confidence) taken
+    /// over the trusted RFs whose error statistics are established (`n_data (1 -
+    /// lambda) > 0.2`: about 200 updates of the RF with the default forgetting; before
+    /// that an RF's bound holds little or no error estimate). Where no such RF is active
+    /// nothing is gated, so the gate protects a model that has learned, not the first
+    /// samples of a region. A refused sample is not an
+    /// error: [`Lwpr::update`](crate::Lwpr::update) returns the prediction, the learned
+    /// state is unchanged and [`LwprStats::outliers`](crate::LwprStats::outliers) counts
+    /// it. Values around 3 to 5 suit noisy data; with noise-free targets `conf` is small
+    /// and the gate refuses more. `> 0`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outlier_gate: Option<f64>,
 }
 
 impl Default for LwprConfig {
@@ -186,6 +222,7 @@ impl Default for LwprConfig {
             pool_full: PoolFullPolicy::Skip,
             prior_weight: None,
             prior_tol: 1e-5,
+            outlier_gate: None,
         }
     }
 }
@@ -202,12 +239,19 @@ impl LwprConfig {
     }
 
     /// Replaces a `"std"` in `norm_in` / `norm_out` by the given per-column standard
-    /// deviations of the training data. A zero or non-finite deviation (a constant
-    /// column) becomes 1. Numbers and lists are left alone.
+    /// deviations of the training data. A deviation that is not a valid factor (zero,
+    /// as for a constant column, below `MIN_NORM`, above `MAX_NORM`, or non-finite)
+    /// becomes 1. Numbers and lists are left alone.
     pub fn resolve_std(&mut self, input_std: &[f64], output_std: &[f64]) {
         let fix = |s: &[f64]| -> Vec<f64> {
             s.iter()
-                .map(|&v| if v.is_finite() && v > 0.0 { v } else { 1.0 })
+                .map(|&v| {
+                    if (MIN_NORM..=MAX_NORM).contains(&v) {
+                        v
+                    } else {
+                        1.0
+                    }
+                })
                 .collect()
         };
         if matches!(self.norm_in, NormSpec::Keyword(NormKeyword::Std)) {
@@ -244,9 +288,20 @@ pub(crate) fn expand_norm(name: &str, spec: &NormSpec, n: usize) -> Result<Vec<f
             )));
         }
     };
-    if let Some(bad) = v.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
+    if let Some((i, bad)) = v
+        .iter()
+        .enumerate()
+        .find(|(_, a)| !(MIN_NORM..=MAX_NORM).contains(*a))
+    {
+        let which = match spec {
+            NormSpec::List(_) => format!("`{name}[{i}]`"),
+            _ => format!("`{name}`"),
+        };
         return Err(LwprError::InvalidConfig(format!(
-            "`{name}` entries must be positive and finite, got {bad}"
+            "{which} = {} must lie in {}..={} (MIN_NORM..=MAX_NORM)",
+            fmt_num(*bad),
+            fmt_num(MIN_NORM),
+            fmt_num(MAX_NORM)
         )));
     }
     Ok(v)

@@ -1,7 +1,10 @@
 //! The error type of the LWPR crate.
 //!
 //! Every fallible function returns [`LwprError`]. A rejected call leaves the model exactly
-//! as it was: inputs are validated before any state is touched.
+//! as it was: inputs are validated before any state is touched, and an update that
+//! would make a model quantity non-finite is rolled back ([`LwprError::NonFiniteUpdate`]).
+//! The variants raised by `update`, `query` and `predict*` carry no heap data, so that
+//! a refusal allocates nothing either.
 
 use thiserror::Error;
 
@@ -23,6 +26,49 @@ pub enum LwprError {
     #[error("`{name}[{index}]` is not finite ({value})")]
     NonFinite {
         /// Name of the argument.
+        name: &'static str,
+        /// Index of the offending element.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// A finite input or output value is too large in magnitude to be learned safely
+    /// (see [`MAX_MAGNITUDE`](crate::limits::MAX_MAGNITUDE)); nothing was changed.
+    #[error(
+        "`{name}[{index}]` = {value:e} is too large: update and query take |{name}| <= {limit:e} \
+         and |{name} / {norm}| <= {limit:e} (MAX_MAGNITUDE)"
+    )]
+    TooLarge {
+        /// Name of the argument (`x` or `y`).
+        name: &'static str,
+        /// Index of the offending element.
+        index: usize,
+        /// The offending value, in original units.
+        value: f64,
+        /// The normalisation it is divided by (`norm_in` or `norm_out`).
+        norm: &'static str,
+        /// The limit ([`MAX_MAGNITUDE`](crate::limits::MAX_MAGNITUDE)).
+        limit: f64,
+    },
+    /// A sample would have made a quantity of a receptive field non-finite (an
+    /// overflow); the update was rolled back and the model is unchanged.
+    #[error(
+        "the sample would make `{field}` of a receptive field of output {output} non-finite; \
+         it was refused and the model is unchanged"
+    )]
+    NonFiniteUpdate {
+        /// Output dimension whose receptive field overflowed.
+        output: usize,
+        /// The quantity (a field name of the saved model, e.g. `SSs2`, or `prediction`).
+        field: &'static str,
+    },
+    /// A result would not be finite (a prediction, its confidence or Jacobian, or the
+    /// model's input statistics); nothing was changed.
+    #[error(
+        "`{name}[{index}]` = {value} is not finite: the model cannot give a finite result here"
+    )]
+    NonFiniteResult {
+        /// Name of the result (`y`, `conf`, `jac`, `input_var`, ...).
         name: &'static str,
         /// Index of the offending element.
         index: usize,
@@ -74,6 +120,48 @@ pub(crate) fn check_vector(name: &'static str, v: &[f64], expected: usize) -> Re
         return Err(LwprError::NonFinite { name, index, value });
     }
     Ok(())
+}
+
+/// A number for a message: plain for moderate magnitudes, else in exponent notation
+/// (Rust's `Display` would write all 320 digits of `1e-320`).
+pub(crate) fn fmt_num(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-5..1e16).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// The first non-finite entry of `v`, as an error naming `name`.
+pub(crate) fn check_result(name: &'static str, v: &[f64]) -> Result<()> {
+    if all_finite(v) {
+        return Ok(());
+    }
+    let (index, &value) = v
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !x.is_finite())
+        .unwrap_or((0, &f64::NAN));
+    Err(LwprError::NonFiniteResult { name, index, value })
+}
+
+/// Whether every entry of `v` is finite.
+#[inline]
+pub(crate) fn all_finite(v: &[f64]) -> bool {
+    !any_non_finite(v)
+}
+
+/// Whether some entry of `v` is NaN or infinite: its exponent bits are all ones. An
+/// integer OR-reduction, which the compiler vectorises (branch-free).
+#[inline]
+pub(crate) fn any_non_finite(v: &[f64]) -> bool {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    let mut bad = false;
+    for x in v {
+        bad |= x.to_bits() & EXP == EXP;
+    }
+    bad
 }
 
 /// Checks a length only (for output buffers, whose contents are overwritten).

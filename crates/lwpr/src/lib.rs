@@ -20,6 +20,15 @@
 //! `&self`. A full pool follows [`PoolFullPolicy`] and is counted in [`OutputStats`].
 //! With a diagonal metric (the default) an activation costs O(n_in).
 //!
+//! Hardened entry points: every size is checked against the documented limits of
+//! [`limits`] before anything is allocated; [`Lwpr::update`] and [`Lwpr::query`] are
+//! transactional (a sample that is non-finite, too large, or that would make any model
+//! quantity non-finite is refused with an error and the model is unchanged, rolled back
+//! from preallocated storage if need be); an optional outlier gate (`outlier_gate`, off
+//! by default) refuses and counts samples far from the prediction; predictions are
+//! never silently non-finite; loading validates every length and invariant and names
+//! the field, and saving refuses a model holding a non-finite number.
+//!
 //! Prior knowledge ([`Prior`], any closure `Fn(&[f64], &mut [f64])`, optionally with an
 //! analytic slope): RFs created where the model knows nothing start from the prior's
 //! first-order expansion, and [`Lwpr::query`] creates them at query points.
@@ -61,7 +70,9 @@
 
 pub mod config;
 pub mod error;
+mod journal;
 mod kernel;
+pub mod limits;
 mod linalg;
 mod metric;
 mod model;
@@ -79,6 +90,9 @@ mod workspace;
 
 pub use config::{Kernel, LwprConfig, MatrixSpec, NormKeyword, NormSpec, PoolFullPolicy};
 pub use error::{LwprError, Result};
+pub use limits::{
+    MAX_INPUTS, MAX_MAGNITUDE, MAX_MODEL_BYTES, MAX_NORM, MAX_OUTPUTS, MAX_RFS, MIN_NORM,
+};
 pub use model::Lwpr;
 pub use prior::Prior;
 pub use stats::{LwprStats, OutputStats};

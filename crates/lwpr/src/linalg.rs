@@ -25,7 +25,7 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// `sum_i d_i (x_i s_i - c_i)^2`: the squared distance under a diagonal metric of the
 /// input `x` scaled by `s` (the inverse normalisation) from the centre `c`.
-#[inline]
+#[inline(always)]
 pub(crate) fn diag_quadratic(x: &[f64], s: &[f64], c: &[f64], d: &[f64]) -> f64 {
     let n = x.len();
     let (s, c, d) = (&s[..n], &c[..n], &d[..n]);
@@ -72,7 +72,7 @@ pub(crate) fn affine_dot(x: &[f64], s: &[f64], m: &[f64], b: &[f64]) -> f64 {
 
 /// `||M (x s - c)||^2` for an upper-triangular `M` (row-major `n x n`): the squared
 /// distance under the full metric `D = M^T M`, in O(n^2 / 2) without scratch.
-#[inline]
+#[inline(always)]
 pub(crate) fn full_quadratic(x: &[f64], s: &[f64], c: &[f64], m: &[f64]) -> f64 {
     let n = x.len();
     let mut q = 0.0;

@@ -1,7 +1,8 @@
 //! The validated, expanded form of an [`LwprConfig`] that the algorithm reads.
 
 use crate::config::{Kernel, LwprConfig, MatrixSpec, PoolFullPolicy, expand_norm};
-use crate::error::{LwprError, Result};
+use crate::error::{LwprError, Result, fmt_num};
+use crate::limits::{MAX_INPUTS, MAX_MODEL_BYTES, MAX_OUTPUTS, MAX_RFS, human_bytes, model_bytes};
 use crate::linalg::{cholesky_upper, gram_upper};
 
 /// Validated parameters, with the metric initialisation expanded to the storage layout:
@@ -40,10 +41,24 @@ pub(crate) struct Params {
     pub pool_full: PoolFullPolicy,
     pub prior_weight: f64,
     pub prior_tol: f64,
+    /// Outlier gate: refuse a sample whose residual exceeds this many confidence bounds.
+    pub outlier_gate: Option<f64>,
 }
 
 fn bad(msg: String) -> LwprError {
     LwprError::InvalidConfig(msg)
+}
+
+/// Checks that `v` lies in the open interval `(lo, hi)`.
+fn check_open(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if v.is_finite() && v > lo && v < hi {
+        Ok(())
+    } else {
+        Err(bad(format!(
+            "`{name}` = {} must lie in ({lo}, {hi})",
+            fmt_num(v)
+        )))
+    }
 }
 
 fn check_range(name: &str, v: f64, lo: f64, hi: f64, lo_open: bool) -> Result<()> {
@@ -52,7 +67,10 @@ fn check_range(name: &str, v: f64, lo: f64, hi: f64, lo_open: bool) -> Result<()
         Ok(())
     } else {
         let l = if lo_open { "(" } else { "[" };
-        Err(bad(format!("`{name}` = {v} must lie in {l}{lo}, {hi}]")))
+        Err(bad(format!(
+            "`{name}` = {} must lie in {l}{lo}, {hi}]",
+            fmt_num(v)
+        )))
     }
 }
 
@@ -86,8 +104,8 @@ fn expand_init_d(spec: &MatrixSpec, n: usize, diag_only: bool) -> Result<(Vec<f6
             rows.iter().flatten().copied().collect()
         }
     };
-    if full.iter().any(|v| !v.is_finite()) {
-        return Err(bad("`init_D` has non-finite entries".into()));
+    if let Some(v) = full.iter().find(|v| !v.is_finite()) {
+        return Err(bad(format!("`init_D` has a non-finite entry ({v})")));
     }
     for i in 0..n {
         for j in 0..i {
@@ -103,8 +121,22 @@ fn expand_init_d(spec: &MatrixSpec, n: usize, diag_only: bool) -> Result<(Vec<f6
             "`init_D` has off-diagonal entries but `diag_only` is true".into(),
         ));
     }
-    let m =
-        cholesky_upper(&full, n).ok_or_else(|| bad("`init_D` must be positive definite".into()))?;
+    let m = cholesky_upper(&full, n).ok_or_else(|| {
+        let given = match spec {
+            MatrixSpec::Scalar(a) => format!(" (got {})", fmt_num(*a)),
+            MatrixSpec::Diagonal(v) => v
+                .iter()
+                .find(|a| a.is_nan() || **a <= 0.0)
+                .map_or_else(String::new, |a| {
+                    format!(" (got a diagonal entry {})", fmt_num(*a))
+                }),
+            MatrixSpec::Full(_) => String::new(),
+        };
+        bad(format!(
+            "`init_D` must be positive definite: a positive number, positive diagonal \
+             entries or a symmetric positive definite matrix{given}"
+        ))
+    })?;
     if diag_only {
         let d: Vec<f64> = (0..n).map(|i| full[i * n + i]).collect();
         let m: Vec<f64> = (0..n).map(|i| m[i * n + i]).collect();
@@ -148,7 +180,8 @@ fn expand_init_alpha(spec: &MatrixSpec, n: usize, diag_only: bool) -> Result<Vec
             let a = full[r * n + c];
             if !(a.is_finite() && a > 0.0) {
                 return Err(bad(format!(
-                    "`init_alpha` entries must be positive and finite, got {a}"
+                    "`init_alpha` entries must be positive and finite, got {}",
+                    fmt_num(a)
                 )));
             }
         }
@@ -166,62 +199,100 @@ fn expand_init_alpha(spec: &MatrixSpec, n: usize, diag_only: bool) -> Result<Vec
     }
 }
 
-impl Params {
-    /// Validates `cfg` for a model with `n_in` inputs and `n_out` outputs.
-    pub fn new(cfg: &LwprConfig, n_in: usize, n_out: usize) -> Result<Params> {
-        if n_in == 0 || n_out == 0 {
+/// Checks the sizes of a model against the documented limits (`crate::limits`) with
+/// checked arithmetic; returns the number of projections per RF. Nothing is allocated.
+fn check_sizes(cfg: &LwprConfig, n_in: usize, n_out: usize) -> Result<usize> {
+    if n_in == 0 || n_out == 0 {
+        return Err(bad(format!(
+            "the model needs at least one input and one output (got n_in = {n_in}, n_out = {n_out})"
+        )));
+    }
+    if n_in > MAX_INPUTS {
+        return Err(bad(format!(
+            "`n_in` = {n_in} exceeds the limit of {MAX_INPUTS} inputs (MAX_INPUTS)"
+        )));
+    }
+    if n_out > MAX_OUTPUTS {
+        return Err(bad(format!(
+            "`n_out` = {n_out} exceeds the limit of {MAX_OUTPUTS} outputs (MAX_OUTPUTS)"
+        )));
+    }
+    if cfg.max_rfs == 0 || cfg.max_rfs > MAX_RFS {
+        return Err(bad(format!(
+            "`max_rfs` = {} must lie in 1..={MAX_RFS} (MAX_RFS)",
+            cfg.max_rfs
+        )));
+    }
+    let max_proj = match cfg.max_projections {
+        Some(0) => {
             return Err(bad(format!(
-                "the model needs at least one input and one output (got {n_in} and {n_out})"
+                "`max_projections` = 0 must lie in 1..={n_in} (n_in; larger values mean n_in)"
             )));
         }
+        Some(p) => p.min(n_in),
+        None => n_in.min(10),
+    };
+    let ml = if cfg.diag_only { n_in } else { n_in * n_in };
+    let within =
+        model_bytes(n_in, n_out, ml, max_proj, cfg.max_rfs).filter(|&b| b <= MAX_MODEL_BYTES);
+    if within.is_none() {
+        let need = model_bytes(n_in, n_out, ml, max_proj, cfg.max_rfs)
+            .map_or_else(|| "more than 2^64 bytes".to_string(), human_bytes);
+        return Err(bad(format!(
+            "`max_rfs` = {} needs {need} for {n_out} output(s) with n_in = {n_in}, \
+             {max_proj} projection(s) per receptive field{}, more than the limit of {} \
+             (MAX_MODEL_BYTES); lower `max_rfs` or `max_projections`",
+            cfg.max_rfs,
+            if cfg.diag_only {
+                ""
+            } else {
+                " and a full metric"
+            },
+            human_bytes(MAX_MODEL_BYTES)
+        )));
+    }
+    Ok(max_proj)
+}
+
+/// Checks that `v` is finite and `> lo` (`lo_open`) or `>= lo`.
+fn check_lower(name: &str, v: f64, lo: f64, lo_open: bool) -> Result<()> {
+    let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo });
+    if ok {
+        Ok(())
+    } else {
+        let rel = if lo_open { ">" } else { ">=" };
+        Err(bad(format!(
+            "`{name}` = {} must be finite and {rel} {}",
+            fmt_num(v),
+            fmt_num(lo)
+        )))
+    }
+}
+
+impl Params {
+    /// Validates `cfg` for a model with `n_in` inputs and `n_out` outputs: sizes against
+    /// the limits first (before anything is allocated), then every value.
+    pub fn new(cfg: &LwprConfig, n_in: usize, n_out: usize) -> Result<Params> {
+        let max_proj = check_sizes(cfg, n_in, n_out)?;
         let n = n_in;
         let (init_d, init_m) = expand_init_d(&cfg.init_d, n, cfg.diag_only)?;
         let init_alpha = expand_init_alpha(&cfg.init_alpha, n, cfg.diag_only)?;
-        check_range("w_gen", cfg.w_gen, 0.0, 1.0, true)?;
-        if !(cfg.w_prune.is_finite() && cfg.w_prune > 0.0) {
-            return Err(bad(format!("`w_prune` = {} must be positive", cfg.w_prune)));
-        }
-        if !(cfg.penalty.is_finite() && cfg.penalty >= 0.0) {
-            return Err(bad(format!("`penalty` = {} must be >= 0", cfg.penalty)));
-        }
-        if !(cfg.meta_rate.is_finite() && cfg.meta_rate > 0.0) {
-            return Err(bad(format!(
-                "`meta_rate` = {} must be positive",
-                cfg.meta_rate
-            )));
-        }
+        check_open("w_gen", cfg.w_gen, 0.0, 1.0)?;
+        check_lower("w_prune", cfg.w_prune, 0.0, true)?;
+        check_lower("penalty", cfg.penalty, 0.0, false)?;
+        check_lower("meta_rate", cfg.meta_rate, 0.0, true)?;
         check_range("init_lambda", cfg.init_lambda, 0.0, 1.0, true)?;
         check_range("final_lambda", cfg.final_lambda, 0.0, 1.0, true)?;
         check_range("tau_lambda", cfg.tau_lambda, 0.0, 1.0, false)?;
-        if !(cfg.init_s2.is_finite() && cfg.init_s2 > 0.0) {
-            return Err(bad(format!("`init_S2` = {} must be positive", cfg.init_s2)));
-        }
-        if !(cfg.add_threshold.is_finite() && cfg.add_threshold > 0.0) {
-            return Err(bad(format!(
-                "`add_threshold` = {} must be positive",
-                cfg.add_threshold
-            )));
-        }
+        // a normal (not subnormal) number, so that 1 / init_S2 is finite
+        check_lower("init_S2", cfg.init_s2, f64::MIN_POSITIVE, false)?;
+        check_lower("add_threshold", cfg.add_threshold, 0.0, true)?;
         check_range("cutoff", cfg.cutoff, 0.0, 1.0, false)?;
-        if cfg.max_rfs == 0 {
-            return Err(bad("`max_rfs` must be at least 1".into()));
-        }
-        let max_proj = match cfg.max_projections {
-            Some(0) => return Err(bad("`max_projections` must be at least 1".into())),
-            Some(p) => p.min(n),
-            None => n.min(10),
-        };
         let prior_weight = cfg.prior_weight.unwrap_or(2.0 * n as f64 + 1.0);
-        if !(prior_weight.is_finite() && prior_weight > 0.0) {
-            return Err(bad(format!(
-                "`prior_weight` = {prior_weight} must be positive"
-            )));
-        }
-        if !(cfg.prior_tol.is_finite() && cfg.prior_tol > 0.0) {
-            return Err(bad(format!(
-                "`prior_tol` = {} must be positive",
-                cfg.prior_tol
-            )));
+        check_lower("prior_weight", prior_weight, 0.0, true)?;
+        check_lower("prior_tol", cfg.prior_tol, 0.0, true)?;
+        if let Some(k) = cfg.outlier_gate {
+            check_lower("outlier_gate", k, 0.0, true)?;
         }
         let norm_in = expand_norm("norm_in", &cfg.norm_in, n)?;
         let norm_out = expand_norm("norm_out", &cfg.norm_out, n_out)?;
@@ -252,6 +323,7 @@ impl Params {
             cutoff: cfg.cutoff,
             max_rfs: cfg.max_rfs,
             max_proj,
+            outlier_gate: cfg.outlier_gate,
             init_reg: if n > 1 { 2.min(max_proj) } else { 1 },
             pool_full: cfg.pool_full,
             prior_weight,

@@ -2,6 +2,7 @@
 //! least squares with added projections, and the forgetting schedule (thesis 3.2.1;
 //! `docs/algorithms.md`, "LWPR").
 
+use crate::journal::Journal;
 use crate::linalg::dot;
 use crate::params::Params;
 use crate::pool::Pool;
@@ -92,7 +93,13 @@ pub(crate) fn update_regression(
         }
         // u_j = SXY_j / ||SXY_j|| unless numerically zero
         if norm2 > 1e-24 {
-            let f = 1.0 / norm2.sqrt();
+            let f = if norm2.is_finite() {
+                1.0 / norm2.sqrt()
+            } else {
+                // the squares overflowed (statistics beyond ~1e154): scale first, so
+                // that u_j stays a unit vector (unreachable with ordinary data)
+                1.0 / scaled_norm(sxy)
+            };
             let u = &mut pool.u[pj.clone()];
             for i in 0..n {
                 u[i] = f * sxy[i];
@@ -100,7 +107,13 @@ pub(crate) fn update_regression(
         }
         let sj = ws.s[j];
         let wsj = w * sj;
-        let ss2 = lam * pool.ss_s2[so + j] + sj * wsj;
+        let mut ss2 = lam * pool.ss_s2[so + j] + sj * wsj;
+        if ss2 < f64::MIN_POSITIVE {
+            // a projection that sees no spread any more (repeated identical inputs) would
+            // decay to a subnormal or zero variance and an infinite 1 / SSs2; it stops
+            // at the smallest normal number instead (unreachable otherwise)
+            ss2 = f64::MIN_POSITIVE;
+        }
         pool.ss_s2[so + j] = ss2;
         let ssy = lam * pool.ss_y[so + j] + ws.yt[j] * wsj;
         pool.ss_y[so + j] = ssy;
@@ -158,6 +171,16 @@ pub(crate) fn update_regression(
     }
 }
 
+/// `||v||` without overflow or underflow of the squares: `m sqrt(sum (v_i / m)^2)` with
+/// `m = max |v_i|` (0 for a zero vector).
+pub(crate) fn scaled_norm(v: &[f64]) -> f64 {
+    let m = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if m == 0.0 || !m.is_finite() {
+        return m;
+    }
+    m * v.iter().map(|x| (x / m) * (x / m)).sum::<f64>().sqrt()
+}
+
 /// Outcome of the projection-adding test.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum AddOutcome {
@@ -171,7 +194,12 @@ pub(crate) enum AddOutcome {
 
 /// Step 5: add a PLS direction when the last one reduced the CV error enough and has
 /// seen (almost) as much data as the first.
-pub(crate) fn check_add_projection(pool: &mut Pool, k: usize, params: &Params) -> AddOutcome {
+pub(crate) fn check_add_projection(
+    pool: &mut Pool,
+    k: usize,
+    params: &Params,
+    journal: &mut Journal,
+) -> AddOutcome {
     let n = pool.n;
     let r = pool.n_reg[k];
     if r >= n || r < 2 {
@@ -190,6 +218,7 @@ pub(crate) fn check_add_projection(pool: &mut Pool, k: usize, params: &Params) -
     if r >= pool.rc {
         return AddOutcome::Refused;
     }
+    journal.save_projection(pool, k, r);
     init_projection(pool, k, r, params);
     pool.n_reg[k] = r + 1;
     pool.ssp[k] = 0.0;

@@ -29,8 +29,25 @@ pub(crate) enum Kind {
     ProjScalar,
     /// One entry.
     Scalar,
-    /// Recomputed from the others (`refresh_derived`); `n_in` per slot or per projection.
+    /// Recomputed from the others (`refresh_derived`); `n_in` entries.
     Derived,
+    /// Recomputed from the others (`refresh_derived`); `n_in` entries per projection.
+    DerivedProj,
+}
+
+impl Kind {
+    /// Whether the field is a cache recomputed from the others (not saved).
+    pub fn is_derived(self) -> bool {
+        matches!(self, Kind::Derived | Kind::DerivedProj)
+    }
+
+    /// Whether the field holds one block per projection.
+    pub fn per_projection(self) -> bool {
+        matches!(
+            self,
+            Kind::ProjVector | Kind::ProjScalar | Kind::DerivedProj
+        )
+    }
 }
 
 /// One float array of the pool, with its per-RF stride.
@@ -104,7 +121,7 @@ macro_rules! fields {
             $ty { name: "P", data: $($r)* $self.p, stride: pr, kind: Kind::ProjVector },
             $ty { name: "SXresYres", data: $($r)* $self.sxy, stride: pr, kind: Kind::ProjVector },
             $ty { name: "SSXres", data: $($r)* $self.ssx, stride: pr, kind: Kind::ProjVector },
-            $ty { name: "A", data: $($r)* $self.a, stride: pr, kind: Kind::Derived },
+            $ty { name: "A", data: $($r)* $self.a, stride: pr, kind: Kind::DerivedProj },
             $ty { name: "beta", data: $($r)* $self.beta, stride: rc, kind: Kind::ProjScalar },
             $ty { name: "SSs2", data: $($r)* $self.ss_s2, stride: rc, kind: Kind::ProjScalar },
             $ty { name: "SSYres", data: $($r)* $self.ss_y, stride: rc, kind: Kind::ProjScalar },
@@ -196,6 +213,87 @@ impl Pool {
     #[inline]
     pub fn si(&self, k: usize, j: usize) -> usize {
         k * self.rc + j
+    }
+
+    /// Length of one projection's block in a per-projection field of kind `kind` (`n_in`
+    /// entries, or one for a scalar per projection).
+    #[inline]
+    pub fn block(&self, kind: Kind) -> usize {
+        if kind == Kind::ProjScalar { 1 } else { self.n }
+    }
+
+    /// Entries of slot `k` of a field: for a per-projection field those of projections
+    /// `from..to`, else the whole slot.
+    #[inline]
+    pub fn extent(
+        &self,
+        kind: Kind,
+        stride: usize,
+        k: usize,
+        from: usize,
+        to: usize,
+    ) -> std::ops::Range<usize> {
+        let o = k * stride;
+        if kind.per_projection() {
+            let b = self.block(kind);
+            o + from * b..o + to * b
+        } else {
+            o..o + stride
+        }
+    }
+
+    /// The first field of RF `k` (live projections only) holding a non-finite number.
+    pub fn non_finite_field(&self, k: usize) -> Option<&'static str> {
+        let r = self.n_reg[k];
+        for f in self.fields() {
+            let e = self.extent(f.kind, f.stride, k, 0, r);
+            if !crate::error::all_finite(&f.data[e]) {
+                return Some(f.name);
+            }
+        }
+        None
+    }
+
+    /// Whether everything that training writes into RF `k` (its live projections, and
+    /// the meta-learning state with `meta`; not the centre) is finite. The hot-path
+    /// form of [`non_finite_field`](Self::non_finite_field); out of line, so that the
+    /// training loop stays small.
+    #[inline(never)]
+    pub fn trained_finite(&self, k: usize, meta: bool) -> bool {
+        use crate::error::any_non_finite as bad;
+        let (n, ml, rc) = (self.n, self.ml, self.rc);
+        let r = self.n_reg[k];
+        let vr = k * n..(k + 1) * n;
+        let mr = k * ml..(k + 1) * ml;
+        let pv = k * rc * n..(k * rc + r) * n;
+        let ps = k * rc..k * rc + r;
+        let mut any = bad(&[self.beta0[k], self.ssp[k], self.sum_e2[k]]);
+        for v in [&self.mean_x, &self.var_x, &self.slope] {
+            any |= bad(&v[vr.clone()]);
+        }
+        for v in [&self.d, &self.m, &self.alpha] {
+            any |= bad(&v[mr.clone()]);
+        }
+        if meta {
+            any |= bad(&self.meta_b[mr.clone()]) | bad(&self.meta_h[mr]);
+        }
+        for v in [&self.u, &self.p, &self.sxy, &self.ssx, &self.a] {
+            any |= bad(&v[pv.clone()]);
+        }
+        for v in [
+            &self.beta,
+            &self.ss_s2,
+            &self.ss_y,
+            &self.sum_w,
+            &self.n_data,
+            &self.lambda,
+            &self.sum_e_cv2,
+            &self.h_tr,
+            &self.r_tr,
+        ] {
+            any |= bad(&v[ps.clone()]);
+        }
+        !any
     }
 
     /// Copies every quantity of slot `from` into slot `to`.

@@ -65,6 +65,20 @@ fn max_weight(params: &Params, pool: &Pool, q_min: f64) -> f64 {
 /// `sqrt(sum w sigma^2 + sum w y^2 - (sum w y)^2 / sum w) / sum w` (infinite without
 /// any trusted RF).
 pub(crate) fn mean_conf(pool: &Pool, params: &Params, x: &[f64]) -> (Mean, f64) {
+    mean_conf_of(pool, params, x, false)
+}
+
+/// How far an RF's error statistics must have come before the outlier gate trusts its
+/// confidence bound: `n_data (1 - lambda) > 0.2`, twice the reference's condition for
+/// accumulating `sum_e_cv2` at all (`> 0.1`), so that the accumulated errors cover
+/// about as much of the RF's weight as the sum they are divided by. (With 0.1, the
+/// first few hundred samples of a clean stream saw a few percent refused.)
+const GATE_MATURITY: f64 = 0.2;
+
+/// [`mean_conf`] over the trusted RFs whose error statistics are established (see
+/// [`GATE_MATURITY`]), or over all trusted RFs; `w_max` is over all RFs either way. The
+/// outlier gate uses the former: a young RF's bound holds little or no error estimate.
+pub(crate) fn mean_conf_of(pool: &Pool, params: &Params, x: &[f64], mature: bool) -> (Mean, f64) {
     let mut out = Mean::default();
     let (mut sum_wy, mut sum_wyy, mut sum_conf) = (0.0, 0.0, 0.0);
     let inv = &params.inv_norm_in;
@@ -79,6 +93,12 @@ pub(crate) fn mean_conf(pool: &Pool, params: &Params, x: &[f64]) -> (Mean, f64) 
         let w = params.kernel.weight(q);
         if !(w > params.cutoff && pool.trusted[k]) {
             continue;
+        }
+        if mature {
+            let s0 = pool.si(k, 0);
+            if pool.n_data[s0] * (1.0 - pool.lambda[s0]) <= GATE_MATURITY {
+                continue;
+            }
         }
         let ne = pool.n_eff(k);
         let mean_x = &pool.mean_x[pool.vr(k)];

@@ -42,8 +42,11 @@ pub struct OutputStats {
 /// Statistics of a whole model, from [`Lwpr::stats`](crate::Lwpr::stats).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LwprStats {
-    /// Training samples seen.
+    /// Training samples seen (learned; refused samples are not counted).
     pub n_data: u64,
+    /// Training samples refused by the outlier gate (`outlier_gate`), not learned.
+    #[serde(default)]
+    pub outliers: u64,
     /// Receptive-field capacity per output.
     pub max_rfs: usize,
     /// Projection capacity per receptive field.

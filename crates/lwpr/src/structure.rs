@@ -3,6 +3,7 @@
 //! Algorithm 4), the policy at full capacity, and pruning at `w_prune`.
 
 use crate::config::PoolFullPolicy;
+use crate::journal::Journal;
 use crate::params::Params;
 use crate::pls::init_projection;
 use crate::pool::Pool;
@@ -44,12 +45,15 @@ fn take_slot(pool: &mut Pool, params: &Params, stats: &mut OutputStats) -> Optio
 
 /// Creates an RF centred at `xn`: with the metric, rates, `beta0` and number of
 /// projections of `template` if given, else the initial values and `beta0 = yn`; then,
-/// with a prior, its linear model set to the prior's expansion. Returns the slot, or
-/// `None` when the pool is full and the policy is `Skip`.
+/// with a prior, its linear model set to the prior's expansion. The slot is saved into
+/// `journal` before it is written. Returns the slot, or `None` when the pool is full and
+/// the policy is `Skip`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn create_rf(
     pool: &mut Pool,
     params: &Params,
     stats: &mut OutputStats,
+    journal: &mut Journal,
     template: Option<usize>,
     xn: &[f64],
     yn: f64,
@@ -61,6 +65,7 @@ pub(crate) fn create_rf(
         None => (params.init_reg, yn),
     };
     let slot = take_slot(pool, params, stats)?;
+    journal.save_full(pool, slot);
     let n = pool.n;
     let mr = pool.mr(slot);
     match template {
@@ -108,7 +113,11 @@ fn apply_prior(pool: &mut Pool, params: &Params, slot: usize, xn: &[f64], p: Pri
     let so = slot * pool.rc;
     let mo = slot * pool.ml;
     let vr = slot * n..(slot + 1) * n;
-    let gnorm = p.slope.iter().map(|g| g * g).sum::<f64>().sqrt();
+    let mut gnorm = p.slope.iter().map(|g| g * g).sum::<f64>().sqrt();
+    if gnorm < 1e-150 && gnorm > 0.0 {
+        // the squares were subnormal: the direction would not have unit length
+        gnorm = crate::pls::scaled_norm(p.slope);
+    }
     // slope direction (the first axis for a flat prior)
     let o0 = so * n;
     for i in 0..n {
@@ -158,6 +167,7 @@ pub(crate) fn prune(
     pool: &mut Pool,
     params: &Params,
     stats: &mut OutputStats,
+    journal: &mut Journal,
     i_max: usize,
     i_sec: usize,
 ) {
@@ -167,6 +177,8 @@ pub(crate) fn prune(
     } else {
         i_sec
     };
+    // the victim's slot is overwritten by the last RF (whose slot keeps its data)
+    journal.save_full(pool, victim);
     pool.swap_remove(victim);
     stats.pruned += 1;
     stats.rfs = pool.len;

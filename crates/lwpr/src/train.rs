@@ -2,6 +2,7 @@
 //! the local updates of those activated above 0.001, and the bookkeeping of the two
 //! most active RFs that decides creation and pruning (`docs/algorithms.md`, "LWPR").
 
+use crate::journal::Journal;
 use crate::linalg::{diag_quadratic, full_quadratic};
 use crate::metric::update_metric;
 use crate::params::Params;
@@ -15,7 +16,7 @@ pub(crate) const UPDATE_CUTOFF: f64 = 0.001;
 
 /// Squared distance `q` of the raw input `x` (scaled by `inv_norm_in`) from RF `k`:
 /// O(n) with a diagonal metric, O(n^2 / 2) with a full one.
-#[inline]
+#[inline(always)]
 pub(crate) fn distance(pool: &Pool, params: &Params, k: usize, x: &[f64]) -> f64 {
     let c = &pool.c[pool.vr(k)];
     let m = pool.mr(k);
@@ -87,16 +88,21 @@ pub(crate) struct TrainOut {
 }
 
 /// Updates every RF of `pool` activated above 0.001 by the sample (`x` raw, `xn`
-/// normalised, `yn` normalised output).
+/// normalised, `yn` normalised output), saving each into `journal` before it changes.
+/// Stops at the first RF whose update leaves a non-finite number and returns the name of
+/// that quantity (the caller rolls the journal back), likewise for a non-finite
+/// prediction.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn train_output(
     pool: &mut Pool,
     params: &Params,
     ws: &mut Workspace,
+    journal: &mut Journal,
     x: &[f64],
     xn: &[f64],
     yn: f64,
     stats: &mut OutputStats,
-) -> TrainOut {
+) -> Result<TrainOut, &'static str> {
     let mut top = TopTwo::default();
     let mut yp = 0.0;
     let mut sum_w = 0.0;
@@ -111,6 +117,7 @@ pub(crate) fn train_output(
         let w = act.w;
         top.push(w, q, k);
         if w > UPDATE_CUTOFF {
+            journal.save_training(pool, k, params.meta);
             let reg = update_regression(pool, k, xn, yn, w, ws);
             if pool.trusted[k] {
                 yp += w * reg.yp;
@@ -119,17 +126,21 @@ pub(crate) fn train_output(
             if params.update_d && update_metric(pool, k, xn, act, reg, params, ws) {
                 stats.rate_reductions += 1;
             }
-            match check_add_projection(pool, k, params) {
+            match check_add_projection(pool, k, params, journal) {
                 AddOutcome::Added => stats.projections_added += 1,
                 AddOutcome::Refused => stats.projections_refused += 1,
                 AddOutcome::Nothing => {}
             }
             forget(pool, k, params);
             pool.refresh_derived(k);
+            if !pool.trained_finite(k, params.meta) {
+                return Err(pool.non_finite_field(k).unwrap_or("prediction"));
+            }
         }
     }
-    TrainOut {
-        yp: if sum_w > 0.0 { yp / sum_w } else { 0.0 },
-        top,
+    let yp = if sum_w > 0.0 { yp / sum_w } else { 0.0 };
+    if !yp.is_finite() {
+        return Err("prediction");
     }
+    Ok(TrainOut { yp, top })
 }

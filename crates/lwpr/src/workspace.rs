@@ -43,6 +43,10 @@ pub(crate) struct Workspace {
     pub prior_g: Vec<f64>,
     /// Whether `prior_y` / `prior_jac` hold the prior at the current input.
     pub prior_ready: bool,
+    /// The model's input mean and variance after the current update, committed only
+    /// once every output has accepted the sample.
+    pub mean_new: Vec<f64>,
+    pub var_new: Vec<f64>,
 }
 
 impl Workspace {
@@ -72,6 +76,8 @@ impl Workspace {
             prior_y2: vec![0.0; n_out],
             prior_g: vec![0.0; n],
             prior_ready: false,
+            mean_new: vec![0.0; n],
+            var_new: vec![0.0; n],
         }
     }
 }

@@ -209,11 +209,18 @@ fn a_failing_prior_falls_back_to_plain_creation() {
         .with_prior(|_x: &[f64], y: &mut [f64]| y.fill(f64::NAN));
     let mut y = [0.0; 2];
     model.update(&[0.1, 0.2], &[1.0, 2.0]).unwrap();
-    assert_eq!(model.query(&[5.0, 5.0], &mut y).unwrap(), 0);
+    let before = model.to_json().unwrap();
+    // nothing covers the query point and the prior is NaN there: the prediction would be
+    // NaN, so the query is an error (no silent NaN) and leaves the model unchanged
+    assert!(matches!(
+        model.query(&[5.0, 5.0], &mut y),
+        Err(invdyn_lwpr::LwprError::NonFiniteResult { name: "y", .. })
+    ));
+    assert_eq!(model.to_json().unwrap(), before);
     let s = model.stats();
     for o in &s.outputs {
         assert_eq!((o.created, o.created_from_prior), (1, 0));
-        assert!(o.prior_failures >= 2, "{o:?}");
+        assert_eq!(o.prior_failures, 1, "{o:?}");
     }
     let rf = model.receptive_field(1, 0).unwrap();
     assert_eq!(rf.beta0(), 2.0 / 1.5);
