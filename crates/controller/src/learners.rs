@@ -12,7 +12,7 @@
 use std::sync::{Arc, Mutex};
 
 use invdyn_dynamics::Model;
-use invdyn_lwpr::Lwpr;
+use invdyn_lwpr::{Lwpr, LwprError};
 use invdyn_sogp::{Sogp, Spgp};
 
 use crate::error::{ControlError, Result};
@@ -130,10 +130,22 @@ impl InverseModel for LwprModel {
         true
     }
     fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
-        self.lwpr
-            .update(x, y)
-            .map(|_| ())
-            .map_err(|e| learner_err("lwpr", e))
+        self.lwpr.update(x, y).map(|_| ()).map_err(|e| match e {
+            // Refused, the model unchanged: counted by the controller, no allocation.
+            LwprError::NonFinite { .. } => ControlError::Refused {
+                learner: "lwpr",
+                reason: "a value is not finite",
+            },
+            LwprError::TooLarge { .. } => ControlError::Refused {
+                learner: "lwpr",
+                reason: "a value is too large (MAX_MAGNITUDE)",
+            },
+            LwprError::NonFiniteUpdate { .. } => ControlError::Refused {
+                learner: "lwpr",
+                reason: "the update would not be finite (rolled back)",
+            },
+            other => learner_err("lwpr", other),
+        })
     }
 }
 
