@@ -154,7 +154,10 @@ fn lwpr_config(params: Map<String, Value>) -> PyResult<LwprConfig> {
 /// `w_prune`, `penalty`, `diag_only`, `meta`, `meta_rate`, `update_D`, `init_lambda`,
 /// `final_lambda`, `tau_lambda`, `init_S2`, `add_threshold`, `kernel`, `norm_in`,
 /// `norm_out`) plus `cutoff`, `max_rfs`, `max_projections`, `pool_full`,
-/// `prior_weight`, `prior_tol`.
+/// `prior_weight`, `prior_tol` and `outlier_gate` (off by default: refuse and count a
+/// sample whose residual exceeds that many confidences). Sizes are checked against the
+/// crate's limits before anything is allocated; a sample that is not finite, too large,
+/// or would make the model non-finite raises `InvdynError` and leaves the model unchanged.
 #[pyclass(frozen, module = "invdyn", name = "Lwpr")]
 pub struct PyLwpr {
     inner: Mutex<Lwpr>,
