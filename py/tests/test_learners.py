@@ -234,3 +234,64 @@ def test_fit_needs_a_batch(cls):
     x[1, 1] = np.nan
     with pytest.raises(ValueError, match=r"`x\[1, 1\]` is not finite"):
         m.fit(x, np.zeros((4, 1)))
+
+
+@pytest.mark.parametrize(
+    "make, needle",
+    [
+        (lambda: invdyn.Lwpr(10**6, 1), "n_in"),
+        (lambda: invdyn.Lwpr(2, 1, max_rfs=10**5 + 1), "max_rfs"),
+        (lambda: invdyn.Sogp(3, 2, 10**9), "capacity"),
+        (lambda: invdyn.Spgp(3, 2, 10**9), "capacity"),
+        (lambda: invdyn.Gpr(3, 2, 10**9), "capacity"),
+        (lambda: invdyn.Sogp(3, 2, 10, window=10**18), "window"),
+    ],
+)
+def test_sizes_over_the_limits_raise_instead_of_aborting(make, needle):
+    # Each of these used to kill the interpreter (an allocation of gigabytes to
+    # terabytes, or a capacity overflow).
+    with pytest.raises(invdyn.InvdynError, match=needle):
+        make()
+
+
+@pytest.mark.parametrize("cls", [invdyn.Lwpr, invdyn.Sogp, invdyn.Spgp])
+def test_a_poisoning_sample_is_refused_and_the_model_keeps_learning(cls):
+    # One update with targets of 1e200 used to poison LWPR, SOGP and SPGP for good.
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-1, 1, (60, 2))
+    y = np.column_stack([np.sin(2 * x[:, 0]), x[:, 0] * x[:, 1]])
+    m = cls(2, 2)
+    m.update(x[:30], y[:30])
+    before = m.to_json()
+    with pytest.raises(invdyn.InvdynError):
+        m.update([0.2, 0.1], [1e200, 1e200])
+    assert m.to_json() == before
+    m.update(x[30:], y[30:])
+    mean = m.predict(x)[0]
+    assert np.all(np.isfinite(mean)) and np.max(np.abs(mean)) < 10
+
+
+@pytest.mark.parametrize("cls", [invdyn.Sogp, invdyn.Spgp, invdyn.Gpr])
+def test_a_saved_gp_that_lost_an_element_of_norm_out_is_refused_on_load(cls, tmp_path):
+    # It used to load, then raise PanicException (index out of bounds) in predict.
+    import json
+
+    m = cls(2, 2)
+    m.update(np.zeros((3, 2)) + [[0.0, 0.1], [0.2, 0.3], [0.4, 0.5]], np.ones((3, 2)))
+    saved = json.loads(m.to_json())
+
+    def drop_norm_out(v):
+        if isinstance(v, dict):
+            for k, w in v.items():
+                if k == "norm_out" and isinstance(w, list) and len(w) == 2:
+                    v[k] = w[:1]
+                    return True
+                if drop_norm_out(w):
+                    return True
+        elif isinstance(v, list):
+            return any(drop_norm_out(w) for w in v)
+        return False
+
+    assert drop_norm_out(saved), "the saved model has a norm_out of two values"
+    with pytest.raises(invdyn.InvdynError, match="norm_out"):
+        cls.from_json(json.dumps(saved))
