@@ -2,7 +2,8 @@
 # Runs every check and test of invdyn: formatting, clippy (warnings are errors), then all
 # unit, integration, property, allocation, CLI, bench-smoke and doc tests, and prints the
 # total as its last line ("tests: N passed, M failed").
-# Needs the Rust toolchain and python3 (the Python package builds in py/.venv, made once).
+# Needs the Rust toolchain and python3 (the wheel builds in py/.venv, made once, and is
+# tested installed in a fresh venv).
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -21,7 +22,7 @@ cargo test --workspace --all-targets 2>&1 | tee -a "$log"
 echo "== cargo test (doc tests)"
 cargo test --workspace --doc 2>&1 | tee -a "$log"
 
-echo "== python package (venv, maturin develop, pytest)"
+echo "== python package (wheel, fresh venv, pytest)"
 bash py/run_tests.sh 2>&1 | tee -a "$log"
 
 # Sum cargo's per-binary "test result: ok. N passed; M failed; ..." lines and pytest's
