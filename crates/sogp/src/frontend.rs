@@ -108,6 +108,34 @@ impl Frontend {
         Ok(())
     }
 
+    /// The first checks of a loaded model: its configuration, then this front end.
+    pub fn validate_with_config(&self, cfg: &GpConfig) -> Result<()> {
+        cfg.validate()
+            .map_err(|e| invalid_model("config", e.to_string()))?;
+        self.validate("front")
+    }
+
+    /// The checks of a loaded model that tie the front end to the configuration: the
+    /// normaliser is the configuration's, and there are `n_out` per-output models.
+    pub fn validate_against(&self, cfg: &GpConfig, outputs: usize) -> Result<()> {
+        match Normaliser::from_config(cfg, self.n_in, self.n_out) {
+            Ok(norm) if norm == self.norm => {}
+            _ => {
+                return Err(invalid_model(
+                    "front.norm",
+                    "does not match norm_in / norm_out of the configuration",
+                ));
+            }
+        }
+        if outputs != self.n_out {
+            return Err(invalid_model(
+                "outputs",
+                format!("has {outputs} outputs, expected n_out = {}", self.n_out),
+            ));
+        }
+        Ok(())
+    }
+
     /// The prior mean at the raw input `x` into `m` (zero without a prior), or the
     /// caller's values `given`; checked to be finite.
     pub fn prior_mean(&self, x: &[f64], given: Option<&[f64]>, m: &mut [f64]) -> Result<()> {

@@ -12,7 +12,6 @@ use crate::exact::{ExactGp, ExactGpState};
 use crate::frontend::Frontend;
 use crate::init::initial_hyperparameters;
 use crate::limits::{MAX_CAPACITY, Model, check_memory};
-use crate::normalise::Normaliser;
 use crate::online::check_hyperparameters;
 use crate::persist;
 use crate::prior::SharedPrior;
@@ -396,32 +395,13 @@ impl Gpr {
     /// output, which building them from a file has done).
     fn check(&self, outputs: bool) -> Result<()> {
         let cfg = &self.config;
-        cfg.validate()
-            .map_err(|e| invalid_model("config", e.to_string()))?;
-        self.front.validate("front")?;
+        self.front.validate_with_config(cfg)?;
         crate::limits::check_counts(
             "",
             &[("updates", self.updates), ("outliers", self.outliers)],
         )?;
-        let (n_in, n_out) = (self.front.n_in, self.front.n_out);
-        match Normaliser::from_config(cfg, n_in, n_out) {
-            Ok(norm) if norm == self.front.norm => {}
-            _ => {
-                return Err(invalid_model(
-                    "front.norm",
-                    "does not match norm_in / norm_out of the configuration",
-                ));
-            }
-        }
-        if self.outputs.len() != n_out {
-            return Err(invalid_model(
-                "outputs",
-                format!(
-                    "has {} outputs, expected n_out = {n_out}",
-                    self.outputs.len()
-                ),
-            ));
-        }
+        let n_in = self.front.n_in;
+        self.front.validate_against(cfg, self.outputs.len())?;
         let (len, cap) = (self.outputs[0].len(), self.outputs[0].capacity());
         for (j, gp) in self.outputs.iter().enumerate() {
             let path = format!("outputs[{j}]");

@@ -14,7 +14,6 @@ use crate::hyperlearn::{HyperLearner, LearnStatus};
 use crate::init::{initial_hyperparameters, needs_data};
 use crate::kernel::Hyperparameters;
 use crate::limits::{Model, check_memory};
-use crate::normalise::Normaliser;
 use crate::online::{SogpCounters, SogpSettings, SparseOnlineGp};
 use crate::persist;
 use crate::prior::SharedPrior;
@@ -451,30 +450,11 @@ impl Sogp {
     /// The checks of [`Sogp::from_json`].
     fn validate(&self) -> Result<()> {
         let cfg = &self.config;
-        cfg.validate()
-            .map_err(|e| invalid_model("config", e.to_string()))?;
-        self.front.validate("front")?;
+        self.front.validate_with_config(cfg)?;
         crate::limits::check_counts("", &[("outliers", self.outliers)])?;
         let (n_in, n_out) = (self.front.n_in, self.front.n_out);
         Self::check_memory(cfg, n_in, n_out).map_err(|e| invalid_model("config", e.to_string()))?;
-        match Normaliser::from_config(cfg, n_in, n_out) {
-            Ok(norm) if norm == self.front.norm => {}
-            _ => {
-                return Err(invalid_model(
-                    "front.norm",
-                    "does not match norm_in / norm_out of the configuration",
-                ));
-            }
-        }
-        if self.outputs.len() != n_out {
-            return Err(invalid_model(
-                "outputs",
-                format!(
-                    "has {} outputs, expected n_out = {n_out}",
-                    self.outputs.len()
-                ),
-            ));
-        }
+        self.front.validate_against(cfg, self.outputs.len())?;
         let settings = Self::settings(cfg);
         for (j, gp) in self.outputs.iter().enumerate() {
             if gp.settings != settings {

@@ -13,7 +13,6 @@ use crate::frontend::Frontend;
 use crate::hyperlearn::LearnStatus;
 use crate::init::initial_hyperparameters;
 use crate::limits::{Model, check_memory};
-use crate::normalise::Normaliser;
 use crate::persist;
 use crate::prior::SharedPrior;
 use crate::rng::SplitMix64;
@@ -413,30 +412,11 @@ impl Spgp {
     /// The checks of [`Spgp::from_json`].
     fn validate(&self) -> Result<()> {
         let cfg = &self.config;
-        cfg.validate()
-            .map_err(|e| invalid_model("config", e.to_string()))?;
-        self.front.validate("front")?;
+        self.front.validate_with_config(cfg)?;
         crate::limits::check_counts("", &[("outliers", self.outliers)])?;
         let (n_in, n_out) = (self.front.n_in, self.front.n_out);
         Self::check_memory(cfg, n_in, n_out).map_err(|e| invalid_model("config", e.to_string()))?;
-        match Normaliser::from_config(cfg, n_in, n_out) {
-            Ok(norm) if norm == self.front.norm => {}
-            _ => {
-                return Err(invalid_model(
-                    "front.norm",
-                    "does not match norm_in / norm_out of the configuration",
-                ));
-            }
-        }
-        if self.outputs.len() != n_out {
-            return Err(invalid_model(
-                "outputs",
-                format!(
-                    "has {} outputs, expected n_out = {n_out}",
-                    self.outputs.len()
-                ),
-            ));
-        }
+        self.front.validate_against(cfg, self.outputs.len())?;
         let capacity = cfg.capacity.unwrap_or(DEFAULT_CAPACITY);
         let window = cfg.window.unwrap_or(DEFAULT_WINDOW);
         let jitter = cfg.jitter.unwrap_or(DEFAULT_JITTER);
