@@ -143,6 +143,38 @@ fn exercise_learner(
     }
 }
 
+/// Trains a learner that `$new` built (if it did) through [`exercise_learner`]; `$predict`
+/// names its mean prediction (`predict` for LWPR, `predict_mean` for the GPs).
+macro_rules! train_new {
+    ($new:expr, $predict:ident) => {
+        if let Ok(m) = $new {
+            let m = std::cell::RefCell::new(m);
+            exercise_learner(
+                |x, y| m.borrow_mut().update(x, y).is_ok(),
+                |x, y| m.borrow_mut().$predict(x, y).is_ok(),
+            );
+        }
+    };
+}
+
+/// Exercises a model that `$load` loaded (if it did) through [`exercise_loaded`], then
+/// saves it again.
+macro_rules! exercise_saved {
+    ($load:expr, $predict:ident) => {
+        if let Ok(m) = $load {
+            let (i, o) = (m.n_in(), m.n_out());
+            let m = std::cell::RefCell::new(m);
+            exercise_loaded(
+                i,
+                o,
+                |x, y| m.borrow_mut().update(x, y).is_ok(),
+                |x, y| m.borrow_mut().$predict(x, y).is_ok(),
+            );
+            let _ = m.borrow().to_json();
+        }
+    };
+}
+
 /// Learner configurations (TOML): byte 0 % 4 = 0 LWPR, 1 SOGP, 2 SPGP, 3 exact GPR; the
 /// learner is built for 3 inputs and 2 outputs and trained on a few samples.
 pub fn learner_config(data: &[u8]) {
@@ -154,47 +186,16 @@ pub fn learner_config(data: &[u8]) {
             let Ok(cfg) = LwprConfig::from_toml_str(text) else {
                 return;
             };
-            let Ok(model) = Lwpr::new(cfg, 3, 2) else {
-                return;
-            };
-            let model = std::cell::RefCell::new(model);
-            exercise_learner(
-                |x, y| model.borrow_mut().update(x, y).is_ok(),
-                |x, y| model.borrow_mut().predict(x, y).is_ok(),
-            );
+            train_new!(Lwpr::new(cfg, 3, 2), predict);
         }
         k => {
             let Ok(cfg) = GpConfig::from_toml_str(text) else {
                 return;
             };
             match k {
-                1 => {
-                    if let Ok(m) = Sogp::new(cfg, 3, 2) {
-                        let m = std::cell::RefCell::new(m);
-                        exercise_learner(
-                            |x, y| m.borrow_mut().update(x, y).is_ok(),
-                            |x, y| m.borrow().predict_mean(x, y).is_ok(),
-                        );
-                    }
-                }
-                2 => {
-                    if let Ok(m) = Spgp::new(cfg, 3, 2) {
-                        let m = std::cell::RefCell::new(m);
-                        exercise_learner(
-                            |x, y| m.borrow_mut().update(x, y).is_ok(),
-                            |x, y| m.borrow().predict_mean(x, y).is_ok(),
-                        );
-                    }
-                }
-                _ => {
-                    if let Ok(m) = Gpr::new(cfg, 3, 2) {
-                        let m = std::cell::RefCell::new(m);
-                        exercise_learner(
-                            |x, y| m.borrow_mut().update(x, y).is_ok(),
-                            |x, y| m.borrow().predict_mean(x, y).is_ok(),
-                        );
-                    }
-                }
+                1 => train_new!(Sogp::new(cfg, 3, 2), predict_mean),
+                2 => train_new!(Spgp::new(cfg, 3, 2), predict_mean),
+                _ => train_new!(Gpr::new(cfg, 3, 2), predict_mean),
             }
         }
     }
@@ -226,58 +227,10 @@ pub fn saved_model(data: &[u8]) {
         return;
     };
     match kind % 4 {
-        0 => {
-            if let Ok(m) = Lwpr::from_json(text) {
-                let (i, o) = (m.n_in(), m.n_out());
-                let m = std::cell::RefCell::new(m);
-                exercise_loaded(
-                    i,
-                    o,
-                    |x, y| m.borrow_mut().update(x, y).is_ok(),
-                    |x, y| m.borrow_mut().predict(x, y).is_ok(),
-                );
-                let _ = m.borrow().to_json();
-            }
-        }
-        1 => {
-            if let Ok(m) = Sogp::from_json(text) {
-                let (i, o) = (m.n_in(), m.n_out());
-                let m = std::cell::RefCell::new(m);
-                exercise_loaded(
-                    i,
-                    o,
-                    |x, y| m.borrow_mut().update(x, y).is_ok(),
-                    |x, y| m.borrow().predict_mean(x, y).is_ok(),
-                );
-                let _ = m.borrow().to_json();
-            }
-        }
-        2 => {
-            if let Ok(m) = Spgp::from_json(text) {
-                let (i, o) = (m.n_in(), m.n_out());
-                let m = std::cell::RefCell::new(m);
-                exercise_loaded(
-                    i,
-                    o,
-                    |x, y| m.borrow_mut().update(x, y).is_ok(),
-                    |x, y| m.borrow().predict_mean(x, y).is_ok(),
-                );
-                let _ = m.borrow().to_json();
-            }
-        }
-        _ => {
-            if let Ok(m) = Gpr::from_json(text) {
-                let (i, o) = (m.n_in(), m.n_out());
-                let m = std::cell::RefCell::new(m);
-                exercise_loaded(
-                    i,
-                    o,
-                    |x, y| m.borrow_mut().update(x, y).is_ok(),
-                    |x, y| m.borrow().predict_mean(x, y).is_ok(),
-                );
-                let _ = m.borrow().to_json();
-            }
-        }
+        0 => exercise_saved!(Lwpr::from_json(text), predict),
+        1 => exercise_saved!(Sogp::from_json(text), predict_mean),
+        2 => exercise_saved!(Spgp::from_json(text), predict_mean),
+        _ => exercise_saved!(Gpr::from_json(text), predict_mean),
     }
 }
 
