@@ -40,6 +40,9 @@ use crate::limits::{
 };
 use crate::ncg::NcgOptions;
 
+/// Default [`GpConfig::learn_step_flops`].
+pub const DEFAULT_LEARN_STEP_FLOPS: u64 = 100_000;
+
 /// Settings of a GP model. Key names are the config-file keys.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -140,6 +143,20 @@ pub struct GpConfig {
     pub restart_growth: f64,
     /// Seed for everything random (SPGP's initial pseudo-inputs, subsets).
     pub seed: u64,
+    /// Work of one online hyperparameter step (`learn_step`, and a controller's
+    /// background step), in approximate floating-point operations (default `100000`,
+    /// about 20 us on a 2020s x86-64 core; `0`: no limit, one whole objective and
+    /// gradient evaluation per step).
+    ///
+    /// One evaluation of the learning objective costs `O((M + W) (M^2 + M D))`: for a
+    /// 35-BV SOGP with the default window on 18 inputs about 2 million operations, more
+    /// than the slack of a 1 kHz control tick. Evaluations are therefore split into work
+    /// units (rows, factorisation columns, blocks of points; see
+    /// [`SparseWorkspace::resume`](crate::SparseWorkspace::resume)) and each step runs
+    /// units up to this budget: the same split on every machine and in every run, so
+    /// that results do not depend on timing. The validation and swap at the end of an
+    /// optimisation are steps of their own.
+    pub learn_step_flops: u64,
     /// Optional outlier gate (off by default): `update` refuses a sample whose
     /// standardised residual `|y_j - mean_j(x)| / sqrt(var_j(x) + sn_j^2)` (the
     /// prediction before the sample, in any output `j`, latent variance plus noise)
@@ -178,6 +195,7 @@ impl Default for GpConfig {
             validate_swap: true,
             restart_growth: 2.0,
             seed: 0,
+            learn_step_flops: DEFAULT_LEARN_STEP_FLOPS,
             outlier_gate: None,
         }
     }
@@ -192,6 +210,15 @@ impl GpConfig {
     /// Parses a JSON document.
     pub fn from_json_str(s: &str) -> Result<Self> {
         serde_json::from_str(s).map_err(|e| GpError::Serde(e.to_string()))
+    }
+
+    /// The work budget of one learning step ([`GpConfig::learn_step_flops`], `0` as
+    /// unlimited).
+    pub fn step_budget(&self) -> u64 {
+        match self.learn_step_flops {
+            0 => u64::MAX,
+            b => b,
+        }
     }
 
     /// The optimiser settings this configuration asks for (log-hyperparameter space:

@@ -34,7 +34,7 @@ use crate::ncg::{Ncg, NcgOptions, NcgStatus};
 use crate::online::{check_bounded, check_hyperparameters, hyperparameters_ok};
 use crate::rng::SplitMix64;
 use crate::scratch::Scratch;
-use crate::sparse_evidence::{SparseObjective, SparseWorkspace};
+use crate::sparse_evidence::{Gradients, SparseObjective, SparseWorkspace};
 use crate::stats::{OptimiseReport, finite_or_max};
 use crate::window::Window;
 
@@ -179,6 +179,15 @@ pub struct FitcGp {
     last: Option<OptimiseReport>,
     #[serde(skip)]
     sparse: Option<SparseWorkspace>,
+    /// A FITC evaluation is under way in `sparse` at `eval_z` and `trial_hp` (not
+    /// saved: a loaded model evaluates its pending point again).
+    #[serde(skip)]
+    pending: bool,
+    /// The pseudo-inputs of the evaluation under way, and the gradient of the last one.
+    #[serde(skip)]
+    eval_z: Vec<f64>,
+    #[serde(skip)]
+    grad: Vec<f64>,
     #[serde(skip)]
     scratch: Scratch,
     /// What the last [`FitcGp::commit`] changed, to undo it.
@@ -269,6 +278,9 @@ impl FitcGp {
             swaps: 0,
             last: None,
             sparse: Some(SparseWorkspace::new(window, capacity, d)),
+            pending: false,
+            eval_z: vec![0.0; capacity * d],
+            grad: vec![0.0; np],
             scratch: Scratch::new(capacity),
             undo: Undo::new(capacity, d),
             plan: AddPlan::default(),
@@ -283,6 +295,9 @@ impl FitcGp {
             self.undo = Undo::new(self.capacity, self.hp.n_in);
         }
         self.plan = AddPlan::default();
+        self.pending = false;
+        self.eval_z.resize(self.capacity * self.hp.n_in, 0.0);
+        self.grad.resize(self.params.len(), 0.0);
         if self.sparse.is_none() {
             self.sparse = Some(SparseWorkspace::new(
                 self.data.capacity(),
@@ -655,40 +670,51 @@ impl FitcGp {
         true
     }
 
-    /// One NCG step (one FITC likelihood and gradient evaluation).
-    fn advance(&mut self) -> NcgStatus {
+    /// Advances NCG by at most `budget` floating-point operations of FITC evaluation
+    /// (at least one work unit): asks for a point and starts its evaluation if none is
+    /// under way, and tells NCG the result when the evaluation is done (`None` until
+    /// then).
+    fn advance(&mut self, budget: u64) -> Option<NcgStatus> {
         let d = self.hp.n_in;
         let (m, n) = (self.post.m, self.n_snap);
         let np = self.hp.n_params();
         if self.sparse.is_none() {
             self.sparse = Some(SparseWorkspace::new(self.data.capacity(), self.capacity, d));
         }
-        let sparse = self.sparse.as_mut().expect("workspace");
-        let trial = &mut self.trial_hp;
-        let (sx, sy, jitter) = (&self.snap_x, &self.snap_y, self.jitter);
-        let mut objective = |p: &[f64], g: &mut [f64]| {
-            if p[..np].iter().any(|v| !at_most(v.abs(), MAX_LOG)) || !all_finite(&p[np..]) {
-                return f64::NAN;
+        if !self.pending {
+            let Some(p) = self.ncg.ask() else {
+                return Some(self.ncg.status());
+            };
+            let ok = p[..np].iter().all(|v| at_most(v.abs(), MAX_LOG)) && all_finite(&p[np..]);
+            if ok {
+                self.trial_hp.set_params(&p[..np]);
+                self.eval_z.copy_from_slice(&p[np..]);
             }
-            trial.set_params(&p[..np]);
-            let (gt, gz) = g.split_at_mut(np);
-            gz.fill(0.0);
-            sparse
-                .nlml(
-                    SparseObjective::Fitc,
-                    trial,
-                    &p[np..],
-                    m,
-                    sx,
-                    sy,
-                    n,
-                    jitter,
-                    Some(gt),
-                    Some(gz),
-                )
-                .unwrap_or(f64::NAN)
-        };
-        self.ncg.step(&mut objective)
+            let sparse = self.sparse.as_mut().expect("workspace");
+            if !ok
+                || sparse
+                    .begin(
+                        SparseObjective::Fitc,
+                        &self.trial_hp,
+                        m,
+                        n,
+                        self.jitter,
+                        Gradients::ALL,
+                    )
+                    .is_err()
+            {
+                self.grad.fill(0.0);
+                return Some(self.ncg.tell(f64::NAN, &self.grad));
+            }
+            self.pending = true;
+        }
+        let sparse = self.sparse.as_mut().expect("workspace");
+        let r = sparse.resume(&self.eval_z, &self.snap_x, &self.snap_y, budget)?;
+        self.pending = false;
+        self.grad.fill(0.0);
+        self.grad[..np].copy_from_slice(sparse.grad_theta());
+        self.grad[np..np + m * d].copy_from_slice(sparse.grad_z());
+        Some(self.ncg.tell(r.unwrap_or(f64::NAN), &self.grad))
     }
 
     /// Ends the optimisation: swaps its best point in if the likelihood improved.
@@ -744,22 +770,31 @@ impl FitcGp {
         if !self.running {
             return LearnStatus::Kept;
         }
+        self.pending = false;
         let status = self.ncg.status();
         self.finish(status)
     }
 
-    /// One step of incremental re-optimisation on the buffered samples: starts an
-    /// optimisation of `Z` and the hyperparameters if none is running, else advances it
-    /// by one FITC evaluation (`O(W M^2 + W M D)`); when it finishes with a better
-    /// likelihood, swaps the result in and rebuilds the posterior from the buffer.
-    /// Allocation-free.
+    /// One step of incremental re-optimisation on the buffered samples with an
+    /// unlimited budget: starts an optimisation of `Z` and the hyperparameters if none
+    /// is running, else advances it by one whole FITC evaluation
+    /// (`O(W M^2 + W M D)`); when it finishes with a better likelihood, swaps the result
+    /// in and rebuilds the posterior from the buffer. Allocation-free.
     pub fn learn_step(&mut self) -> LearnStatus {
+        self.learn_step_with_budget(u64::MAX)
+    }
+
+    /// As [`FitcGp::learn_step`], but with about `budget` floating-point operations of
+    /// evaluation at most (at least one work unit, see
+    /// [`SparseWorkspace::resume`](crate::SparseWorkspace::resume)); an evaluation that
+    /// does not fit continues in the next step.
+    pub fn learn_step_with_budget(&mut self, budget: u64) -> LearnStatus {
         if !self.running && !self.start_run(None) {
             return LearnStatus::NotEnoughData;
         }
-        match self.advance() {
-            NcgStatus::Running => LearnStatus::Running,
-            s => self.finish(s),
+        match self.advance(budget) {
+            None | Some(NcgStatus::Running) => LearnStatus::Running,
+            Some(s) => self.finish(s),
         }
     }
 
@@ -918,8 +953,9 @@ impl FitcGp {
             return None;
         }
         loop {
-            let s = self.advance();
-            if s != NcgStatus::Running {
+            if let Some(s) = self.advance(u64::MAX)
+                && s != NcgStatus::Running
+            {
                 self.finish(s);
                 return self.last.clone();
             }

@@ -35,6 +35,15 @@
 //!
 //! Log-hyperparameters are confined to `|theta| <= 15` (outside, the objective reports
 //! "not evaluable" and NCG backs off). Everything is preallocated: steps do not allocate.
+//!
+//! **Bounded steps.** A step does a bounded amount of work
+//! ([`HyperLearner::step_with_budget`], in approximate floating-point operations;
+//! [`GpConfig::learn_step_flops`] for [`crate::Sogp::learn_step`]): the sparse objectives
+//! are evaluated in resumable work units ([`SparseWorkspace::resume`]), NCG is driven by
+//! [`Ncg::ask`] and [`Ncg::tell`], and an evaluation that does not fit one step
+//! continues in the next. The two validation evaluations are split the same way; the
+//! swap (a posterior rebuild) is a step of its own. The exact objective is always
+//! evaluated whole.
 
 use serde::{Deserialize, Serialize};
 
@@ -47,7 +56,7 @@ use crate::ncg::{Ncg, NcgOptions, NcgStatus};
 use crate::online::SparseOnlineGp;
 use crate::online::check_hyperparameters;
 use crate::rebuild::collect_data;
-use crate::sparse_evidence::{SparseObjective, SparseWorkspace};
+use crate::sparse_evidence::{Gradients, SparseObjective, SparseWorkspace};
 use crate::stats::{OptimiseReport, finite_or_max};
 
 /// The objective online hyperparameter learning minimises (config key `learn_objective`).
@@ -91,33 +100,6 @@ fn default_true() -> bool {
     true
 }
 
-/// The objective (without gradient) of `hp` on the first `n` points of `x`, `y`, the
-/// first `nz` of which are the inducing inputs; `f64::MAX` if it cannot be evaluated
-/// (finite, so that the learner state stays serialisable as JSON).
-#[allow(clippy::too_many_arguments)]
-fn objective_value(
-    kind: Option<SparseObjective>,
-    evidence: Option<&mut EvidenceWorkspace>,
-    sparse: Option<&mut SparseWorkspace>,
-    hp: &Hyperparameters,
-    x: &[f64],
-    y: &[f64],
-    n: usize,
-    nz: usize,
-    jitter: f64,
-) -> f64 {
-    let d = hp.n_in;
-    let r = match (kind, evidence, sparse) {
-        (None, Some(ev), _) => ev.nlml(hp, x, y, n, None),
-        (Some(k), _, Some(sp)) => sp.nlml(k, hp, &x[..nz * d], nz, x, y, n, jitter, None, None),
-        _ => return f64::MAX,
-    };
-    match r {
-        Ok(v) if v.is_finite() => v,
-        _ => f64::MAX,
-    }
-}
-
 /// What a learning step did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LearnStatus {
@@ -133,6 +115,18 @@ pub enum LearnStatus {
     Kept,
 }
 
+/// The evaluation under way.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+enum Pending {
+    /// None.
+    #[default]
+    Idle,
+    /// A sparse objective, resumed in the workspace.
+    Sparse,
+    /// Finished in one go (the exact objective, or a start that failed: `NaN`).
+    Done(f64),
+}
+
 /// Which part of the validated swap comes next.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 enum Check {
@@ -143,6 +137,9 @@ enum Check {
     New,
     /// Evaluate the hyperparameters in use on the same data and decide.
     Current,
+    /// The new hyperparameters won: swap them in (a posterior rebuild, a step of its
+    /// own).
+    Swap,
 }
 
 /// Resumable NCG on the evidence of the BVs plus the window of one SOGP.
@@ -183,6 +180,13 @@ pub struct HyperLearner {
     /// the data at the time of the swap.
     #[serde(default)]
     last_check: Option<(f64, f64)>,
+    /// The evaluation under way (not saved: a loaded learner evaluates its pending
+    /// point again from the start).
+    #[serde(skip)]
+    pending: Pending,
+    /// The gradient of the last finished evaluation.
+    #[serde(skip)]
+    grad: Vec<f64>,
     #[serde(skip)]
     evidence: Option<EvidenceWorkspace>,
     #[serde(skip)]
@@ -205,6 +209,7 @@ impl HyperLearner {
         let mut params = vec![0.0; hp.n_params()];
         hp.to_params(&mut params);
         let (evidence, sparse) = Self::workspaces(objective, cap, gp.capacity() + 1, d);
+        let np = params.len();
         Self {
             objective,
             jitter: gp.settings().jitter.max(SPARSE_JITTER),
@@ -226,6 +231,8 @@ impl HyperLearner {
             check: Check::Idle,
             check_new: f64::MAX,
             last_check: None,
+            pending: Pending::Idle,
+            grad: vec![0.0; np],
             evidence,
             sparse,
         }
@@ -268,6 +275,7 @@ impl HyperLearner {
     /// Recreates the workspaces that are not serialised.
     pub(crate) fn restore(&mut self, gp: &SparseOnlineGp) {
         let d = gp.hyperparameters().n_in;
+        self.grad.resize(self.params.len(), 0.0);
         let cap = self.data_y.len();
         if self.evidence.is_none() && self.sparse.is_none() {
             (self.evidence, self.sparse) =
@@ -394,16 +402,24 @@ impl HyperLearner {
         n
     }
 
-    /// One step: starts an optimisation on the current BVs and window if none is
-    /// running, else advances it by one evidence evaluation; when it finishes, swaps
-    /// the result into `gp` if the evidence improved.
+    /// One step with an unlimited budget: starts an optimisation on the current BVs and
+    /// window if none is running, else advances it by one whole objective evaluation;
+    /// when it finishes, swaps the result into `gp` if the objective improved.
     pub fn step(&mut self, gp: &mut SparseOnlineGp) -> LearnStatus {
+        self.step_with_budget(gp, u64::MAX)
+    }
+
+    /// One step of about `budget` floating-point operations at most (at least one work
+    /// unit; see [`SparseWorkspace::resume`]): as [`HyperLearner::step`], but an
+    /// evaluation that does not fit continues in the next step (`Running`).
+    pub fn step_with_budget(&mut self, gp: &mut SparseOnlineGp, budget: u64) -> LearnStatus {
         match self.check {
             Check::New => {
-                self.evaluate_new(gp);
+                self.evaluate_new(gp, budget);
                 return LearnStatus::Running;
             }
-            Check::Current => return self.decide(gp),
+            Check::Current => return self.decide(gp, budget),
+            Check::Swap => return self.swap(gp),
             Check::Idle => {}
         }
         if self.running && self.restart_growth > 0.0 {
@@ -415,6 +431,7 @@ impl HyperLearner {
             let target = (self.restart_growth * self.start_points as f64).min(full as f64);
             if self.start_points < full && available as f64 >= target {
                 self.running = false;
+                self.pending = Pending::Idle;
             }
         }
         if !self.running {
@@ -434,10 +451,10 @@ impl HyperLearner {
             self.ncg.reset(&self.params);
             self.running = true;
         }
-        let status = self.advance();
-        if status == NcgStatus::Running {
-            return LearnStatus::Running;
-        }
+        let status = match self.advance(budget) {
+            None | Some(NcgStatus::Running) => return LearnStatus::Running,
+            Some(s) => s,
+        };
         self.finish(gp, status)
     }
 
@@ -450,61 +467,126 @@ impl HyperLearner {
             if !self.running {
                 return LearnStatus::Kept;
             }
+            self.pending = Pending::Idle;
             let status = self.ncg.status();
             let s = self.finish(gp, status);
             if self.check == Check::Idle {
                 return s;
             }
         }
-        if self.check == Check::New {
-            self.evaluate_new(gp);
+        while self.check == Check::New {
+            self.evaluate_new(gp, u64::MAX);
         }
-        self.decide(gp)
+        if self.check == Check::Current {
+            self.decide(gp, u64::MAX);
+        }
+        match self.check {
+            Check::Swap => self.swap(gp),
+            _ => LearnStatus::Kept,
+        }
     }
 
-    /// Validation, first step: the current BVs and window, and the objective of the new
-    /// hyperparameters (`self.trial`) on them.
-    fn evaluate_new(&mut self, gp: &SparseOnlineGp) {
-        self.ensure_workspaces();
-        let n = self.collect(gp);
-        self.check_new = objective_value(
-            self.objective.sparse(),
-            self.evidence.as_mut(),
-            self.sparse.as_mut(),
-            &self.trial,
-            &self.data_x,
-            &self.data_y,
-            n,
-            self.n_bv,
-            self.jitter,
-        );
-        self.check = Check::Current;
+    /// Validation, first part: the current BVs and window, and the objective of the new
+    /// hyperparameters (`self.trial`) on them (over as many steps as it takes).
+    fn evaluate_new(&mut self, gp: &SparseOnlineGp, budget: u64) {
+        if self.pending == Pending::Idle {
+            self.ensure_workspaces();
+            self.collect(gp);
+            self.begin_eval(None, Gradients::NONE);
+        }
+        if let Some(v) = self.continue_eval(budget) {
+            self.check_new = finite_or_max(v);
+            self.check = Check::Current;
+        }
     }
 
-    /// Validation, second step: the objective of the hyperparameters in use on the same
-    /// data; swaps the new ones in if they are better.
-    fn decide(&mut self, gp: &mut SparseOnlineGp) -> LearnStatus {
-        self.check = Check::Idle;
-        self.ensure_workspaces();
-        let current = objective_value(
-            self.objective.sparse(),
-            self.evidence.as_mut(),
-            self.sparse.as_mut(),
-            gp.hyperparameters(),
-            &self.data_x,
-            &self.data_y,
-            self.n_data,
-            self.n_bv,
-            self.jitter,
-        );
+    /// Validation, second part: the objective of the hyperparameters in use on the same
+    /// data; in the step that finishes it, the new ones are swapped in if they are
+    /// better. `Running` until then.
+    fn decide(&mut self, gp: &mut SparseOnlineGp, budget: u64) -> LearnStatus {
+        if self.pending == Pending::Idle {
+            self.begin_eval(Some(gp.hyperparameters()), Gradients::NONE);
+        }
+        let Some(current) = self.continue_eval(budget) else {
+            return LearnStatus::Running;
+        };
+        let current = finite_or_max(current);
         let new = self.check_new;
         self.last_check = Some((new, current));
-        let better = new < current;
-        if better && gp.swap_hyperparameters(&self.trial) {
+        if new < current {
+            self.check = Check::Swap;
+            LearnStatus::Running
+        } else {
+            self.check = Check::Idle;
+            LearnStatus::Kept
+        }
+    }
+
+    /// Swaps the validated hyperparameters in.
+    fn swap(&mut self, gp: &mut SparseOnlineGp) -> LearnStatus {
+        self.check = Check::Idle;
+        if gp.swap_hyperparameters(&self.trial) {
             self.swaps += 1;
             LearnStatus::Swapped
         } else {
             LearnStatus::Kept
+        }
+    }
+
+    /// Starts evaluating the objective at `hp` (`None`: `self.trial`) on the data
+    /// buffers; the exact objective is evaluated whole here.
+    fn begin_eval(&mut self, hp: Option<&Hyperparameters>, grads: Gradients) {
+        self.ensure_workspaces();
+        let Self {
+            trial,
+            sparse,
+            evidence,
+            data_x,
+            data_y,
+            n_data,
+            n_bv,
+            jitter,
+            grad,
+            objective,
+            pending,
+            ..
+        } = self;
+        let hp = hp.unwrap_or(trial);
+        *pending = match (objective.sparse(), evidence.as_mut(), sparse.as_mut()) {
+            (None, Some(ev), _) => {
+                let g = grads.theta.then_some(&mut grad[..]);
+                Pending::Done(ev.nlml(hp, data_x, data_y, *n_data, g).unwrap_or(f64::NAN))
+            }
+            (Some(k), _, Some(sp)) => match sp.begin(k, hp, *n_bv, *n_data, *jitter, grads) {
+                Ok(()) => Pending::Sparse,
+                Err(_) => Pending::Done(f64::NAN),
+            },
+            _ => Pending::Done(f64::NAN),
+        };
+    }
+
+    /// Continues the evaluation under way by at most `budget`; its value (`NaN`: not
+    /// evaluable; the gradient asked for is in `self.grad`) when it finishes.
+    fn continue_eval(&mut self, budget: u64) -> Option<f64> {
+        match self.pending {
+            Pending::Idle => Some(f64::NAN),
+            Pending::Done(v) => {
+                self.pending = Pending::Idle;
+                Some(v)
+            }
+            Pending::Sparse => {
+                let d = self.trial.n_in;
+                let Some(sp) = self.sparse.as_mut() else {
+                    self.pending = Pending::Idle;
+                    return Some(f64::NAN);
+                };
+                let z = &self.data_x[..self.n_bv * d];
+                let r = sp.resume(z, &self.data_x, &self.data_y, budget)?;
+                self.pending = Pending::Idle;
+                let np = self.grad.len();
+                self.grad.copy_from_slice(&sp.grad_theta()[..np]);
+                Some(r.unwrap_or(f64::NAN))
+            }
         }
     }
 
@@ -518,29 +600,23 @@ impl HyperLearner {
         }
     }
 
-    fn advance(&mut self) -> NcgStatus {
-        let d = self.trial.n_in;
-        self.ensure_workspaces();
-        let trial = &mut self.trial;
-        let (x, y, n, nz) = (&self.data_x, &self.data_y, self.n_data, self.n_bv);
-        let jitter = self.jitter;
-        let kind = self.objective.sparse();
-        let (evidence, sparse) = (&mut self.evidence, &mut self.sparse);
-        let mut objective = |p: &[f64], g: &mut [f64]| {
-            if p.iter().any(|v| !at_most(v.abs(), MAX_LOG)) {
-                return f64::NAN;
-            }
-            trial.set_params(p);
-            let r = match (kind, evidence.as_mut(), sparse.as_mut()) {
-                (None, Some(ev), _) => ev.nlml(trial, x, y, n, Some(g)),
-                (Some(k), _, Some(sp)) => {
-                    sp.nlml(k, trial, &x[..nz * d], nz, x, y, n, jitter, Some(g), None)
-                }
-                _ => return f64::NAN,
+    /// Advances NCG: asks for a point and starts its evaluation if none is under way,
+    /// continues the evaluation by at most `budget`, and tells NCG the result when it is
+    /// done (`None` until then).
+    fn advance(&mut self, budget: u64) -> Option<NcgStatus> {
+        if self.pending == Pending::Idle {
+            let Some(p) = self.ncg.ask() else {
+                return Some(self.ncg.status());
             };
-            r.unwrap_or(f64::NAN)
-        };
-        self.ncg.step(&mut objective)
+            if p.iter().any(|v| !at_most(v.abs(), MAX_LOG)) {
+                self.grad.fill(0.0);
+                return Some(self.ncg.tell(f64::NAN, &self.grad));
+            }
+            self.trial.set_params(p);
+            self.begin_eval(None, Gradients::THETA);
+        }
+        let f = self.continue_eval(budget)?;
+        Some(self.ncg.tell(f, &self.grad))
     }
 
     /// NCG has stopped: records the run and swaps its result in, or, with

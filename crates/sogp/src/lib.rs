@@ -122,6 +122,6 @@ pub use online::{SogpCounters, SogpSettings, SparseOnlineGp, StepKind};
 pub use prior::{PriorMean, SharedPrior};
 pub use rebuild::RebuildWork;
 pub use sogp::{Sogp, SogpOutputStats, SogpStats};
-pub use sparse_evidence::{SparseObjective, SparseWorkspace};
+pub use sparse_evidence::{Gradients, SparseObjective, SparseWorkspace};
 pub use spgp::{Spgp, SpgpOutputStats, SpgpStats};
 pub use stats::{FitReport, OptimiseReport};

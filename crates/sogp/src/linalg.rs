@@ -10,30 +10,36 @@
 ///
 /// Returns `false` (leaving `a` partly overwritten) if a pivot is not positive and finite.
 pub fn cholesky(a: &mut [f64], ld: usize, n: usize) -> bool {
-    for j in 0..n {
-        let (left, right) = a.split_at_mut((j + 1) * ld);
-        let col_j = &mut left[j * ld..j * ld + n];
-        let d = col_j[j];
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
+    (0..n).all(|j| cholesky_step(a, ld, n, j))
+}
+
+/// Step `j` of [`cholesky`] (right-looking): finishes column `j` of `L` and subtracts
+/// its outer product from the trailing block, `O((n - j)^2)`. Running the steps
+/// `0..n` in order is [`cholesky`]; a caller with a time budget can run them a few at
+/// a time. Returns `false` if the pivot is not positive and finite.
+pub fn cholesky_step(a: &mut [f64], ld: usize, n: usize, j: usize) -> bool {
+    let (left, right) = a.split_at_mut((j + 1) * ld);
+    let col_j = &mut left[j * ld..j * ld + n];
+    let d = col_j[j];
+    if !(d > 0.0 && d.is_finite()) {
+        return false;
+    }
+    let d = d.sqrt();
+    col_j[j] = d;
+    let inv = 1.0 / d;
+    for v in &mut col_j[j + 1..n] {
+        *v *= inv;
+    }
+    let col_j = &left[j * ld..j * ld + n];
+    for k in j + 1..n {
+        let lkj = col_j[k];
+        if lkj == 0.0 {
+            continue;
         }
-        let d = d.sqrt();
-        col_j[j] = d;
-        let inv = 1.0 / d;
-        for v in &mut col_j[j + 1..n] {
-            *v *= inv;
-        }
-        let col_j = &left[j * ld..j * ld + n];
-        for k in j + 1..n {
-            let lkj = col_j[k];
-            if lkj == 0.0 {
-                continue;
-            }
-            let off = (k - j - 1) * ld;
-            let col_k = &mut right[off..off + n];
-            for i in k..n {
-                col_k[i] -= col_j[i] * lkj;
-            }
+        let off = (k - j - 1) * ld;
+        let col_k = &mut right[off..off + n];
+        for i in k..n {
+            col_k[i] -= col_j[i] * lkj;
         }
     }
     true
@@ -62,12 +68,136 @@ pub fn solve_lower_from(l: &[f64], ld: usize, n: usize, b: &mut [f64], start: us
 pub fn solve_lower_transpose(l: &[f64], ld: usize, n: usize, b: &mut [f64]) {
     for j in (0..n).rev() {
         let col = &l[j * ld..j * ld + n];
-        let mut s = b[j];
-        for i in j + 1..n {
-            s -= col[i] * b[i];
-        }
+        let s = b[j] - dot(&col[j + 1..n], &b[j + 1..n]);
         b[j] = s / col[j];
     }
+}
+
+/// Solves `L X = B` in place for the `k <= 4` columns of `b` (column `c` is
+/// `b[c * ldb..c * ldb + n]`), with `inv_diag[j] = 1 / L_jj`. The same arithmetic as
+/// [`solve_lower`] (up to the reciprocal of the diagonal), but the columns' substitution
+/// chains run side by side instead of one after the other.
+pub fn solve_lower_multi(
+    l: &[f64],
+    ld: usize,
+    n: usize,
+    inv_diag: &[f64],
+    b: &mut [f64],
+    ldb: usize,
+    k: usize,
+) {
+    match k {
+        0 => {}
+        4 => {
+            let (c0, rest) = b.split_at_mut(ldb);
+            let (c1, rest) = rest.split_at_mut(ldb);
+            let (c2, c3) = rest.split_at_mut(ldb);
+            for j in 0..n {
+                let col = &l[j * ld + j + 1..j * ld + n];
+                let inv = inv_diag[j];
+                let (x0, x1, x2, x3) = (c0[j] * inv, c1[j] * inv, c2[j] * inv, c3[j] * inv);
+                c0[j] = x0;
+                c1[j] = x1;
+                c2[j] = x2;
+                c3[j] = x3;
+                let r = j + 1..n;
+                let it = c0[r.clone()]
+                    .iter_mut()
+                    .zip(&mut c1[r.clone()])
+                    .zip(&mut c2[r.clone()])
+                    .zip(&mut c3[r]);
+                for ((((a0, a1), a2), a3), &lij) in it.zip(col) {
+                    *a0 -= lij * x0;
+                    *a1 -= lij * x1;
+                    *a2 -= lij * x2;
+                    *a3 -= lij * x3;
+                }
+            }
+        }
+        _ => {
+            for c in 0..k {
+                let col = &mut b[c * ldb..c * ldb + n];
+                for j in 0..n {
+                    let xj = col[j] * inv_diag[j];
+                    col[j] = xj;
+                    let lcol = &l[j * ld + j + 1..j * ld + n];
+                    for (a, &lij) in col[j + 1..n].iter_mut().zip(lcol) {
+                        *a -= lij * xj;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Solves `L^T X = B` in place for the `k <= 4` columns of `b`, as
+/// [`solve_lower_multi`] does for `L X = B`.
+pub fn solve_lower_transpose_multi(
+    l: &[f64],
+    ld: usize,
+    n: usize,
+    inv_diag: &[f64],
+    b: &mut [f64],
+    ldb: usize,
+    k: usize,
+) {
+    match k {
+        0 => {}
+        4 => {
+            let (c0, rest) = b.split_at_mut(ldb);
+            let (c1, rest) = rest.split_at_mut(ldb);
+            let (c2, c3) = rest.split_at_mut(ldb);
+            for j in (0..n).rev() {
+                let col = &l[j * ld + j + 1..j * ld + n];
+                let r = j + 1..n;
+                let s = dot4(col, &c0[r.clone()], &c1[r.clone()], &c2[r.clone()], &c3[r]);
+                let inv = inv_diag[j];
+                c0[j] = (c0[j] - s[0]) * inv;
+                c1[j] = (c1[j] - s[1]) * inv;
+                c2[j] = (c2[j] - s[2]) * inv;
+                c3[j] = (c3[j] - s[3]) * inv;
+            }
+        }
+        _ => {
+            for c in 0..k {
+                let col = &mut b[c * ldb..c * ldb + n];
+                for j in (0..n).rev() {
+                    let lcol = &l[j * ld + j + 1..j * ld + n];
+                    let s = dot(lcol, &col[j + 1..n]);
+                    col[j] = (col[j] - s) * inv_diag[j];
+                }
+            }
+        }
+    }
+}
+
+/// `[a . b0, a . b1, a . b2, a . b3]` in one pass over `a`, each with the partial sums
+/// of [`dot`] (so `dot4(a, b, ..)[0] == dot(a, b)`).
+#[inline]
+pub fn dot4(a: &[f64], b0: &[f64], b1: &[f64], b2: &[f64], b3: &[f64]) -> [f64; 4] {
+    let n = a.len();
+    let (b0, b1, b2, b3) = (&b0[..n], &b1[..n], &b2[..n], &b3[..n]);
+    let mut acc = [[0.0f64; 4]; 4];
+    let full = n - n % 4;
+    for i in (0..full).step_by(4) {
+        let x = &a[i..i + 4];
+        for (accc, bc) in acc.iter_mut().zip([b0, b1, b2, b3]) {
+            let y = &bc[i..i + 4];
+            for k in 0..4 {
+                accc[k] += x[k] * y[k];
+            }
+        }
+    }
+    let mut out = [0.0; 4];
+    for (c, bc) in [b0, b1, b2, b3].into_iter().enumerate() {
+        let a4 = &acc[c];
+        let mut s = (a4[0] + a4[2]) + (a4[1] + a4[3]);
+        for i in full..n {
+            s += a[i] * bc[i];
+        }
+        out[c] = s;
+    }
+    out
 }
 
 /// `A^{-1} = L^{-T} L^{-1}` from the factor `l` into the full `n x n` block of `out`
@@ -107,10 +237,28 @@ pub fn quadratic_form(a: &[f64], ld: usize, n: usize, x: &[f64]) -> f64 {
     total
 }
 
-/// Dot product of two equally long slices.
+/// Dot product of two equally long slices (the shorter length if they differ).
+///
+/// Four independent partial sums, so that the compiler can keep them in vector
+/// registers (a single running sum is a serial chain of additions that it may not
+/// reorder); the order of the additions is fixed, so results are deterministic.
 #[inline]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0f64; 4];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
 }
 
 /// Averages the two triangles of the `n x n` block so that it is exactly symmetric.
@@ -224,6 +372,46 @@ mod tests {
         matvec(&a, n, n, &x, &mut ax);
         for i in 0..n {
             assert!((ax[i] - b[i]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn multi_column_solves_match_the_single_ones() {
+        let n = 7;
+        let mut l = spd(n);
+        assert!(cholesky(&mut l, n, n));
+        let inv: Vec<f64> = (0..n).map(|j| 1.0 / l[j + j * n]).collect();
+        let ldb = n + 2;
+        for k in 1..=4 {
+            let b: Vec<f64> = (0..k * ldb).map(|i| (i as f64 * 0.37).sin()).collect();
+            let (mut fwd, mut bwd) = (b.clone(), b.clone());
+            solve_lower_multi(&l, n, n, &inv, &mut fwd, ldb, k);
+            solve_lower_transpose_multi(&l, n, n, &inv, &mut bwd, ldb, k);
+            for c in 0..k {
+                let (mut f1, mut b1) = (
+                    b[c * ldb..c * ldb + n].to_vec(),
+                    b[c * ldb..c * ldb + n].to_vec(),
+                );
+                solve_lower(&l, n, n, &mut f1);
+                solve_lower_transpose(&l, n, n, &mut b1);
+                for i in 0..n {
+                    assert!((fwd[c * ldb + i] - f1[i]).abs() < 1e-13, "k {k} col {c}");
+                    assert!((bwd[c * ldb + i] - b1[i]).abs() < 1e-13, "k {k} col {c}");
+                }
+                // Entries beyond n are not touched.
+                assert_eq!(
+                    &fwd[c * ldb + n..(c + 1) * ldb],
+                    &b[c * ldb + n..(c + 1) * ldb]
+                );
+            }
+        }
+        let a: Vec<f64> = (0..9).map(|i| i as f64 - 3.5).collect();
+        let bs: Vec<Vec<f64>> = (0..4)
+            .map(|c| (0..9).map(|i| ((i + c) as f64).cos()).collect())
+            .collect();
+        let d4 = dot4(&a, &bs[0], &bs[1], &bs[2], &bs[3]);
+        for c in 0..4 {
+            assert_eq!(d4[c], dot(&a, &bs[c]));
         }
     }
 

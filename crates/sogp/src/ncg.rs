@@ -10,7 +10,10 @@
 //!
 //! Each [`Ncg::step`] performs **at most one** objective/gradient evaluation and returns,
 //! so that an optimisation can be spread over many control ticks (thesis 5.3, last
-//! paragraph). The thesis splits Algorithm 5 into the segments 1:2, 3:5, 6:12 and
+//! paragraph). Where even one evaluation is too long for a tick, the caller drives the
+//! optimiser by asking and telling instead: [`Ncg::ask`] gives the point to evaluate,
+//! the caller evaluates it in as many pieces as it likes, and [`Ncg::tell`] hands back
+//! the value and gradient; `step` is exactly `ask`, evaluate, `tell`. The thesis splits Algorithm 5 into the segments 1:2, 3:5, 6:12 and
 //! 13:18; here the phases are: start (line 2), probe (line 5, plus the first secant step,
 //! which reuses the gradient already known at `chi`), and evaluate (line 7 of the next
 //! secant step, or line 14 at the end of an iteration).
@@ -320,16 +323,74 @@ impl Ncg {
 
     /// Advances the optimisation by at most one objective evaluation.
     pub fn step(&mut self, objective: &mut impl Objective) -> NcgStatus {
-        if let Phase::Done(s) = self.phase {
-            return s;
+        if !self.prepare() {
+            return self.status();
+        }
+        let f = match self.phase {
+            Phase::Probe => objective.evaluate(&self.xp, &mut self.g),
+            _ => objective.evaluate(&self.x, &mut self.g),
+        };
+        self.absorb(f)
+    }
+
+    /// The point the optimisation needs evaluated next, or `None` once it has stopped.
+    /// Asking again before [`Ncg::tell`] gives the same point.
+    pub fn ask(&mut self) -> Option<&[f64]> {
+        if !self.prepare() {
+            return None;
+        }
+        Some(match self.phase {
+            Phase::Probe => &self.xp,
+            _ => &self.x,
+        })
+    }
+
+    /// Hands back the objective `f` and its gradient `grad` at the point of the last
+    /// [`Ncg::ask`] (a non-finite `f` marks a point where the objective cannot be
+    /// evaluated) and advances the optimisation. A `tell` once the optimisation has
+    /// stopped changes nothing.
+    pub fn tell(&mut self, f: f64, grad: &[f64]) -> NcgStatus {
+        if !self.prepare() {
+            return self.status();
+        }
+        let n = self.g.len();
+        self.g.copy_from_slice(&grad[..n]);
+        self.absorb(f)
+    }
+
+    /// Makes the next evaluation point ready (the probe point of a new line search);
+    /// `false` when the optimisation has stopped. Idempotent.
+    fn prepare(&mut self) -> bool {
+        if self.is_done() {
+            return false;
         }
         if self.evaluations >= self.options.max_evaluations {
-            return self.finish(NcgStatus::IterationLimit);
+            self.finish(NcgStatus::IterationLimit);
+            return false;
         }
+        if self.phase == Phase::Probe {
+            if self.sigma == 0.0 {
+                // A new line search: make sure d points downhill.
+                if dot(&self.r, &self.d) <= 0.0 {
+                    self.d.copy_from_slice(&self.r);
+                    self.since_restart = 0;
+                }
+                self.delta_d = dot(&self.d, &self.d);
+                self.sigma = self.options.sigma0 / self.delta_d.sqrt();
+            }
+            for ((p, x), d) in self.xp.iter_mut().zip(&self.x).zip(&self.d) {
+                *p = x + self.sigma * d;
+            }
+        }
+        true
+    }
+
+    /// Takes the evaluation at the prepared point (value `f`, gradient in `self.g`).
+    fn absorb(&mut self, f: f64) -> NcgStatus {
         match self.phase {
-            Phase::Start => self.start(objective),
-            Phase::Probe => self.probe(objective),
-            Phase::Eval { line_search } => self.evaluate_here(objective, line_search),
+            Phase::Start => self.start(f),
+            Phase::Probe => self.probe(f),
+            Phase::Eval { line_search } => self.evaluate_here(f, line_search),
             Phase::Done(s) => s,
         }
     }
@@ -348,8 +409,7 @@ impl Ncg {
     }
 
     /// Line 2: `r <- -f'(chi)`, `d <- r`.
-    fn start(&mut self, objective: &mut impl Objective) -> NcgStatus {
-        let f = objective.evaluate(&self.x, &mut self.g);
+    fn start(&mut self, f: f64) -> NcgStatus {
         self.evaluations += 1;
         if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
             // The gradient scratch of a failed evaluation is never read; keep the state
@@ -382,20 +442,8 @@ impl Ncg {
 
     /// Line 5 (`zeta_prev <- f'(chi + sigma d)^T d`) and the first secant step (lines
     /// 7-12), which uses the gradient `-r` already known at `chi`.
-    fn probe(&mut self, objective: &mut impl Objective) -> NcgStatus {
-        if self.sigma == 0.0 {
-            // A new line search: make sure d points downhill.
-            if dot(&self.r, &self.d) <= 0.0 {
-                self.d.copy_from_slice(&self.r);
-                self.since_restart = 0;
-            }
-            self.delta_d = dot(&self.d, &self.d);
-            self.sigma = self.options.sigma0 / self.delta_d.sqrt();
-        }
-        for ((p, x), d) in self.xp.iter_mut().zip(&self.x).zip(&self.d) {
-            *p = x + self.sigma * d;
-        }
-        let f = objective.evaluate(&self.xp, &mut self.g);
+    /// (The probe point `xp` was made ready by `prepare`.)
+    fn probe(&mut self, f: f64) -> NcgStatus {
         self.evaluations += 1;
         if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
             // The gradient scratch of a failed evaluation is never read; keep the state
@@ -457,8 +505,7 @@ impl Ncg {
     }
 
     /// Evaluates at `chi`: either the next secant step or the end of the iteration.
-    fn evaluate_here(&mut self, objective: &mut impl Objective, line_search: bool) -> NcgStatus {
-        let f = objective.evaluate(&self.x, &mut self.g);
+    fn evaluate_here(&mut self, f: f64, line_search: bool) -> NcgStatus {
         self.evaluations += 1;
         if !f.is_finite() || self.g.iter().any(|v| !v.is_finite()) {
             // The gradient scratch of a failed evaluation is never read; keep the state

@@ -302,7 +302,11 @@ impl SparseOnlineGp {
         let n = self.n;
         self.scratch.with(self.ld, |k| {
             self.kernel.cross(&self.bv, n, x, k);
-            let mu = linalg::dot(&k[..n], &self.alpha[..n]);
+            // Summed in the order of `predict_mean`, so that both give the same bits.
+            let mu = k[..n]
+                .iter()
+                .zip(&self.alpha[..n])
+                .fold(0.0, |s, (k, a)| s + a * k);
             let var = self.kernel.diag() + linalg::quadratic_form(&self.c, self.ld, n, k);
             (mu, var.max(0.0))
         })

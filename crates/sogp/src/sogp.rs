@@ -308,10 +308,12 @@ impl Sogp {
     }
 
     /// One bounded step of online hyperparameter learning: advances the optimisation of
-    /// one output (round robin) by at most one evidence evaluation on its BVs and window
-    /// (`O((M + W)^3)`), swapping the result in when it finishes (with
-    /// [`GpConfig::validate_swap`], two steps later and only if it is better than the
-    /// hyperparameters in use on the current BVs and window). Allocation-free.
+    /// one output (round robin) by about [`GpConfig::learn_step_flops`] floating-point
+    /// operations of objective evaluation on its BVs and window (one evaluation costs
+    /// `O((M + W) (M^2 + M D))` and spans several steps), swapping the result in when it
+    /// finishes (with [`GpConfig::validate_swap`], after the validation evaluations and
+    /// only if it is better than the hyperparameters in use on the current BVs and
+    /// window). Allocation-free.
     /// Returns `None` if learning is off (`optimise = false`).
     pub fn learn_step(&mut self) -> Option<(usize, LearnStatus)> {
         if self.learners.is_empty() {
@@ -319,7 +321,11 @@ impl Sogp {
         }
         let j = self.next_learner % self.learners.len();
         self.next_learner = (j + 1) % self.learners.len();
-        Some((j, self.learners[j].step(&mut self.outputs[j])))
+        let budget = self.config.step_budget();
+        Some((
+            j,
+            self.learners[j].step_with_budget(&mut self.outputs[j], budget),
+        ))
     }
 
     /// Ends every running optimisation now and swaps in the best hyperparameters found

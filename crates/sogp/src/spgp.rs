@@ -280,14 +280,16 @@ impl Spgp {
     }
 
     /// One bounded step of incremental re-optimisation: advances the optimisation of one
-    /// output (round robin) by one FITC evaluation on its buffer.
+    /// output (round robin) by about [`GpConfig::learn_step_flops`] floating-point
+    /// operations of FITC evaluation on its buffer (an evaluation spans several steps).
     pub fn learn_step(&mut self) -> Option<(usize, LearnStatus)> {
         if !self.config.optimise {
             return None;
         }
         let j = self.next_learner % self.outputs.len();
         self.next_learner = (j + 1) % self.outputs.len();
-        Some((j, self.outputs[j].learn_step()))
+        let budget = self.config.step_budget();
+        Some((j, self.outputs[j].learn_step_with_budget(budget)))
     }
 
     /// Ends every running re-optimisation now and swaps in the best pseudo-inputs and

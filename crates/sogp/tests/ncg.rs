@@ -151,3 +151,49 @@ fn failed_start_is_reported() {
     assert_eq!(ncg.minimise(&mut f), NcgStatus::Failed);
     assert_eq!(ncg.best(), &[0.0]);
 }
+
+#[test]
+fn ask_and_tell_is_step_by_step_the_same_optimisation() {
+    // Rosenbrock, with a region where the objective cannot be evaluated (x0 > 1.6).
+    let rosen = |x: &[f64], g: &mut [f64]| {
+        if x[0] > 1.6 {
+            return f64::NAN;
+        }
+        let (a, b) = (1.0 - x[0], x[1] - x[0] * x[0]);
+        g[0] = -2.0 * a - 400.0 * x[0] * b;
+        g[1] = 200.0 * b;
+        a * a + 100.0 * b * b
+    };
+    let options = NcgOptions {
+        max_iterations: 200,
+        ..NcgOptions::default()
+    };
+    let mut stepped = Ncg::new(&[-1.2, 1.0], options.clone());
+    let mut told = Ncg::new(&[-1.2, 1.0], options);
+    let mut f = rosen;
+    let mut g = [0.0; 2];
+    loop {
+        let s1 = stepped.step(&mut f);
+        let Some(p) = told.ask() else {
+            panic!("ask ended before step did");
+        };
+        let p = [p[0], p[1]];
+        assert_eq!(
+            told.ask().map(|q| [q[0], q[1]]),
+            Some(p),
+            "asking twice moves nothing"
+        );
+        let v = rosen(&p, &mut g);
+        let s2 = told.tell(v, &g);
+        assert_eq!(s1, s2);
+        assert_eq!(stepped.x(), told.x());
+        if s1 != NcgStatus::Running {
+            break;
+        }
+    }
+    assert!(told.ask().is_none());
+    assert_eq!(told.tell(0.0, &g), stepped.status());
+    assert_eq!(stepped.best(), told.best());
+    assert_eq!(stepped.evaluations(), told.evaluations());
+    assert!(stepped.best_value() < 1e-6, "{}", stepped.best_value());
+}

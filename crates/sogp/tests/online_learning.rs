@@ -107,6 +107,9 @@ fn sogp_35_bv_21d_improves_with_online_hyperparameter_learning() {
         capacity: Some(35),
         window: Some(60),
         max_iterations: 20,
+        // One whole evaluation per step: this test measures learning per sample, not
+        // the work budget of a step.
+        learn_step_flops: 0,
         learn_objective: match std::env::var("SOGP21_OBJ").as_deref() {
             Ok("exact") => invdyn_sogp::LearnObjective::Exact,
             Ok("fitc") => invdyn_sogp::LearnObjective::Fitc,

@@ -106,6 +106,8 @@ fn config(optimise: bool, validate_swap: bool, restart_growth: f64) -> GpConfig 
         optimise,
         validate_swap,
         restart_growth,
+        // One whole evaluation per learning step, as in the run this test reproduces.
+        learn_step_flops: 0,
         ..GpConfig::default()
     }
 }
