@@ -96,6 +96,7 @@ pub mod ncg;
 pub mod normalise;
 pub mod online;
 pub mod persist;
+pub mod pretrain;
 pub mod prior;
 pub mod rebuild;
 pub mod rng;

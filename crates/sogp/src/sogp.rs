@@ -10,15 +10,17 @@ use serde::{Deserialize, Serialize};
 use crate::config::GpConfig;
 use crate::error::{GpError, Result, at_most, invalid_model};
 use crate::frontend::Frontend;
-use crate::hyperlearn::{HyperLearner, LearnStatus};
+use crate::hyperlearn::{HyperLearner, LearnObjective, LearnStatus};
 use crate::init::{initial_hyperparameters, needs_data};
 use crate::kernel::Hyperparameters;
 use crate::limits::{Model, check_memory};
 use crate::online::{SogpCounters, SogpSettings, SparseOnlineGp};
 use crate::persist;
+use crate::pretrain::optimise_initial;
 use crate::prior::SharedPrior;
 use crate::scratch::Scratch;
-use crate::stats::FitReport;
+use crate::sparse_evidence::SparseObjective;
+use crate::stats::{FitReport, OptimiseReport};
 
 /// Default number of basis vectors (thesis 5.3.1: 35).
 pub const DEFAULT_CAPACITY: usize = 35;
@@ -334,6 +336,51 @@ impl Sogp {
         for (l, gp) in self.learners.iter_mut().zip(&mut self.outputs) {
             l.apply_now(gp);
         }
+    }
+
+    /// Thesis 5.3's initialisation: optimises each output's initial hyperparameters
+    /// offline on a batch (rows are samples; e.g. recorded motor babbling), with the
+    /// objective online learning uses (`learn_objective`) on a random subset of the
+    /// batch (see [`crate::pretrain`]), and starts the model from them. The model learns
+    /// nothing else from the batch. Only for a model that has learned nothing yet; rows
+    /// are checked as in [`Sogp::fit`]. Returns one report per output.
+    pub fn initialise_hyperparameters(
+        &mut self,
+        x: &DMatrix<f64>,
+        y: &DMatrix<f64>,
+    ) -> Result<Vec<OptimiseReport>> {
+        if self.outputs.iter().any(|g| g.counters().updates > 0) {
+            return Err(GpError::InvalidData(
+                "initial hyperparameters can only be set before the model learns".into(),
+            ));
+        }
+        let (xs, res) = self.front.batch(x, y)?;
+        let (n, d) = (x.nrows(), self.front.n_in);
+        let objective = match self.config.learn_objective {
+            LearnObjective::Fitc => SparseObjective::Fitc,
+            LearnObjective::Dtc => SparseObjective::Dtc,
+            LearnObjective::Vfe | LearnObjective::Exact => SparseObjective::Vfe,
+        };
+        let mut found = Vec::with_capacity(res.len());
+        for r in &res {
+            found.push(optimise_initial(&self.config, objective, &xs, r, n, d)?);
+        }
+        let settings = Self::settings(&self.config);
+        let mut reports = Vec::with_capacity(found.len());
+        for (j, (hp, report)) in found.into_iter().enumerate() {
+            self.outputs[j] = SparseOnlineGp::new(hp, settings.clone());
+            if self.config.optimise {
+                self.learners[j] = HyperLearner::new(
+                    &self.outputs[j],
+                    self.config.learn_objective,
+                    self.config.ncg_options(),
+                    None,
+                )
+                .with_safeguards(self.config.validate_swap, self.config.restart_growth);
+            }
+            reports.push(report);
+        }
+        Ok(reports)
     }
 
     /// Streams a batch (rows are samples) through [`Sogp::update`], taking one learning

@@ -14,11 +14,13 @@ use crate::hyperlearn::LearnStatus;
 use crate::init::initial_hyperparameters;
 use crate::limits::{Model, check_memory};
 use crate::persist;
+use crate::pretrain::optimise_initial;
 use crate::prior::SharedPrior;
 use crate::rng::SplitMix64;
 use crate::scratch::Scratch;
 use crate::sogp::is_zero;
-use crate::stats::FitReport;
+use crate::sparse_evidence::SparseObjective;
+use crate::stats::{FitReport, OptimiseReport};
 
 /// Default number of pseudo-inputs (thesis 5.3.1: 35).
 pub const DEFAULT_CAPACITY: usize = 35;
@@ -162,6 +164,44 @@ impl Spgp {
     /// The GP of output `j`.
     pub fn output(&self, j: usize) -> &FitcGp {
         &self.outputs[j]
+    }
+
+    /// Thesis 5.3's initialisation: optimises each output's initial hyperparameters
+    /// offline on a batch (rows are samples; e.g. recorded motor babbling) by the FITC
+    /// likelihood on a random subset of the batch, its first `capacity` points as
+    /// pseudo-inputs (see [`crate::pretrain`]), and starts the model from them (no
+    /// pseudo-inputs or data kept: the first samples of [`Spgp::update`] become the
+    /// pseudo-inputs, as without a batch). Only for a model that has learned nothing yet.
+    /// Returns one report per output.
+    pub fn initialise_hyperparameters(
+        &mut self,
+        x: &DMatrix<f64>,
+        y: &DMatrix<f64>,
+    ) -> Result<Vec<OptimiseReport>> {
+        if self.outputs.iter().any(|g| !g.pseudo_inputs().is_empty()) {
+            return Err(GpError::InvalidData(
+                "initial hyperparameters can only be set before the model learns".into(),
+            ));
+        }
+        let (xs, res) = self.front.batch(x, y)?;
+        let (n, d) = (x.nrows(), self.front.n_in);
+        let mut found = Vec::with_capacity(res.len());
+        for r in &res {
+            found.push(optimise_initial(
+                &self.config,
+                SparseObjective::Fitc,
+                &xs,
+                r,
+                n,
+                d,
+            )?);
+        }
+        let mut reports = Vec::with_capacity(found.len());
+        for (j, (hp, report)) in found.into_iter().enumerate() {
+            self.outputs[j] = Self::make(&self.config, hp);
+            reports.push(report);
+        }
+        Ok(reports)
     }
 
     /// Batch training: hyperparameters from the configuration or the data, pseudo-inputs

@@ -155,3 +155,69 @@ fn sogp_35_bv_21d_improves_with_online_hyperparameter_learning() {
     // The learned noise did not collapse to the floor (it must absorb what 35 BVs miss).
     assert!(st.hyperparameters.noise_variance() > 1e3 * gp.config().noise_floor);
 }
+
+/// Thesis 5.3's protocol: initial hyperparameters optimised offline on a batch, the
+/// model then learning from an empty posterior. From the fixed defaults (l = 1,
+/// sf^2 = 1, sn^2 = 0.1) the same stream learns far less.
+#[test]
+fn hyperparameters_initialised_offline_on_a_batch_beat_the_fixed_defaults() {
+    let task = Task::new(21);
+    let mut rng = Rng::new(9);
+    let mut x = [0.0; 21];
+    let mut draw = |rng: &mut Rng, n: usize| -> Vec<([f64; 21], f64)> {
+        (0..n)
+            .map(|_| {
+                let y = task.sample(rng.uniform(0.0, 1000.0), &mut x);
+                (x, y + 0.05 * rng.normal())
+            })
+            .collect()
+    };
+    let batch = draw(&mut rng, 1500);
+    let stream = draw(&mut rng, 2000);
+    let test = draw(&mut rng, 300);
+    let mean = test.iter().map(|t| t.1).sum::<f64>() / test.len() as f64;
+    let var = test.iter().map(|t| (t.1 - mean).powi(2)).sum::<f64>() / test.len() as f64;
+    let bx = nalgebra::DMatrix::from_fn(batch.len(), 21, |i, k| batch[i].0[k]);
+    let by = nalgebra::DMatrix::from_fn(batch.len(), 1, |i, _| batch[i].1);
+    let cfg = GpConfig {
+        capacity: Some(35),
+        lengthscales: Some(vec![1.0]),
+        signal_variance: Some(1.0),
+        noise_variance: Some(0.1),
+        optimise: false,
+        ..GpConfig::default()
+    };
+    let mut fixed = Sogp::new(cfg.clone(), 21, 1).unwrap();
+    let mut init = Sogp::new(cfg, 21, 1).unwrap();
+    let reports = init.initialise_hyperparameters(&bx, &by).unwrap();
+    assert_eq!(reports.len(), 1);
+    let hp = init.output(0).hyperparameters();
+    eprintln!(
+        "{reports:?}\nsn2 {} sf2 {} l {:?}",
+        hp.noise_variance(),
+        hp.signal_variance(),
+        hp.lengthscales()
+    );
+    assert!(
+        reports[0].final_nlml < reports[0].initial_nlml,
+        "{reports:?}"
+    );
+    // Nothing of the batch was learned, only hyperparameters.
+    assert_eq!(init.output(0).len(), 0);
+    for (xi, yi) in &stream {
+        fixed.update(xi, &[*yi]).unwrap();
+        init.update(xi, &[*yi]).unwrap();
+    }
+    let (e_fixed, e_init) = (nmse(&fixed, &test, var), nmse(&init, &test, var));
+    eprintln!("nMSE after the stream: fixed defaults {e_fixed:.4}, batch-initialised {e_init:.4}");
+    assert!(e_init < 0.5 * e_fixed, "{e_init} vs {e_fixed}");
+    // Once the model has learned, the initialisation is refused.
+    assert!(init.initialise_hyperparameters(&bx, &by).is_err());
+    // Too small a batch is an error naming the minimum.
+    let mut fresh = Sogp::new(GpConfig::default(), 21, 1).unwrap();
+    let small = bx.rows(0, 5).into_owned();
+    let err = fresh
+        .initialise_hyperparameters(&small, &by.rows(0, 5).into_owned())
+        .unwrap_err();
+    assert!(err.to_string().contains("16"), "{err}");
+}
