@@ -176,6 +176,18 @@ fn definitions_are_checked_whole_before_anything_runs() {
             "100000",
             &["`queries`"][..],
         ),
+        (
+            "ch4-generalisation",
+            "scale",
+            "[1.0, nan, 1.0, 0.1, 0.1, 0.1]",
+            &["`blend.scale[1]`"][..],
+        ),
+        (
+            "ch4-generalisation",
+            "scale",
+            "[1.0]",
+            &["`blend.scale` has 1 values"][..],
+        ),
     ] {
         let (o, out) = run_edited(dir.path(), name, &edited(name, key, value));
         fails(&o, 1, needles);

@@ -83,7 +83,12 @@ fn initialisation_learns_and_writes_cycles() {
     )
     .unwrap();
     finite(&o);
-    assert_eq!(o.table.rows.len(), 13);
+    // 12 rows of the thesis, FF, and 4 of the blended babbling-initialised learners.
+    assert_eq!(o.table.rows.len(), 17);
+    // Where babbling did not reach, the blended LWPR hands over to the model instead of
+    // predicting ~0: it starts better than LWPR alone.
+    assert!(cell(&o, "LWPR MB blended Initial", 3) < cell(&o, "LWPR MB Initial", 3));
+    assert!(o.table.rows[13..].iter().all(|r| r.thesis == vec![None; 4]));
     // The thesis' numbers stand beside ours.
     assert_eq!(o.table.rows[0].thesis[3], Some(8.39));
     for l in ["LWPR", "SOGP"] {
@@ -247,6 +252,14 @@ fn bad_definitions_are_refused() {
         (
             ch5.replace("norm_in = \"std\"", "norm_in = \"std\"\nnorm_out = \"std\""),
             "norm_out",
+        ),
+        (
+            base.replace("scale = [0.5, 0.5, 0.5]", "scale = [0.5, 0.5]"),
+            "`blend.scale` has 2 values",
+        ),
+        (
+            base.replace("scale = [0.5, 0.5, 0.5]", "scale = [0.5, 0.0, 0.5]"),
+            "`blend.scale[1]`",
         ),
     ] {
         let p = dir.path().join("bad.toml");

@@ -44,9 +44,19 @@ fn chapter_4_quick_runs_and_physics_orderings() {
     let s4 = quick("ch4-sim4");
     assert!(cell(&s4, "CT", 0) < cell(&s4, "PD", 0));
     let g = quick("ch4-generalisation");
-    assert_eq!(g.table.rows.len(), 10);
+    // Ten conditions, without and with the confidence blend.
+    assert_eq!(g.table.rows.len(), 20);
+    assert!(
+        g.table.rows[10..]
+            .iter()
+            .all(|r| r.label.ends_with(", blended"))
+    );
     // Far from its training data LWPR supplies less of the torque than near it.
     assert!(cell(&g, "0.50 Hz", 2) < cell(&g, "0.25 Hz", 2));
+    // Blended with the nominal model by its confidence, the feedforward supplies more
+    // of the torque at the untrained speed, and tracks better.
+    assert!(cell(&g, "0.50 Hz, blended", 2) > cell(&g, "0.50 Hz", 2));
+    assert!(cell(&g, "0.50 Hz, blended", 0) < cell(&g, "0.50 Hz", 0));
     for o in [&s1, &s2, &s3, &s4, &g] {
         assert!(
             o.table.rows.iter().all(|r| r

@@ -17,12 +17,19 @@
 //! 4.1), Simulations II-IV the last condition (+1 kg, +5 %: Figures 4.3, 4.5, 4.6), the
 //! generalisation runs the LWPR controller under every condition on the training
 //! trajectory (the faster ones have other time axes).
+//!
+//! With a `[blend]` table (`scale`, per joint, N m), the generalisation table gets a
+//! second set of rows, `<condition>, blended`: the same trained LWPR, evaluated with
+//! its output blended with the nominal rigid-body model by its own confidence
+//! (`invdyn_controller::blend`), so that where LWPR knows nothing the model-based
+//! feedforward takes over instead of feedback alone. The rows without blending are
+//! those of the thesis' controller and do not change.
 
 use std::time::Instant;
 
 use invdyn_controller::{
-    Adaptive, AdaptiveConfig, AdaptiveFriction, Controller, ControllerConfig, CostClock, Costs,
-    Gains, Law, LwprModel, Output, RbdModel, Schedule, TickReport,
+    Adaptive, AdaptiveConfig, AdaptiveFriction, Blend, Controller, ControllerConfig, CostClock,
+    Costs, Gains, Law, LwprModel, Output, RbdModel, Schedule, TickReport,
 };
 use invdyn_dynamics::ik::{IkOptions, IkTarget, inverse_kinematics};
 use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
@@ -71,6 +78,11 @@ pub struct Ch4Config {
     /// Motor babbling (Simulation IV).
     #[serde(default)]
     pub babbling: Option<BabblingConfig>,
+    /// Confidence blend of the generalisation table's extra rows (`scale`: per joint,
+    /// the LWPR uncertainty in N m at which LWPR and the nominal model weigh equally);
+    /// none: no blended rows.
+    #[serde(default)]
+    pub blend: Option<Blend>,
 }
 
 /// Trajectory settings.
@@ -435,6 +447,27 @@ impl Ctx {
         .map_err(ExperimentError::control)
     }
 
+    /// As [`Ctx::controller`], with the learner's output blended with the nominal model
+    /// (what CT knows) by the learner's confidence.
+    fn blended_controller(
+        &self,
+        gains: &Gains,
+        law: Law,
+        blend: &Blend,
+    ) -> Result<Controller, ExperimentError> {
+        let mut config = self.config(gains, true);
+        config.schedule.blend = Some(blend.clone());
+        let prior = RbdModel::new(self.controller_model(), Output::Torque)
+            .map_err(ExperimentError::control)?;
+        Controller::new(
+            config,
+            law,
+            Some(Box::new(prior)),
+            Box::new(CostClock::new(Costs::default())),
+        )
+        .map_err(ExperimentError::control)
+    }
+
     fn new_loop<'a>(
         &self,
         plant_model: &'a Model,
@@ -752,6 +785,18 @@ impl Ch4Config {
             plant_model(nominal, p.friction, payload, error)?;
         }
         super::setup::check_lwpr("lwpr", &self.lwpr_config()?, 3 * n, n)?;
+        if let Some(bl) = &self.blend {
+            if bl.scale.len() != n {
+                return Err(bad(format!(
+                    "`blend.scale` has {} values, {} has {n} joints",
+                    bl.scale.len(),
+                    self.robot
+                )));
+            }
+            for (i, v) in bl.scale.iter().enumerate() {
+                positive(&format!("blend.scale[{i}]"), *v)?;
+            }
+        }
         // The budget of simulated ticks, stage by stage as the tables run them.
         let mut b = limits::Budget::default();
         let tk = |key: &str, s: f64| ticks(key, s, scale);
@@ -879,6 +924,17 @@ impl Ch4Config {
                     5 * conditions.len() as u64,
                     cycles[0],
                 )?;
+                if self.blend.is_some() {
+                    // The blended evaluations: one settling and one evaluated cycle.
+                    for l in &cycles {
+                        b.add("a blended speed", 2, *l)?;
+                    }
+                    b.add(
+                        "a blended payload or parameter error",
+                        2 * conditions.len() as u64,
+                        cycles[0],
+                    )?;
+                }
             }
         }
         Ok(b.total())
@@ -1450,7 +1506,10 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
 /// speed, payload and parameter error before it "predicts zero and relies on feedback".
 /// For each condition: RMS position error of the LWPR controller and of PD alone (mm),
 /// and the share of the needed torque that LWPR's feedforward supplies along the
-/// desired path (`100 * |f_LWPR| / |tau_needed|`, RMS over the cycle, %).
+/// desired path (`100 * |f_LWPR| / |tau_needed|`, RMS over the cycle, %). With a
+/// `[blend]` table, rows `<condition>, blended` follow: the same trained LWPR blended
+/// with the nominal model by its confidence (its error, PD's, and the share of the
+/// needed torque the blended feedforward supplies).
 fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
     let k_c = ctx.cfg.trajectory.k_c.clone();
     let (train_traj, _) = figure8(
@@ -1488,7 +1547,13 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
     };
     let n = ctx.nominal.dof();
     let mut rows = Vec::new();
+    let mut blended_rows = Vec::new();
+    let mut weights = Vec::new();
     let mut shares = Vec::new();
+    let blend = ctx.cfg.blend.clone();
+    // The prior of the blended rows: what CT knows (the nominal model).
+    let mut prior =
+        RbdModel::new(ctx.controller_model(), Output::Torque).map_err(ExperimentError::control)?;
     // Evaluate the trained model (learning off) in each condition.
     let mut trained: Box<dyn invdyn_controller::InverseModel> = std::mem::replace(
         model,
@@ -1519,6 +1584,38 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
             den += tau.iter().map(|v| v * v).sum::<f64>();
         }
         let share = 100.0 * (num / den.max(1e-300)).sqrt();
+        // The same share for the blended feedforward w f_LWPR + (1 - w) f_prior.
+        let blended_share = match &blend {
+            Some(bl) => {
+                let (mut std, mut fp) = (vec![0.0; n], vec![0.0; n]);
+                let (mut num, mut den) = (0.0, 0.0);
+                for s in 0..traj.len() {
+                    let (q, qd, qdd) = traj.sample(s);
+                    x[..n].copy_from_slice(q);
+                    x[n..2 * n].copy_from_slice(qd);
+                    x[2 * n..].copy_from_slice(qdd);
+                    if !trained
+                        .predict_with_uncertainty(&x, &mut f, &mut std)
+                        .map_err(ExperimentError::control)?
+                    {
+                        return Err(ExperimentError::Config(
+                            "blend: the learner does not report its uncertainty".into(),
+                        ));
+                    }
+                    invdyn_controller::InverseModel::predict(&mut prior, &x, &mut fp)
+                        .map_err(ExperimentError::control)?;
+                    invdyn_dynamics::inverse_dynamics(&plant, &mut ws, q, qd, qdd, &mut tau)
+                        .map_err(ExperimentError::dynamics)?;
+                    for j in 0..n {
+                        let w = bl.weight(j, std[j]);
+                        num += (w * f[j] + (1.0 - w) * fp[j]).powi(2);
+                    }
+                    den += tau.iter().map(|v| v * v).sum::<f64>();
+                }
+                Some(100.0 * (num / den.max(1e-300)).sqrt())
+            }
+            None => None,
+        };
         // the trained LWPR controller, learning off
         let law = Law::Feedforward(trained);
         let ctl = ctx.controller(&g, law)?;
@@ -1538,6 +1635,37 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
                     .map_err(ExperimentError::control)?,
             ),
         );
+        if let (Some(bl), Some(bshare)) = (&blend, blended_share) {
+            // The same trained LWPR, blended with the nominal model by its confidence.
+            let ctl = ctx.blended_controller(&g, Law::Feedforward(trained), bl)?;
+            let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
+            let lb = ctx.evaluate(&mut lp, &traj, 1)?;
+            if k == k_c[0] {
+                ctx.keep(format!("{label}, blended"));
+            }
+            let c = *lp.controller.counters();
+            weights.push(format!(
+                "{label} {:.2} (prior dominant in {:.0} % of ticks)",
+                c.mean_blend_weight().unwrap_or(f64::NAN),
+                100.0 * c.prior_dominated_ticks as f64 / c.blended_ticks.max(1) as f64
+            ));
+            let Law::Feedforward(back) = lp.controller.law_mut() else {
+                unreachable!()
+            };
+            trained = std::mem::replace(
+                back,
+                Box::new(
+                    RbdModel::new(ctx.nominal.clone(), Output::Torque)
+                        .map_err(ExperimentError::control)?,
+                ),
+            );
+            blended_rows.push(Row {
+                label: format!("{label}, blended"),
+                ours: vec![Some(lb.rms_mm()), Some(pd.rms_mm()), Some(bshare)],
+                thesis: vec![None, None, None],
+                sd: Vec::new(),
+            });
+        }
         shares.push((label.clone(), share));
         rows.push(Row {
             label,
@@ -1546,6 +1674,15 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
             sd: Vec::new(),
         });
     }
+    if let Some(bl) = &blend {
+        notes.push(format!(
+            "rows `, blended`: the same trained LWPR with its output blended with the nominal rigid-body model (what CT knows) by its own confidence, w = s^2 / (s^2 + std^2) per joint with s = {:?} N m and std = LWPR's confidence bound / sqrt(max activation) (infinite where no receptive field is active); not in the thesis. Mean LWPR weight over the evaluated cycles: {}",
+            bl.scale,
+            weights.join(", ")
+        ));
+        notes.push("the blend weighs by how well LWPR knows the *inputs*: on the training trajectory (the payload and parameter-error conditions) it is confident and keeps its output, so a changed plant under known inputs is not detected; at new speeds the inputs are new and the nominal model takes over".into());
+    }
+    rows.extend(blended_rows);
     let fallen: Vec<&str> = shares
         .iter()
         .filter(|(_, s)| *s < 50.0)

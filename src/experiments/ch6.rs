@@ -20,6 +20,13 @@
 //!   at the flange, then the 1.6 kg-trained models with the payload removed.
 //! * `fast` (Tables 6.6, 6.7): `T_c = 5 s` after learning at `T_c = 8 s`.
 //!
+//! With a `[blend]` table (`scale`, per joint, V), `init` gets two more runs, not in the
+//! thesis: `LWPR MB blended` and `SOGP MB blended`, the babbling-initialised learners
+//! (which have no prior) with their output blended with the erroneous rigid-body model
+//! by their own confidence (`invdyn_controller::blend`), so that where the babbling
+//! data do not reach the model takes over instead of feedback alone. The other rows do
+//! not change.
+//!
 //! Errors: task-space RMS error of the wrist centre along x, y, z and their mean (the
 //! thesis' "Avg"), mm, over the first ("Initial") and last ("Final") cycle; per-cycle
 //! per-joint RMS joint errors (deg) go to the signals `cycles/<run>` and the MCAP log.
@@ -27,7 +34,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use invdyn_controller::Gains;
+use invdyn_controller::{Blend, Gains};
 use invdyn_dynamics::Model;
 use invdyn_dynamics::edit::ReducedTool;
 use invdyn_lwpr::LwprConfig;
@@ -131,6 +138,11 @@ pub struct Ch6Config {
     /// SOGP parameters (GpConfig fields; `capacity` is set from above).
     #[serde(default)]
     pub sogp: Option<toml::Value>,
+    /// Confidence blend of the `init` table's extra `MB blended` runs (`scale`: per
+    /// joint, the learner uncertainty in V at which learner and model weigh equally);
+    /// none: no blended runs.
+    #[serde(default)]
+    pub blend: Option<Blend>,
 }
 
 fn cfg_err(e: impl std::fmt::Display) -> ExperimentError {
@@ -267,6 +279,7 @@ fn learned(l: Learner, i: Init, phases: Vec<Phase>, paths: bool) -> RunSpec {
         ctl: Ctl::Learned(l, i),
         phases,
         paths,
+        blend: false,
     }
 }
 
@@ -358,6 +371,17 @@ impl Ch6Config {
         let lwpr = LwprConfig::from_toml_str(&toml::to_string(&self.lwpr).map_err(cfg_err)?)
             .map_err(|e| bad(format!("lwpr: {e}")))?;
         check_lwpr("lwpr", &lwpr, 9, 3)?;
+        if let Some(bl) = &self.blend {
+            if bl.scale.len() != 3 {
+                return Err(bad(format!(
+                    "`blend.scale` has {} values, chapter 6 controls 3 joints",
+                    bl.scale.len()
+                )));
+            }
+            for (i, v) in bl.scale.iter().enumerate() {
+                positive(&format!("blend.scale[{i}]"), *v)?;
+            }
+        }
         limits::gp_learner("sogp", &self.gp_config()?, 9, 3)?;
         // The ticks of every run of the table.
         let cycles = self.shorten(self.cycles, quick) as u64;
@@ -369,6 +393,9 @@ impl Ch6Config {
                 budget.add("babbling", 1, babbling_len)?;
                 budget.add("cycles", 6 * cycles, ls)?;
                 budget.add("FF", 2, ls)?;
+                if self.blend.is_some() {
+                    budget.add("blended cycles", 2 * cycles, ls)?;
+                }
             }
             "pd" => {
                 budget.add("PD", 2, ls)?;
@@ -481,6 +508,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         hyper_hz: cfg.hyper_hz,
         babbling: None,
         sogp_babbling_every: cfg.sogp_babbling_every,
+        blend: cfg.blend.clone(),
         plant,
         model,
         slow: slow_traj,
@@ -521,6 +549,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                 ctl,
                 phases: vec![slow(c, 0.0)],
                 paths: false,
+                blend: false,
             });
             let runs = bench.run_all(&specs, seed)?;
             let thesis = [[1.75, 0.88, 1.51, 1.38], [1.82, 1.05, 1.78, 1.55]];
@@ -574,16 +603,38 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                 ctl: Ctl::Ff,
                 phases: vec![slow(2, 0.0)],
                 paths: false,
+                blend: false,
             });
+            // Not in the thesis: the babbling-initialised learners (no prior) blended
+            // with the erroneous model by their confidence, after the thesis' rows.
+            if cfg.blend.is_some() {
+                for l in [Learner::Lwpr, Learner::Sogp] {
+                    let mut b = learned(l, Init::Babbling, vec![slow(cycles, 0.0)], false);
+                    b.label = format!("{} blended", b.label);
+                    b.blend = true;
+                    specs.push(b);
+                }
+            }
             let runs = bench.run_all(&specs, seed)?;
             let mut rows = Vec::new();
+            let mut weights = Vec::new();
             for (r, spec) in runs.iter().zip(&specs) {
                 match spec.ctl {
                     Ctl::Learned(l, i) => {
                         let t = if l == Learner::Lwpr { "6.2" } else { "6.3" };
+                        let stem = if spec.blend {
+                            weights.push(format!(
+                                "{} {:.2}",
+                                r.label,
+                                r.blend_weight.unwrap_or(f64::NAN)
+                            ));
+                            format!("{} blended", init_name(i))
+                        } else {
+                            init_name(i).to_string()
+                        };
                         rows.extend(initial_final(
                             &format!("{} ", learner_name(l)),
-                            init_name(i),
+                            &stem,
                             r,
                             0,
                             t,
@@ -591,6 +642,13 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     }
                     _ => rows.push(task_row("FF".into(), r.task_row(r.last_of(0)), None)),
                 }
+            }
+            if let Some(bl) = &cfg.blend {
+                notes.push(format!(
+                    "rows `MB blended`: the motor-babbling-initialised learners with their output blended with the erroneous rigid-body model by their own confidence, w = s^2 / (s^2 + std^2) per joint with s = {:?} V (LWPR: confidence bound / sqrt(max activation); SOGP: latent predictive standard deviation); not in the thesis. Mean learner weight over the run: {}",
+                    bl.scale,
+                    weights.join(", ")
+                ));
             }
             (
                 task_table(
@@ -607,6 +665,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     ctl: Ctl::Pd,
                     phases: vec![slow(2, 0.0)],
                     paths: true,
+                    blend: false,
                 },
                 learned(Learner::Lwpr, Init::Rbd, vec![slow(cycles, 0.0)], true),
                 learned(Learner::Sogp, Init::Rbd, vec![slow(cycles, 0.0)], true),
@@ -662,6 +721,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     ctl: Ctl::Ff,
                     phases: vec![slow(2, p)],
                     paths: false,
+                    blend: false,
                 });
             }
             let runs = bench.run_all(&specs, seed)?;
@@ -743,6 +803,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     payload: 0.0,
                 }],
                 paths: false,
+                blend: false,
             });
             let runs = bench.run_all(&specs, seed)?;
             let mut rows = Vec::new();

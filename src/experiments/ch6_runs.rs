@@ -9,8 +9,8 @@
 use std::sync::Arc;
 
 use invdyn_controller::{
-    Controller, ControllerConfig, Gains, InverseModel, Law, LwprModel, Output, RbdModel, RbdPrior,
-    Schedule, SogpModel, TrainingAcceleration, gp_prior, lwpr_prior,
+    Blend, Controller, ControllerConfig, Gains, InverseModel, Law, LwprModel, Output, RbdModel,
+    RbdPrior, Schedule, SogpModel, TrainingAcceleration, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
@@ -82,6 +82,9 @@ pub struct RunSpec {
     pub phases: Vec<Phase>,
     /// Record the wrist-centre path of the first and last cycle.
     pub paths: bool,
+    /// A learned controller blends its learner's output with the prior (its fallback
+    /// model) by the learner's confidence, with [`Bench::blend`] (not in the thesis).
+    pub blend: bool,
 }
 
 /// Training samples `(x, y)`: rows `[q, qd, qdd_d]` and the applied voltages.
@@ -107,6 +110,8 @@ pub struct RunResult {
     pub updates: u64,
     /// Simulated time at the end of every cycle, s.
     pub cycle_end_s: Vec<f64>,
+    /// Mean learner weight of a blended run (`None`: not blended).
+    pub blend_weight: Option<f64>,
 }
 
 impl RunResult {
@@ -170,6 +175,8 @@ pub struct Bench {
     pub babbling: Option<Arc<Samples>>,
     /// SOGP takes every this-many-th babbling point.
     pub sogp_babbling_every: usize,
+    /// The confidence blend of runs with [`RunSpec::blend`].
+    pub blend: Option<Blend>,
 }
 
 /// Desired tool positions of every sample of `traj`.
@@ -272,7 +279,7 @@ impl Bench {
         })
     }
 
-    fn controller(&self, ctl: Ctl) -> Result<Controller, ExperimentError> {
+    fn controller(&self, ctl: Ctl, blend: bool) -> Result<Controller, ExperimentError> {
         let (law, gains, update_hz, background_hz): (Law, Gains, Option<f64>, Option<f64>) =
             match ctl {
                 Ctl::Pd => (Law::Pd, self.gains_v.clone(), None, None),
@@ -318,6 +325,13 @@ impl Bench {
                 // (6.2): the learned map is (q, qd, qdd_d) -> v_m.
                 acceleration: TrainingAcceleration::Desired,
                 envelope: Some(super::setup::training_envelope(&self.model)),
+                blend: if blend {
+                    Some(self.blend.clone().ok_or_else(|| {
+                        ExperimentError::Config("a blended run without [blend] settings".into())
+                    })?)
+                } else {
+                    None
+                },
                 ..Schedule::default()
             },
         };
@@ -337,6 +351,7 @@ impl Bench {
     fn new_loop(
         &self,
         ctl: Ctl,
+        blend: bool,
         traj: &JointTrajectory,
         seed: u64,
     ) -> Result<Loop<'_>, ExperimentError> {
@@ -355,7 +370,7 @@ impl Bench {
         Ok(Loop::new(
             plant,
             sensors,
-            self.controller(ctl)?,
+            self.controller(ctl, blend)?,
             &self.plant,
         ))
     }
@@ -363,7 +378,7 @@ impl Bench {
     /// Makes one run.
     pub fn run(&self, spec: &RunSpec, seed: u64) -> Result<RunResult, ExperimentError> {
         let n = self.plant.dof();
-        let mut lp = self.new_loop(spec.ctl, &self.slow, seed)?;
+        let mut lp = self.new_loop(spec.ctl, spec.blend, &self.slow, seed)?;
         let mut ws = Workspace::new(&self.plant);
         let mut out = RunResult {
             label: spec.label.clone(),
@@ -373,6 +388,7 @@ impl Bench {
             paths: None,
             updates: 0,
             cycle_end_s: Vec::new(),
+            blend_weight: None,
         };
         let total: usize = spec.phases.iter().map(|p| p.cycles).sum();
         let mut first_path = Vec::new();
@@ -439,7 +455,9 @@ impl Bench {
         if spec.paths {
             out.paths = Some((first_path, last_path));
         }
-        out.updates = lp.controller.counters().updates;
+        let c = lp.controller.counters();
+        out.updates = c.samples_learned + c.refused;
+        out.blend_weight = c.mean_blend_weight();
         Ok(out)
     }
 
@@ -458,7 +476,7 @@ impl Bench {
     /// samples `([q, qd, qdd_d], v)` a learner would see, one per tick.
     pub fn babble(&self, traj: &JointTrajectory, seed: u64) -> Result<Samples, ExperimentError> {
         let n = self.plant.dof();
-        let mut lp = self.new_loop(Ctl::Ff, traj, seed)?;
+        let mut lp = self.new_loop(Ctl::Ff, false, traj, seed)?;
         let mut xs = Vec::with_capacity(traj.len());
         let mut ys = Vec::with_capacity(traj.len());
         for k in 0..traj.len() {

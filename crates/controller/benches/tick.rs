@@ -1,20 +1,78 @@
 //! Tick latency of the PUMA 560 controllers at 1 kHz: computed torque with the rigid-body
-//! model, feedforward, and adaptive computed torque updating its parameters every tick.
+//! model, feedforward, and adaptive computed torque updating its parameters every tick;
+//! then learned feedforward learning one sample every tick (LWPR with the RBD prior, also
+//! with the confidence blend on; SOGP with the gravity prior and hyperparameter steps as
+//! the budget allows).
+//!
+//! A latency is only meaningful for work that was done: after each learning bench the
+//! samples learned, deferred and dropped are printed, and once all of them have run the
+//! bench panics, naming each, if more than 1 % of the samples that entered a queue were
+//! not learned (dropped, or still waiting), instead of reporting the fast p99 of a
+//! controller that did not learn.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use invdyn_controller::*;
 use invdyn_dynamics::Model;
 
 fn controller(law: Law) -> Controller {
+    controller_with(law, Schedule::default(), None)
+}
+
+fn controller_with(
+    law: Law,
+    schedule: Schedule,
+    fallback: Option<Box<dyn InverseModel>>,
+) -> Controller {
     let cfg = ControllerConfig {
         period_s: 1e-3,
         gains: Gains::from_natural_frequency(6, 20.0, 1.0),
         fallback_gains: None,
         limits: vec![300.0; 6],
         max_model_output: None,
-        schedule: Schedule::default(),
+        schedule,
     };
-    Controller::new(cfg, law, None, Box::new(WallClock::default())).unwrap()
+    Controller::new(cfg, law, fallback, Box::new(WallClock::default())).unwrap()
+}
+
+/// Most of the enqueued samples that may go unlearned (dropped or still queued) before
+/// a learning bench refuses to report its latency.
+const MAX_NOT_LEARNED: f64 = 0.01;
+
+/// Prints what a learning bench did; the reason to refuse its latency if it did not
+/// learn what it was given.
+fn check_learned(name: &str, ctl: &Controller) -> Option<String> {
+    let r = ctl.wall_report();
+    let c = ctl.counters();
+    eprintln!(
+        "{name}: wall p50 {:.1} us, p99 {:.1} us, max {:.1} us over {} ticks; samples enqueued {}, learned {}, refused {}, deferred {} (ticks), dropped {}; background steps run {}, deferred {}, dropped {}; overruns {}{}",
+        r.p50_us,
+        r.p99_us,
+        r.max_us,
+        r.ticks,
+        c.samples_enqueued,
+        c.samples_learned,
+        c.refused,
+        c.samples_deferred,
+        c.samples_dropped,
+        c.background_steps,
+        c.background_deferred,
+        c.background_dropped,
+        r.overruns,
+        c.mean_blend_weight()
+            .map_or(String::new(), |w| format!("; mean blend weight {w:.3}")),
+    );
+    let not = c.samples_not_learned();
+    let share = not as f64 / c.samples_enqueued.max(1) as f64;
+    (c.samples_enqueued == 0 || share > MAX_NOT_LEARNED).then(|| format!(
+        "{name}: {not} of {} samples due with every-tick updates were NOT learned ({:.1} %: {} dropped, the rest still queued; {} ticks deferred an update). \
+         Its latency (p99 {:.1} us) is the cost of not learning, not of learning: \
+         refusing to report it.",
+        c.samples_enqueued,
+        100.0 * share,
+        c.samples_dropped,
+        c.samples_deferred,
+        r.p99_us,
+    ))
 }
 
 fn bench(c: &mut Criterion) {
@@ -97,17 +155,41 @@ fn bench(c: &mut Criterion) {
         })
         .collect();
     let mut g = c.benchmark_group("tick_learning");
-    for (name, law) in [
+    // Every tick's sample is due at once (1 kHz updates).
+    let every_tick = Schedule {
+        update_hz: Some(1000.0),
+        ..Schedule::default()
+    };
+    let blended = Schedule {
+        blend: Some(Blend {
+            scale: vec![5.0, 5.0, 5.0, 0.5, 0.5, 0.5],
+        }),
+        ..every_tick.clone()
+    };
+    type Prior = Option<Box<dyn InverseModel>>;
+    let runs: Vec<(&str, Law, Schedule, Prior)> = vec![
         (
             "lwpr_rbd_prior_update_every_tick",
-            Law::Feedforward(Box::new(LwprModel::new(lwpr)) as Box<dyn InverseModel>),
+            Law::Feedforward(Box::new(LwprModel::new(lwpr.clone()))),
+            every_tick.clone(),
+            None,
+        ),
+        (
+            "lwpr_rbd_prior_update_every_tick_blended",
+            Law::Feedforward(Box::new(LwprModel::new(lwpr))),
+            blended,
+            Some(rbd()),
         ),
         (
             "sogp35_gravity_prior_update_every_tick_plus_ncg",
             Law::Feedforward(Box::new(SogpModel::new(sogp))),
+            every_tick,
+            None,
         ),
-    ] {
-        let mut ctl = controller(law);
+    ];
+    let mut failures = Vec::new();
+    for (name, law, schedule, fallback) in runs {
+        let mut ctl = controller_with(law, schedule, fallback);
         let mut u = [0.0; 6];
         let mut k = 0usize;
         g.bench_function(name, |b| {
@@ -130,19 +212,11 @@ fn bench(c: &mut Criterion) {
                 .unwrap()
             })
         });
-        let r = ctl.wall_report();
-        eprintln!(
-            "{name}: wall p50 {:.1} us, p99 {:.1} us, max {:.1} us over {} ticks; updates {}, background steps {}, deferred {}",
-            r.p50_us,
-            r.p99_us,
-            r.max_us,
-            r.ticks,
-            ctl.counters().updates,
-            ctl.counters().background_steps,
-            r.deferred
-        );
+        failures.extend(check_learned(name, &ctl));
     }
     g.finish();
+    // Every learning bench has run and printed its counts; now fail loudly.
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 criterion_group!(benches, bench);

@@ -12,7 +12,12 @@
 //!    lies inside the schedule's [`Envelope`] (samples outside are counted, not learned);
 //! 4. due learner updates and background steps (hyperparameter NCG) run while the
 //!    clock says they fit into the tick's budget; work that does not fit is deferred (or
-//!    dropped, by policy) and counted.
+//!    dropped, by policy) and counted: samples learned, deferred and dropped, and
+//!    background steps run, deferred and dropped, separately (see [`Counters`]).
+//!
+//! With [`Schedule::blend`], step 1 blends a learner's output with the prior (the
+//! `fallback` model) by the learner's own uncertainty (see [`crate::blend`]); off by
+//! default, as in the thesis.
 //!
 //! Rates follow the thesis: updates at `update_hz` (400 Hz LWPR, 100 Hz or 10 Hz SOGP),
 //! background steps at `background_hz` (1 Hz NCG in chapter 6), or as often as the
@@ -23,6 +28,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::adaptive::Adaptive;
+use crate::blend::Blend;
 use crate::clock::{Clock, Operation};
 use crate::envelope::Envelope;
 use crate::error::{ControlError, Result, check_input, invalid};
@@ -98,6 +104,11 @@ pub struct Schedule {
     /// Bounds a training sample must satisfy to be learned (e.g.
     /// [`Envelope::from_model`]); `None`: every finite sample is learned.
     pub envelope: Option<Envelope>,
+    /// Blend the learner's output with the prior (the controller's `fallback` model) by
+    /// the learner's uncertainty ([`crate::blend`]); `None` (default): the learner's
+    /// output as it is (the thesis). Needs a feedforward or computed-torque law whose
+    /// model reports its uncertainty, and a fallback model.
+    pub blend: Option<Blend>,
 }
 
 impl Default for Schedule {
@@ -112,6 +123,7 @@ impl Default for Schedule {
             acceleration: TrainingAcceleration::Measured,
             learn: true,
             envelope: None,
+            blend: None,
         }
     }
 }
@@ -175,6 +187,10 @@ pub struct Controller {
     fb_gains: Gains,
     x: Vec<f64>,
     f: Vec<f64>,
+    /// The learner's uncertainty per joint (blending).
+    std: Vec<f64>,
+    /// The prior's output (blending).
+    fp: Vec<f64>,
     e: Vec<f64>,
     ed: Vec<f64>,
     u: Vec<f64>,
@@ -270,6 +286,33 @@ impl Controller {
         if let Some(e) = &s.envelope {
             e.validate(n)?;
         }
+        if let Some(b) = &s.blend {
+            b.validate(n)?;
+            match &law {
+                Law::Feedforward(m) | Law::ComputedTorque(m) if !m.reports_uncertainty() => {
+                    return Err(invalid(
+                        "schedule.blend",
+                        format!(
+                            "the law's model `{}` does not report its uncertainty (LWPR, SOGP and SPGP do)",
+                            m.name()
+                        ),
+                    ));
+                }
+                Law::Feedforward(_) | Law::ComputedTorque(_) => {}
+                _ => {
+                    return Err(invalid(
+                        "schedule.blend",
+                        "needs a feedforward or computed-torque law with a learner",
+                    ));
+                }
+            }
+            if fallback.is_none() {
+                return Err(invalid(
+                    "schedule.blend",
+                    "needs the prior to blend with as the controller's `fallback` model",
+                ));
+            }
+        }
         let max_out = match &config.max_model_output {
             Some(v) if v.len() == n => v.clone(),
             Some(v) => {
@@ -297,6 +340,8 @@ impl Controller {
             fb_gains,
             x: vec![0.0; 3 * n],
             f: vec![0.0; n],
+            std: vec![0.0; n],
+            fp: vec![0.0; n],
             e: vec![0.0; n],
             ed: vec![0.0; n],
             u: vec![0.0; n],
@@ -461,10 +506,14 @@ impl Controller {
                 self.x[..n].copy_from_slice(r.q);
                 self.x[n..2 * n].copy_from_slice(r.qd);
                 self.x[2 * n..].copy_from_slice(r.qdd);
-                let ok = model.predict(&self.x, &mut self.f).is_ok();
+                let blend = self.config.schedule.blend.is_some();
+                let (ok, have_std) =
+                    predict_model(model.as_mut(), &self.x, &mut self.f, &mut self.std, blend);
                 if !(ok && self.usable(&self.f)) {
                     self.counters.fallbacks += 1;
                     self.fallback_prediction();
+                } else if have_std {
+                    self.blend_with_prior();
                 }
                 let g = &self.config.gains;
                 for i in 0..n {
@@ -480,8 +529,13 @@ impl Controller {
                     // (2.42): qdd_r = qdd_d + K_d e' + K_p e
                     self.x[2 * n + i] = r.qdd[i] + g.kd[i] * self.ed[i] + g.kp[i] * self.e[i];
                 }
-                let ok = model.predict(&self.x, &mut self.f).is_ok();
+                let blend = self.config.schedule.blend.is_some();
+                let (ok, have_std) =
+                    predict_model(model.as_mut(), &self.x, &mut self.f, &mut self.std, blend);
                 if ok && self.usable(&self.f) {
+                    if have_std {
+                        self.blend_with_prior();
+                    }
                     self.u.copy_from_slice(&self.f); // (2.41)
                 } else {
                     self.counters.fallbacks += 1;
@@ -517,6 +571,41 @@ impl Controller {
         }
     }
 
+    /// `self.f = w self.f + (1 - w) f_prior(self.x)` per joint, `w` from the learner's
+    /// uncertainty in `self.std` ([`crate::blend`]), counted. Leaves `self.f` as it is
+    /// when the prior's output is unusable.
+    fn blend_with_prior(&mut self) {
+        let Some(b) = &self.config.schedule.blend else {
+            return;
+        };
+        let ok = match &mut self.fallback {
+            Some(fb) => fb.predict(&self.x, &mut self.fp).is_ok(),
+            None => false,
+        };
+        if !(ok
+            && self
+                .fp
+                .iter()
+                .zip(&self.max_out)
+                .all(|(v, m)| v.is_finite() && v.abs() <= *m))
+        {
+            return;
+        }
+        let mut sum = 0.0;
+        let mut low = false;
+        for j in 0..self.n {
+            let w = b.weight(j, self.std[j]);
+            self.f[j] = w * self.f[j] + (1.0 - w) * self.fp[j];
+            sum += w;
+            low |= w < 0.5;
+        }
+        self.counters.blended_ticks += 1;
+        self.counters.blend_weight_sum += sum / self.n as f64;
+        if low {
+            self.counters.prior_dominated_ticks += 1;
+        }
+    }
+
     /// `self.f` from the fallback model at `self.x`; zero, and `false`, when there is
     /// none or its output is unusable too.
     fn fallback_prediction(&mut self) -> bool {
@@ -546,8 +635,9 @@ impl Controller {
             self.counters.outside_envelope += 1;
             return;
         }
+        self.counters.samples_enqueued += 1;
         if self.queue.push(&self.x, &self.u) {
-            self.counters.dropped += 1;
+            self.counters.samples_dropped += 1;
         }
     }
 
@@ -570,13 +660,20 @@ impl Controller {
         while due > 0 && !self.queue.is_empty() {
             let now = self.clock.now_ns();
             if now + self.est_update_ns > end {
-                if s.update_hz.is_some() {
-                    self.counters.deferred += 1;
-                    if s.policy == OverrunPolicy::Drop {
-                        self.queue.pop();
-                        self.counters.dropped += 1;
-                        self.update_credit -= 1.0;
-                    }
+                // A due update does not fit: with a rate and the drop policy its sample
+                // goes; otherwise it stays queued for a later tick.
+                if s.update_hz.is_some() && s.policy == OverrunPolicy::Drop {
+                    self.queue.pop();
+                    self.counters.samples_dropped += 1;
+                    self.update_credit -= 1.0;
+                } else {
+                    self.counters.samples_deferred += 1;
+                }
+                if !self.clock.is_deterministic() {
+                    // The measured estimate also decays while nothing runs: one update
+                    // that was slow (the thread preempted) would otherwise keep it above
+                    // the budget, and every later update deferred, for ever.
+                    self.est_update_ns = self.est_update_ns * 99 / 100;
                 }
                 break;
             }
@@ -588,7 +685,10 @@ impl Controller {
                 match model.update(x, y) {
                     // The learner refused the sample and is unchanged: count it.
                     Err(ControlError::Refused { .. }) => self.counters.refused += 1,
-                    other => other?,
+                    other => {
+                        other?;
+                        self.counters.samples_learned += 1;
+                    }
                 }
             }
             self.queue.pop();
@@ -599,7 +699,6 @@ impl Controller {
             } else {
                 cost.max(self.est_update_ns * 99 / 100)
             };
-            self.counters.updates += 1;
             if s.update_hz.is_some() {
                 self.update_credit -= 1.0;
             }
@@ -623,9 +722,15 @@ impl Controller {
         }
         let now = self.clock.now_ns();
         if now + self.est_background_ns > self.budget_end(t0) {
-            self.counters.deferred += 1;
             if s.policy == OverrunPolicy::Drop {
                 self.background_credit = 0.0;
+                self.counters.background_dropped += 1;
+            } else {
+                self.counters.background_deferred += 1;
+            }
+            if !self.clock.is_deterministic() {
+                // As for updates: a slow step must not latch the estimate.
+                self.est_background_ns = self.est_background_ns * 99 / 100;
             }
             return Ok(());
         }
@@ -647,4 +752,25 @@ impl Controller {
         }
         Ok(())
     }
+}
+
+/// `f = model(x)` and, with `want_std` and a model that reports it, the model's
+/// uncertainty into `std`. Returns whether the prediction succeeded and whether `std`
+/// was written (a model swapped in through [`Controller::law_mut`] may not report it:
+/// then it is predicted without).
+fn predict_model(
+    model: &mut dyn InverseModel,
+    x: &[f64],
+    f: &mut [f64],
+    std: &mut [f64],
+    want_std: bool,
+) -> (bool, bool) {
+    if want_std {
+        match model.predict_with_uncertainty(x, f, std) {
+            Ok(true) => return (true, true),
+            Ok(false) => {}
+            Err(_) => return (false, false),
+        }
+    }
+    (model.predict(x, f).is_ok(), false)
 }

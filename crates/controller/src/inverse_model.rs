@@ -38,6 +38,24 @@ pub trait InverseModel: Send {
     fn has_background_work(&self) -> bool {
         false
     }
+    /// Whether [`InverseModel::predict_with_uncertainty`] is supported (the learners:
+    /// yes; analytic models: no). A controller with a confidence blend
+    /// ([`crate::blend`]) refuses a law whose model does not support it.
+    fn reports_uncertainty(&self) -> bool {
+        false
+    }
+    /// Predicts `y = f(x)` and the model's own uncertainty `std` (a standard deviation
+    /// per output, in output units, `>= 0`, infinite where the model knows nothing; see
+    /// [`crate::blend`] for what each learner reports). Must not allocate. Returns
+    /// `false`, leaving `y` and `std` unspecified, when not supported (the default).
+    fn predict_with_uncertainty(
+        &mut self,
+        _x: &[f64],
+        _y: &mut [f64],
+        _std: &mut [f64],
+    ) -> Result<bool> {
+        Ok(false)
+    }
 }
 
 /// What an analytic model outputs.

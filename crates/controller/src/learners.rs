@@ -93,12 +93,15 @@ fn gp_update_err(learner: &'static str, e: invdyn_sogp::GpError) -> ControlError
 /// LWPR as an inverse model.
 pub struct LwprModel {
     lwpr: Lwpr,
+    /// Scratch of [`InverseModel::predict_with_uncertainty`]: largest activations.
+    max_w: Vec<f64>,
 }
 
 impl LwprModel {
     /// Wraps a model (attach its prior first with `Lwpr::set_shared_prior`).
     pub fn new(lwpr: Lwpr) -> Self {
-        Self { lwpr }
+        let max_w = vec![0.0; lwpr.n_out()];
+        Self { lwpr, max_w }
     }
     /// The wrapped model.
     pub fn lwpr(&self) -> &Lwpr {
@@ -128,6 +131,43 @@ impl InverseModel for LwprModel {
     }
     fn learns(&self) -> bool {
         true
+    }
+    fn reports_uncertainty(&self) -> bool {
+        true
+    }
+    /// `std_j = conf_j / sqrt(max_w_j)` from [`Lwpr::predict_with_confidence`]
+    /// (infinite where no trusted receptive field is active or none is activated at
+    /// all). With a prior, Algorithm 4 runs first (as in [`InverseModel::predict`]), so
+    /// that uncovered queries get their prior-initialised fields; the prediction is then
+    /// the confidence pass's (the same mean).
+    fn predict_with_uncertainty(
+        &mut self,
+        x: &[f64],
+        y: &mut [f64],
+        std: &mut [f64],
+    ) -> Result<bool> {
+        if self.lwpr.has_prior() {
+            self.lwpr.query(x, y).map_err(|e| learner_err("lwpr", e))?;
+        }
+        let n = self.lwpr.n_out();
+        if std.len() != n || self.max_w.len() != n {
+            return Err(ControlError::BadInput {
+                name: "std",
+                reason: "wrong length",
+            });
+        }
+        self.lwpr
+            .predict_with_confidence(x, y, std, &mut self.max_w)
+            .map_err(|e| learner_err("lwpr", e))?;
+        for (s, w) in std.iter_mut().zip(&self.max_w) {
+            // conf = inf or max_w = 0: nothing known (inf / x and x / 0 are inf).
+            *s = if *w > 0.0 {
+                *s / w.sqrt()
+            } else {
+                f64::INFINITY
+            };
+        }
+        Ok(true)
     }
     fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
         self.lwpr.update(x, y).map(|_| ()).map_err(|e| match e {
@@ -186,6 +226,25 @@ impl InverseModel for SogpModel {
     fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
         self.sogp.update(x, y).map_err(|e| gp_update_err("sogp", e))
     }
+    fn reports_uncertainty(&self) -> bool {
+        true
+    }
+    /// The predictive mean (with the prior mean, if any) and the square root of the
+    /// latent predictive variance (observation noise left out: see [`crate::blend`]).
+    fn predict_with_uncertainty(
+        &mut self,
+        x: &[f64],
+        y: &mut [f64],
+        std: &mut [f64],
+    ) -> Result<bool> {
+        self.sogp
+            .predict(x, y, std)
+            .map_err(|e| learner_err("sogp", e))?;
+        for s in std.iter_mut() {
+            *s = s.max(0.0).sqrt();
+        }
+        Ok(true)
+    }
     fn background_step(&mut self) -> Result<bool> {
         Ok(self.sogp.learn_step().is_some())
     }
@@ -231,6 +290,25 @@ impl InverseModel for SpgpModel {
     }
     fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
         self.spgp.update(x, y).map_err(|e| gp_update_err("spgp", e))
+    }
+    fn reports_uncertainty(&self) -> bool {
+        true
+    }
+    /// The predictive mean (with the prior mean, if any) and the square root of the
+    /// latent predictive variance (observation noise left out: see [`crate::blend`]).
+    fn predict_with_uncertainty(
+        &mut self,
+        x: &[f64],
+        y: &mut [f64],
+        std: &mut [f64],
+    ) -> Result<bool> {
+        self.spgp
+            .predict(x, y, std)
+            .map_err(|e| learner_err("spgp", e))?;
+        for s in std.iter_mut() {
+            *s = s.max(0.0).sqrt();
+        }
+        Ok(true)
     }
     fn background_step(&mut self) -> Result<bool> {
         Ok(self.spgp.learn_step().is_some())

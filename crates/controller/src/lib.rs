@@ -9,8 +9,13 @@
 //!
 //! Every tick runs the control law first, then fits learner updates and hyperparameter
 //! steps into what is left of the tick's budget (multi-rate, bounded steps, deferred or
-//! dropped by policy and counted), timed by a [`Clock`]: the wall clock, or a
+//! dropped by policy and counted: samples learned / deferred / dropped, background
+//! steps run / deferred / dropped), timed by a [`Clock`]: the wall clock, or a
 //! deterministic cost model for reproducible experiments. A tick never allocates.
+//!
+//! Optionally ([`Blend`], off by default as in the thesis) the learned output is blended
+//! with the prior by the learner's own uncertainty, so that where the learner knows
+//! nothing the prior takes over instead of a ~0 prediction (see [`blend`]).
 //!
 //! The controller knows nothing of the simulator: it sees references and measurements.
 //!
@@ -40,6 +45,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod adaptive;
+pub mod blend;
 pub mod clock;
 pub mod controller;
 pub mod envelope;
@@ -51,6 +57,7 @@ pub mod queue;
 pub mod stats;
 
 pub use adaptive::{Adaptive, AdaptiveConfig, AdaptiveFriction};
+pub use blend::Blend;
 pub use clock::{Clock, CostClock, Costs, Operation, WallClock};
 pub use controller::{
     Controller, ControllerConfig, Law, Measured, OverrunPolicy, Reference, Schedule,

@@ -1,7 +1,8 @@
 //! A complete controller tick allocates nothing: PD, feedforward and computed torque with
 //! the rigid-body model, adaptive computed torque with its parameter update, and learned
-//! control with LWPR and SOGP updating (and SOGP learning hyperparameters). One
-//! test per binary; only the current thread is counted.
+//! control with LWPR and SOGP updating (and SOGP learning hyperparameters), also with
+//! the confidence blend on (LWPR with and without its prior, SOGP). One test per
+//! binary; only the current thread is counted.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -52,26 +53,43 @@ fn ticks_do_not_allocate() {
     let model = Model::load("puma560").unwrap();
     let rbd = || Box::new(RbdModel::new(model.clone(), Output::Torque).unwrap());
     let prior = RbdPrior::new(model.clone(), Output::Torque).unwrap();
-    let mut lwpr = invdyn_lwpr::Lwpr::new(invdyn_lwpr::LwprConfig::default(), 18, 6).unwrap();
-    lwpr.set_shared_prior(lwpr_prior(&prior));
-    let mut sogp = invdyn_sogp::Sogp::new(
-        invdyn_sogp::GpConfig {
-            capacity: Some(35),
-            ..Default::default()
-        },
-        18,
-        6,
-    )
-    .unwrap();
-    sogp.set_prior(Some(gp_prior(&prior)));
+    let lwpr = |with_prior: bool| {
+        let mut l = invdyn_lwpr::Lwpr::new(invdyn_lwpr::LwprConfig::default(), 18, 6).unwrap();
+        if with_prior {
+            l.set_shared_prior(lwpr_prior(&prior));
+        }
+        Box::new(LwprModel::new(l))
+    };
+    let sogp = || {
+        let mut s = invdyn_sogp::Sogp::new(
+            invdyn_sogp::GpConfig {
+                capacity: Some(35),
+                ..Default::default()
+            },
+            18,
+            6,
+        )
+        .unwrap();
+        s.set_prior(Some(gp_prior(&prior)));
+        Box::new(SogpModel::new(s))
+    };
     let laws: Vec<(&str, Law)> = vec![
-        (
-            "lwpr feedforward, learning",
-            Law::Feedforward(Box::new(LwprModel::new(lwpr))),
-        ),
+        ("lwpr feedforward, learning", Law::Feedforward(lwpr(true))),
         (
             "sogp computed torque, learning + NCG",
-            Law::ComputedTorque(Box::new(SogpModel::new(sogp))),
+            Law::ComputedTorque(sogp()),
+        ),
+        (
+            "lwpr feedforward, learning, blended",
+            Law::Feedforward(lwpr(true)),
+        ),
+        (
+            "lwpr without prior computed torque, learning, blended",
+            Law::ComputedTorque(lwpr(false)),
+        ),
+        (
+            "sogp feedforward, learning + NCG, blended",
+            Law::Feedforward(sogp()),
         ),
         ("pd", Law::Pd),
         ("feedforward", Law::Feedforward(rbd())),
@@ -100,6 +118,9 @@ fn ticks_do_not_allocate() {
             // The envelope check runs on every enqueued sample.
             schedule: Schedule {
                 envelope: Some(Envelope::from_model(&model, 0.1, 10.0, 100.0)),
+                blend: name.contains("blended").then(|| Blend {
+                    scale: vec![1.0; 6],
+                }),
                 ..Schedule::default()
             },
         };
@@ -140,8 +161,16 @@ fn ticks_do_not_allocate() {
         });
         assert_eq!(n, 0, "{name}: a tick allocated {n} times");
         assert_eq!(ctl.counters().ticks, 40, "{name}");
+        let c = *ctl.counters();
         if name.contains("learning") {
-            assert!(ctl.counters().updates >= 20, "{name}: {:?}", ctl.counters());
+            assert!(c.samples_learned >= 20, "{name}: {c:?}");
+        }
+        if name.contains("blended") {
+            assert_eq!(c.blended_ticks, 40, "{name}: {c:?}");
+            let w = c.mean_blend_weight().unwrap();
+            assert!((0.0..=1.0).contains(&w), "{name}: {w}");
+        } else {
+            assert_eq!(c.blended_ticks, 0, "{name}");
         }
     }
 }

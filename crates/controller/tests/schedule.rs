@@ -114,11 +114,11 @@ fn slow_learner_never_makes_a_tick_late_on_the_cost_clock() {
     .unwrap();
     run(&mut ctl, 1000);
     let c = *ctl.counters();
-    assert_eq!(c.updates, 0);
+    assert_eq!(c.samples_learned, 0);
     assert_eq!(c.overruns, 0);
-    assert!(c.deferred >= 399, "deferred {}", c.deferred);
+    assert!(c.samples_deferred >= 399, "deferred {}", c.samples_deferred);
     assert!(
-        c.dropped > 0,
+        c.samples_dropped > 0,
         "the bounded queue overflowed and dropped samples"
     );
     let r = ctl.report();
@@ -144,8 +144,8 @@ fn slow_learner_never_makes_a_tick_late_on_the_cost_clock() {
     .unwrap();
     run(&mut ctl, 1000);
     let c = *ctl.counters();
-    assert_eq!(c.updates, 400);
-    assert_eq!((c.overruns, c.deferred), (0, 0));
+    assert_eq!(c.samples_learned, 400);
+    assert_eq!((c.overruns, c.samples_deferred), (0, 0));
     assert!((ctl.report().updates_per_s - 400.0).abs() < 1e-9);
 
     // As-budget-allows: 800 us budget - 30 us control = 2 updates of 300 us per tick,
@@ -163,10 +163,140 @@ fn slow_learner_never_makes_a_tick_late_on_the_cost_clock() {
     .unwrap();
     run(&mut ctl, 100);
     let c = *ctl.counters();
-    assert_eq!(c.updates, 100);
+    assert_eq!(c.samples_learned, 100);
     // background: 30 + 300 + 100 us fits: one step per tick.
     assert_eq!(c.background_steps, 100);
     assert_eq!(c.overruns, 0);
+}
+
+#[test]
+fn samples_and_background_steps_are_counted_apart() {
+    // Every-tick updates of 300 us fit (30 + 300 < 800 us); a background step of 600 us
+    // never does. Every sample is learned, nothing of it deferred or dropped; every due
+    // background step is deferred (or, with the drop policy, dropped).
+    let costs = Costs {
+        control_ns: 30_000,
+        update_ns: 300_000,
+        background_ns: 600_000,
+    };
+    for policy in [OverrunPolicy::Defer, OverrunPolicy::Drop] {
+        let schedule = Schedule {
+            update_hz: Some(1000.0),
+            policy,
+            ..Schedule::default()
+        };
+        let mut ctl = Controller::new(
+            config(schedule),
+            Law::Feedforward(mock(1.0, true)),
+            None,
+            Box::new(CostClock::new(costs)),
+        )
+        .unwrap();
+        run(&mut ctl, 200);
+        let c = *ctl.counters();
+        assert_eq!((c.samples_enqueued, c.samples_learned), (200, 200), "{c:?}");
+        assert_eq!((c.samples_deferred, c.samples_dropped), (0, 0), "{c:?}");
+        assert_eq!(c.samples_not_learned(), 0);
+        assert_eq!(c.background_steps, 0);
+        let (deferred, dropped) = match policy {
+            OverrunPolicy::Defer => (200, 0),
+            OverrunPolicy::Drop => (0, 200),
+        };
+        assert_eq!(
+            (c.background_deferred, c.background_dropped),
+            (deferred, dropped),
+            "{policy:?}: {c:?}"
+        );
+        let r = ctl.report();
+        assert_eq!((r.samples_learned, r.background_deferred), (200, deferred));
+        assert!((r.updates_per_s - 1000.0).abs() < 1e-9);
+    }
+    // Updates of 900 us never fit: at 1 kHz with the drop policy every due sample is
+    // dropped (and none deferred); with the defer policy each tick defers one and the
+    // bounded queue then drops the oldest. Either way the samples add up.
+    for policy in [OverrunPolicy::Defer, OverrunPolicy::Drop] {
+        let costs = Costs {
+            update_ns: 900_000,
+            ..costs
+        };
+        let schedule = Schedule {
+            update_hz: Some(1000.0),
+            policy,
+            queue_capacity: 8,
+            ..Schedule::default()
+        };
+        let mut ctl = Controller::new(
+            config(schedule),
+            Law::Feedforward(mock(1.0, false)),
+            None,
+            Box::new(CostClock::new(costs)),
+        )
+        .unwrap();
+        run(&mut ctl, 100);
+        let c = *ctl.counters();
+        assert_eq!((c.samples_enqueued, c.samples_learned), (100, 0), "{c:?}");
+        match policy {
+            OverrunPolicy::Defer => {
+                assert_eq!(c.samples_deferred, 100, "{c:?}");
+                // 8 wait in the queue, the rest overflowed.
+                assert_eq!(c.samples_dropped, 92, "{c:?}");
+            }
+            OverrunPolicy::Drop => {
+                assert_eq!((c.samples_deferred, c.samples_dropped), (0, 100), "{c:?}");
+            }
+        }
+        assert_eq!(c.samples_not_learned(), 100);
+    }
+}
+
+/// A measured (non-deterministic) clock whose fifth update takes 5 ms (the thread
+/// preempted) and every other 50 us; control 10 us.
+struct Spiky {
+    t: u64,
+    updates: u32,
+}
+
+impl Clock for Spiky {
+    fn now_ns(&mut self) -> u64 {
+        self.t
+    }
+    fn charge(&mut self, op: Operation) {
+        self.t += match op {
+            Operation::Control => 10_000,
+            Operation::Update => {
+                self.updates += 1;
+                if self.updates == 5 { 5_000_000 } else { 50_000 }
+            }
+            _ => 0,
+        };
+    }
+    fn is_deterministic(&self) -> bool {
+        false
+    }
+}
+
+#[test]
+fn one_slow_update_does_not_stop_learning_for_ever() {
+    // After the 5 ms update the running estimate is 5 ms, over the 800 us budget; it
+    // decays while updates wait, so learning resumes within a few hundred ticks.
+    let schedule = Schedule {
+        update_hz: Some(1000.0),
+        ..Schedule::default()
+    };
+    let mut ctl = Controller::new(
+        config(schedule),
+        Law::Feedforward(mock(1.0, false)),
+        None,
+        Box::new(Spiky { t: 0, updates: 0 }),
+    )
+    .unwrap();
+    run(&mut ctl, 3000);
+    let c = *ctl.counters();
+    // ln(5000 / 790) / 0.01 = 185 ticks without updates, then all of them (the queue of
+    // 64 overflowing meanwhile).
+    assert!(c.samples_learned > 2700, "{c:?}");
+    assert!((150..=250).contains(&c.samples_deferred), "{c:?}");
+    assert!(c.samples_not_learned() < 300, "{c:?}");
 }
 
 #[test]
@@ -381,13 +511,13 @@ fn samples_outside_the_envelope_are_counted_not_learned() {
     let mut outside = ctl(envelope(0.05));
     run(&mut outside, 100);
     let c = *outside.counters();
-    assert_eq!((c.updates, c.outside_envelope), (0, 100));
+    assert_eq!((c.samples_learned, c.outside_envelope), (0, 100));
     assert_eq!(outside.report().outside_envelope, 100);
     let mut inside = ctl(envelope(1.0));
     run(&mut inside, 100);
     let c = *inside.counters();
     assert_eq!(c.outside_envelope, 0);
-    assert!(c.updates > 0);
+    assert!(c.samples_learned > 0);
     // A command bound below the command in use: outside too.
     let mut low_u = ctl(Envelope {
         u_max: Some(vec![1e-3; 2]),
@@ -464,8 +594,11 @@ fn refused_samples_are_counted_and_the_loop_goes_on() {
     run(&mut ctl, 50);
     let c = *ctl.counters();
     assert_eq!(c.ticks, 50);
-    assert_eq!(c.updates, 50);
+    // Refused samples are processed, not learned.
+    assert_eq!(c.samples_enqueued, 50);
+    assert_eq!(c.samples_learned, 0);
     assert_eq!(c.refused, 50);
+    assert_eq!(c.samples_not_learned(), 0);
     assert_eq!(ctl.report().refused, 50);
 }
 
