@@ -614,6 +614,8 @@ impl FitcGp {
 
     /// Negative FITC log likelihood of the buffered samples under the current model.
     pub fn buffer_nlml(&mut self) -> Option<f64> {
+        // Uses the optimisation's workspace: an evaluation under way starts again.
+        self.pending = false;
         let n = self.data.len();
         let d = self.hp.n_in;
         for t in 0..n {
@@ -713,7 +715,9 @@ impl FitcGp {
         self.pending = false;
         self.grad.fill(0.0);
         self.grad[..np].copy_from_slice(sparse.grad_theta());
-        self.grad[np..np + m * d].copy_from_slice(sparse.grad_z());
+        // The pseudo-inputs the evaluation began with (more may have been added since).
+        let gz = sparse.grad_z();
+        self.grad[np..np + gz.len()].copy_from_slice(gz);
         Some(self.ncg.tell(r.unwrap_or(f64::NAN), &self.grad))
     }
 

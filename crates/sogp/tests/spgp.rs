@@ -136,6 +136,8 @@ fn incremental_mode_reoptimises_in_bounded_steps() {
         capacity: Some(8),
         window: Some(150),
         max_iterations: 10,
+        // One whole FITC evaluation per step (the budgeted split is tested below).
+        learn_step_flops: 0,
         ..GpConfig::default()
     };
     let mut gp = Spgp::new(cfg, 2, 1).unwrap();
@@ -209,4 +211,39 @@ fn prior_without_data_bad_input_and_persistence() {
         loaded.predict(&t, &mut m2, &mut v2).unwrap();
         assert_eq!((m1, v1), (m2, v2));
     }
+}
+
+/// Bounded learning steps from the first sample on: pseudo-inputs are still being added
+/// while an evaluation spans several steps (it began with fewer of them). Nothing may
+/// fail, and the optimisation must finish and improve the buffer's likelihood.
+#[test]
+fn bounded_learning_steps_while_pseudo_inputs_are_added() {
+    let mut rng = Rng::new(17);
+    let n = 600;
+    let x = uniform_points(&mut rng, n, 2, -2.0, 2.0);
+    let y = targets(&mut rng, &x, 0.05, f2);
+    let cfg = GpConfig {
+        capacity: Some(20),
+        window: Some(200),
+        max_iterations: 5,
+        learn_step_flops: 2_000,
+        ..GpConfig::default()
+    };
+    let mut gp = Spgp::new(cfg, 2, 1).unwrap();
+    let mut finished = 0;
+    for i in 0..n {
+        gp.update(&row(&x, i), &[y[i]]).unwrap();
+        for _ in 0..20 {
+            if let Some((_, s)) = gp.learn_step()
+                && matches!(s, LearnStatus::Swapped | LearnStatus::Kept)
+            {
+                finished += 1;
+            }
+        }
+    }
+    assert!(finished >= 1, "no optimisation finished");
+    let st = &gp.stats().outputs[0];
+    assert!(st.learning_runs >= 1 && st.pseudo_inputs == 20, "{st:?}");
+    let rep = gp.output(0).last_report().expect("a report");
+    assert!(rep.final_nlml <= rep.initial_nlml, "{rep:?}");
 }
