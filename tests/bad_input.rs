@@ -153,6 +153,18 @@ fn definitions_are_checked_whole_before_anything_runs() {
         ),
         ("ch5-full-prior", "train_s", "nan", &["`train_s`"][..]),
         (
+            "ch5-gravity-prior",
+            "points",
+            "0",
+            &["`babbling.points`", "MAX_BABBLING_POINTS"][..],
+        ),
+        (
+            "ch5-gravity-prior",
+            "hyper_init",
+            "\"offline\"",
+            &["hyper_init"][..],
+        ),
+        (
             "ch5-full-prior",
             "quick_divisor",
             "0.5",

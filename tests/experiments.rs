@@ -156,6 +156,23 @@ fn chapter_5_quick_runs() {
             cell(&o, "SOGP, Initial", 6) < cell(&o, "SOGP, no prior", 6),
             "{name}"
         );
+        // Hyperparameters from motor babbling (thesis 5.3), and the tables say so.
+        assert!(
+            o.table
+                .rows
+                .iter()
+                .filter(|r| r.label.starts_with("SOGP") || r.label.starts_with("SPGP"))
+                .all(|r| r.label.contains("hyp. from babbling")),
+            "{name}"
+        );
+        if name == "ch5-gravity-prior" {
+            // Learning with hyperparameter steps every tick: the gravity-prior SOGP
+            // improves on its first cycle and ends below computed torque with the
+            // erroneous full model (thesis 5.3.2).
+            let (first, last) = (cell(&o, "SOGP, Initial", 6), cell(&o, "SOGP, 150s (100", 6));
+            assert!(last < first, "{first} -> {last}");
+            assert!(last < cell(&o, "CT (erroneous", 6), "{last}");
+        }
     }
 }
 

@@ -31,6 +31,7 @@ use serde_json::json;
 
 use super::ch4::{CycleErrors, CycleTrace, trace_signals};
 use super::closed_loop::Loop;
+use super::hyper_init::{BabblingBatch, HyperInit};
 use super::setup::{
     check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains, with_parameter_error,
 };
@@ -84,6 +85,13 @@ pub struct Ch5Config {
     /// deviations (`norm_in = "std"`) with a matching `init_D`.
     #[serde(default)]
     pub lwpr_alt: Option<toml::Value>,
+    /// How the GPs' initial hyperparameters are chosen: `"data"` (default) or
+    /// `"babbling"` (thesis 5.3: optimised offline on the `[babbling]` batch).
+    #[serde(default)]
+    pub hyper_init: HyperInit,
+    /// The motor-babbling batch of `hyper_init = "babbling"`.
+    #[serde(default)]
+    pub babbling: Option<BabblingBatch>,
 }
 
 struct Run {
@@ -152,6 +160,15 @@ impl Ch5Config {
         check_lwpr("lwpr", &lwpr, 3 * n, n)?;
         if let Some(v) = &self.lwpr_alt {
             check_lwpr("lwpr_alt", &lwpr_config("lwpr_alt", v)?, 3 * n, n)?;
+        }
+        match (self.hyper_init, &self.babbling) {
+            (HyperInit::Babbling, None) => {
+                return Err(bad(
+                    "`hyper_init = \"babbling\"` needs a `[babbling]` table",
+                ));
+            }
+            (_, Some(b)) => b.validate()?,
+            _ => {}
         }
         let gp = self.gp_config();
         invdyn_sogp::Sogp::new(gp.clone(), 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
@@ -222,6 +239,11 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let traj = to_joint_space(&plant_model, &star, &cfg.centre_q, &IkConversion::default())
         .map_err(ExperimentError::sim)?;
     resolve_lwpr_norm(&mut lwpr_cfg, &traj)?;
+    // Thesis 5.3: the GPs' initial hyperparameters from a motor-babbling batch.
+    let babbling = match (cfg.hyper_init, &cfg.babbling) {
+        (HyperInit::Babbling, Some(b)) => Some(b.record(&plant_model, &traj)?),
+        _ => None,
+    };
     let lwpr_alt_cfg = match &cfg.lwpr_alt {
         Some(v) => {
             let mut c = lwpr_config("lwpr_alt", v)?;
@@ -252,7 +274,9 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             max_model_output: None,
             schedule: Schedule {
                 update_hz: hz,
-                background_hz: Some(1.0),
+                // Chapter 5: one hyperparameter step every tick (a bounded work unit,
+                // `learn_step_flops`).
+                background_hz: None,
                 envelope: Some(super::setup::training_envelope(&plant_model)),
                 ..Schedule::default()
             },
@@ -323,6 +347,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         if with_prior {
             s.set_prior(Some(gp_prior(&rbd_prior)));
         }
+        if let Some((bx, by)) = &babbling {
+            s.initialise_hyperparameters(bx, by)
+                .map_err(ExperimentError::learner)?;
+        }
         Ok(Law::Feedforward(Box::new(SogpModel::new(s))))
     };
     let spgp = |with_prior: bool| -> Result<Law, ExperimentError> {
@@ -330,6 +358,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             invdyn_sogp::Spgp::new(gp_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
         if with_prior {
             s.set_prior(Some(gp_prior(&rbd_prior)));
+        }
+        if let Some((bx, by)) = &babbling {
+            s.initialise_hyperparameters(bx, by)
+                .map_err(ExperimentError::learner)?;
         }
         Ok(Law::Feedforward(Box::new(SpgpModel::new(s))))
     };
@@ -391,6 +423,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     };
     let lh = cfg.lwpr_hz;
     let gh = cfg.gp_hz;
+    let hi = cfg.hyper_init.label();
     let mut rows = vec![
         row("CT (erroneous model)".into(), &ct.last, None),
         row(
@@ -400,22 +433,34 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         ),
         row(format!("LWPR, {t}s ({lh} Hz)"), &l.last, Some(&thesis[1])),
         row(
-            format!("SPGP, Initial ({gh} Hz)"),
+            format!("SPGP, Initial ({gh} Hz, {hi})"),
             &sp.first,
             Some(&thesis[2]),
         ),
-        row(format!("SPGP, {t}s ({gh} Hz)"), &sp.last, Some(&thesis[3])),
         row(
-            format!("SOGP, Initial ({gh} Hz)"),
+            format!("SPGP, {t}s ({gh} Hz, {hi})"),
+            &sp.last,
+            Some(&thesis[3]),
+        ),
+        row(
+            format!("SOGP, Initial ({gh} Hz, {hi})"),
             &so.first,
             Some(&thesis[4]),
         ),
-        row(format!("SOGP, {t}s ({gh} Hz)"), &so.last, Some(&thesis[5])),
+        row(
+            format!("SOGP, {t}s ({gh} Hz, {hi})"),
+            &so.last,
+            Some(&thesis[5]),
+        ),
         row(format!("LWPR, {t}s (1 kHz)"), &l_full.last, None),
-        row(format!("SPGP, {t}s (1 kHz)"), &sp_full.last, None),
-        row(format!("SOGP, {t}s (1 kHz)"), &so_full.last, None),
+        row(format!("SPGP, {t}s (1 kHz, {hi})"), &sp_full.last, None),
+        row(format!("SOGP, {t}s (1 kHz, {hi})"), &so_full.last, None),
         row("LWPR, no prior, Initial".into(), &l_none.first, None),
-        row("SOGP, no prior, Initial".into(), &so_none.first, None),
+        row(
+            format!("SOGP, no prior, Initial ({hi})"),
+            &so_none.first,
+            None,
+        ),
     ];
     // Signals: the cycle behind every row, and the per-cycle errors of every run.
     let mut behind_rows = vec![

@@ -142,15 +142,16 @@ pub fn check_lwpr(
 }
 
 /// The deterministic clock of the chapter 5 and 6 controllers: 20 us per control law,
-/// 50 us per learner update and 200 us per background step (estimates of the learners'
-/// costs at M = 35), so that the scheduler's budget decisions, and with them the
-/// results, do not depend on the machine.
+/// 50 us per learner update and 50 us per background step (estimates of the learners'
+/// costs at M = 35; a hyperparameter step is bounded by `learn_step_flops`, about
+/// 20-40 us), so that the scheduler's budget decisions, and with them the results, do
+/// not depend on the machine.
 pub fn learning_clock() -> Box<invdyn_controller::CostClock> {
     Box::new(invdyn_controller::CostClock::new(
         invdyn_controller::Costs {
             control_ns: 20_000,
             update_ns: 50_000,
-            background_ns: 200_000,
+            background_ns: 50_000,
         },
     ))
 }
