@@ -79,6 +79,10 @@ fn lwpr_learns_the_cross_function() {
     }
     assert_eq!(v["model"], "lwpr");
     assert_eq!(v["targets"][0]["name"], "y");
+    // the default capacity is not reached here, and nothing is warned about
+    assert_eq!(v["capacity_reached"], false);
+    assert_eq!(v["warnings"], serde_json::json!([]));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
     let nmse = v["mean_nmse"].as_f64().unwrap();
     // The reference library reaches 0.086 here with its defaults.
     assert!(nmse < 0.12, "nMSE {nmse}");
@@ -119,6 +123,60 @@ fn lwpr_learns_the_cross_function() {
         text.contains("mean") && text.contains("10000 updates"),
         "{text}"
     );
+}
+
+#[test]
+fn a_full_lwpr_pool_is_reported() {
+    // issue 15: 500 RFs per output used to be a silent limit
+    let dir = tempfile::tempdir().unwrap();
+    let (train, test) = write_data(dir.path(), 3000);
+    let cfg = dir.path().join("small.toml");
+    std::fs::write(&cfg, "init_D = 50.0\nw_gen = 0.2\nmax_rfs = 8\n").unwrap();
+    for json in [true, false] {
+        let mut cmd = bin();
+        cmd.args(["fit", "--model", "lwpr", "--train"])
+            .arg(&train)
+            .arg("--test")
+            .arg(&test)
+            .arg("--config")
+            .arg(&cfg);
+        if json {
+            cmd.arg("--json");
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("warning: lwpr: the receptive-field capacity max_rfs = 8 was reached for 1 of 1 target(s) (y)")
+                && err.contains("refused")
+                && err.contains("Raise `max_rfs`")
+                && err.contains("bytes per output"),
+            "{err}"
+        );
+        let stdout = String::from_utf8(out.stdout).unwrap();
+        if json {
+            let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+            assert_eq!(v["capacity_reached"], true);
+            assert_eq!(v["size"]["per_output"][0], 8);
+            assert!(v["warnings"][0].as_str().unwrap().contains("max_rfs = 8"));
+        } else {
+            assert!(stdout.contains("capacity reached: yes"), "{stdout}");
+        }
+    }
+    // learners without a capacity that training fills say nothing about it
+    let out = bin()
+        .args(["fit", "--model", "linear", "--json", "--train"])
+        .arg(&train)
+        .arg("--test")
+        .arg(&test)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v.get("capacity_reached").is_none(), "{v}");
 }
 
 #[test]

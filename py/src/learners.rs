@@ -147,8 +147,93 @@ fn lwpr_config(params: Map<String, Value>) -> PyResult<LwprConfig> {
         .map_err(|e| raise(format!("invalid LWPR parameter: {e}")))
 }
 
+/// Population standard deviation of every column of `r` (the `"std"` of `norm_in` /
+/// `norm_out`, as `invdyn fit` computes it).
+fn column_std(r: &Rows) -> Vec<f64> {
+    let n = r.len() as f64;
+    (0..r.width)
+        .map(|j| {
+            let mean = (0..r.len()).map(|i| r.row(i)[j]).sum::<f64>() / n;
+            ((0..r.len())
+                .map(|i| (r.row(i)[j] - mean).powi(2))
+                .sum::<f64>()
+                / n)
+                .sqrt()
+        })
+        .collect()
+}
+
+/// An LWPR model and, while `norm_in` / `norm_out` = `"std"` waits for data, the
+/// configuration as given.
+struct LwprState {
+    /// The model; while `pending`, an empty stand-in built with factor 1 in place of
+    /// `"std"` (so that every other parameter was validated at construction).
+    model: Lwpr,
+    /// The configuration with `"std"`, until the first batch resolves it.
+    pending: Option<LwprConfig>,
+    /// The prior attached (kept to attach it again to the resolved model).
+    prior: Option<Arc<RbdPrior>>,
+}
+
+impl LwprState {
+    fn attach(&mut self, prior: Option<Arc<RbdPrior>>) {
+        match &prior {
+            Some(p) => self.model.set_shared_prior(lwpr_prior(p)),
+            None => self.model.clear_prior(),
+        }
+        self.prior = prior;
+    }
+
+    /// The error of a call that needs the normalisation before it is resolved.
+    fn pending_error(&self, what: &str) -> String {
+        format!(
+            "{what}: `norm_in` / `norm_out` = \"std\" is computed from the data of the first \
+             batch, and none has been learned yet: call fit(x, y) or update(x, y) with a \
+             batch of at least 2 samples (shapes (N, {}), (N, {})) first, or give the \
+             normalisation as numbers",
+            self.model.n_in(),
+            self.model.n_out()
+        )
+    }
+
+    /// Resolves a pending `"std"` from the batch `x`, `y` (at least 2 rows): the model
+    /// is rebuilt with the columns' standard deviations (a constant column gets 1).
+    fn resolve(&mut self, x: &Rows, y: &Rows) -> Result<(), String> {
+        let Some(cfg) = &self.pending else {
+            return Ok(());
+        };
+        if x.batch.is_none_or(|n| n < 2) {
+            return Err(self.pending_error(&format!(
+                "cannot learn {} sample{} before the normalisation is known",
+                x.len(),
+                if x.len() == 1 { "" } else { "s" }
+            )));
+        }
+        let mut cfg = cfg.clone();
+        cfg.resolve_std(&column_std(x), &column_std(y));
+        let (n_in, n_out) = (self.model.n_in(), self.model.n_out());
+        self.model = Lwpr::new(cfg, n_in, n_out).map_err(|e| e.to_string())?;
+        self.pending = None;
+        let prior = self.prior.take();
+        self.attach(prior);
+        Ok(())
+    }
+
+    /// Learns every row in order (after resolving a pending normalisation).
+    fn learn(&mut self, x: &Rows, y: &Rows) -> Result<(), String> {
+        self.resolve(x, y)?;
+        for i in 0..x.len() {
+            self.model
+                .update(x.row(i), y.row(i))
+                .map_err(|e| at_row(x.batch, i, e.to_string()))?;
+        }
+        Ok(())
+    }
+}
+
 /// Locally Weighted Projection Regression (crates/lwpr): one model per output,
-/// receptive fields created on demand up to `max_rfs`.
+/// receptive fields created on demand up to `max_rfs` (default 2000 per output;
+/// `stats()` says whether it was reached).
 ///
 /// Parameters are the reference library's names (`init_D`, `init_alpha`, `w_gen`,
 /// `w_prune`, `penalty`, `diag_only`, `meta`, `meta_rate`, `update_D`, `init_lambda`,
@@ -158,29 +243,56 @@ fn lwpr_config(params: Map<String, Value>) -> PyResult<LwprConfig> {
 /// sample whose residual exceeds that many confidences). Sizes are checked against the
 /// crate's limits before anything is allocated; a sample that is not finite, too large,
 /// or would make the model non-finite raises `InvdynError` and leaves the model unchanged.
+///
+/// `norm_in="std"` / `norm_out="std"`: the factors are the population standard
+/// deviations of the columns of the first batch the model learns (`fit(x, y)`, or
+/// `update(x, y)` with a batch of at least 2 rows; a constant column gets 1); `config`
+/// shows them from then on. Until then `update` with a single sample, `query`, `save`
+/// and `to_json` raise `InvdynError` saying so, and `predict` answers as an empty
+/// model (zeros, or the prior).
 #[pyclass(frozen, module = "invdyn", name = "Lwpr")]
 pub struct PyLwpr {
-    inner: Mutex<Lwpr>,
+    inner: Mutex<LwprState>,
 }
 
 impl PyLwpr {
-    fn attach(m: &mut Lwpr, prior: Option<Arc<RbdPrior>>) {
-        match prior {
-            Some(p) => m.set_shared_prior(lwpr_prior(&p)),
-            None => m.clear_prior(),
-        }
-    }
-
-    fn wrap(mut m: Lwpr, prior: Option<&Robot>, output: &str) -> PyResult<Self> {
+    fn wrap(
+        m: Lwpr,
+        pending: Option<LwprConfig>,
+        prior: Option<&Robot>,
+        output: &str,
+    ) -> PyResult<Self> {
         let p = make_prior(prior, output, m.n_in(), m.n_out())?;
-        Self::attach(&mut m, p);
+        let mut state = LwprState {
+            model: m,
+            pending,
+            prior: None,
+        };
+        state.attach(p);
         Ok(Self {
-            inner: Mutex::new(m),
+            inner: Mutex::new(state),
         })
     }
 
-    fn with<R: Send>(&self, py: Python<'_>, f: impl FnOnce(&mut Lwpr) -> R + Send) -> R {
+    fn with<R: Send>(&self, py: Python<'_>, f: impl FnOnce(&mut LwprState) -> R + Send) -> R {
         py.detach(|| f(&mut lock(&self.inner)))
+    }
+
+    /// The model of a ready state, or the pending error for `what`.
+    fn ready<R: Send>(
+        &self,
+        py: Python<'_>,
+        what: &str,
+        f: impl FnOnce(&mut Lwpr) -> R + Send,
+    ) -> PyResult<R> {
+        self.with(py, |s| {
+            if s.pending.is_some() {
+                Err(s.pending_error(what))
+            } else {
+                Ok(f(&mut s.model))
+            }
+        })
+        .map_err(raise)
     }
 }
 
@@ -196,18 +308,38 @@ impl PyLwpr {
         params: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let config = lwpr_config(kwargs_json(params)?)?;
-        let m = Lwpr::new(config, dim("n_in", n_in)?, dim("n_out", n_out)?).or_raise()?;
-        Self::wrap(m, prior.as_deref(), prior_output)
+        let (n_in, n_out) = (dim("n_in", n_in)?, dim("n_out", n_out)?);
+        let (stand_in, pending) = if config.needs_std() {
+            // validate everything else now: factor 1 in place of "std"
+            let mut c = config.clone();
+            c.resolve_std(&vec![1.0; n_in], &vec![1.0; n_out]);
+            (c, Some(config))
+        } else {
+            (config, None)
+        };
+        let m = Lwpr::new(stand_in, n_in, n_out).or_raise()?;
+        Self::wrap(m, pending, prior.as_deref(), prior_output)
     }
 
     /// Learns one sample (`x` of shape `(n_in,)`, `y` of `(n_out,)`) or a batch
-    /// (`(N, n_in)`, `(N, n_out)`), in order.
+    /// (`(N, n_in)`, `(N, n_out)`), in order. With `norm_in` / `norm_out` = `"std"` not
+    /// yet resolved, the batch (at least 2 rows) resolves it first.
     fn update(&self, py: Python<'_>, x: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult<()> {
-        let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+        let (n_in, n_out) = self.with(py, |s| (s.model.n_in(), s.model.n_out()));
         let (x, y) = samples(x, y, n_in, n_out)?;
-        learn(py, &self.inner, &x, &y, |m, x, y| {
-            m.update(x, y).map(|_| ()).map_err(|e| e.to_string())
-        })
+        self.with(py, |s| s.learn(&x, &y)).map_err(raise)
+    }
+
+    /// Learns a batch `(N, n_in)`, `(N, n_out)` in order (one pass; call again for
+    /// more passes). A pending `norm_in` / `norm_out` = `"std"` is resolved from this
+    /// batch first (it needs at least 2 rows).
+    fn fit(&self, py: Python<'_>, x: &Bound<'_, PyAny>, y: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (n_in, n_out) = self.with(py, |s| (s.model.n_in(), s.model.n_out()));
+        let (x, y) = (batch("x", x, n_in)?, batch("y", y, n_out)?);
+        same_layout(&[&x, &y])?;
+        x.check_finite()?;
+        y.check_finite()?;
+        self.with(py, |s| s.learn(&x, &y)).map_err(raise)
     }
 
     /// Predicts at one input or a batch: `(mean, confidence)`, the confidence a
@@ -218,11 +350,12 @@ impl PyLwpr {
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+        let (n_in, n_out) = self.with(py, |s| (s.model.n_in(), s.model.n_out()));
         let x = rows("x", x, n_in)?;
         let [mean, conf, _max_w] =
-            per_sample(py, &self.inner, &x, [n_out; 3], |m, x, [y, c, w]| {
-                m.predict_with_confidence(x, y, c, w)
+            per_sample(py, &self.inner, &x, [n_out; 3], |s, x, [y, c, w]| {
+                s.model
+                    .predict_with_confidence(x, y, c, w)
                     .map_err(|e| e.to_string())
             })?;
         Ok((mean, conf))
@@ -232,10 +365,10 @@ impl PyLwpr {
     /// from the prior's first-order expansion (nothing without a prior); then predicts.
     /// Returns the mean.
     fn query<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-        let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+        let (n_in, n_out) = self.ready(py, "query", |m| (m.n_in(), m.n_out()))?;
         let x = rows("x", x, n_in)?;
-        let [mean] = per_sample(py, &self.inner, &x, [n_out], |m, x, [y]| {
-            m.query(x, y).map(|_| ()).map_err(|e| e.to_string())
+        let [mean] = per_sample(py, &self.inner, &x, [n_out], |s, x, [y]| {
+            s.model.query(x, y).map(|_| ()).map_err(|e| e.to_string())
         })?;
         Ok(mean)
     }
@@ -248,64 +381,70 @@ impl PyLwpr {
         prior: Option<PyRef<'_, Robot>>,
         output: &str,
     ) -> PyResult<()> {
-        let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
+        let (n_in, n_out) = self.with(py, |s| (s.model.n_in(), s.model.n_out()));
         let p = make_prior(prior.as_deref(), output, n_in, n_out)?;
-        self.with(py, |m| Self::attach(m, p));
+        self.with(py, |s| s.attach(p));
         Ok(())
     }
 
     /// Whether a prior is attached.
     #[getter]
     fn has_prior(&self, py: Python<'_>) -> bool {
-        self.with(py, |m| m.has_prior())
+        self.with(py, |s| s.model.has_prior())
     }
 
     /// Number of inputs.
     #[getter]
     fn n_in(&self, py: Python<'_>) -> usize {
-        self.with(py, |m| m.n_in())
+        self.with(py, |s| s.model.n_in())
     }
 
     /// Number of outputs.
     #[getter]
     fn n_out(&self, py: Python<'_>) -> usize {
-        self.with(py, |m| m.n_out())
+        self.with(py, |s| s.model.n_out())
     }
 
     /// Training samples seen.
     #[getter]
     fn n_data(&self, py: Python<'_>) -> u64 {
-        self.with(py, |m| m.n_data())
+        self.with(py, |s| s.model.n_data())
     }
 
     /// Receptive fields per output.
     #[getter]
     fn num_rfs(&self, py: Python<'_>) -> Vec<usize> {
-        self.with(py, |m| m.rfs_per_output())
+        self.with(py, |s| s.model.rfs_per_output())
     }
 
-    /// The configuration (reference names) as a dict.
+    /// The configuration (reference names) as a dict; `norm_in` / `norm_out` read
+    /// `"std"` until the first batch resolves them, then the factors.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let c = self.with(py, |m| m.config().clone());
+        let c = self.with(py, |s| {
+            s.pending
+                .clone()
+                .unwrap_or_else(|| s.model.config().clone())
+        });
         to_py(py, &c)
     }
 
-    /// Statistics: samples seen, capacities, per output the receptive fields created,
+    /// Statistics: samples seen, capacities and whether they were reached
+    /// (`capacity_reached`, `capacity_misses`), per output the receptive fields created,
     /// pruned, refused or replaced at full capacity, projections.
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let s = self.with(py, |m| m.stats());
+        let s = self.with(py, |s| s.model.stats());
         to_py(py, &s)
     }
 
     /// Saves the model as JSON (the prior is not saved).
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        self.with(py, |m| m.save(&path)).or_raise()
+        self.ready(py, "save", |m| m.save(&path))?.or_raise()
     }
 
     /// The model as a JSON string.
     fn to_json(&self, py: Python<'_>) -> PyResult<String> {
-        self.with(py, |m| m.to_json()).or_raise()
+        self.ready(py, "to_json", |m| m.to_json())?.or_raise()
     }
 
     /// Loads a model saved by `save`; attach the prior again with `prior=`.
@@ -313,7 +452,7 @@ impl PyLwpr {
     #[pyo3(signature = (path, *, prior = None, prior_output = "torque"))]
     fn load(path: PathBuf, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
         let m = Lwpr::load(&path).or_raise()?;
-        Self::wrap(m, prior.as_deref(), prior_output)
+        Self::wrap(m, None, prior.as_deref(), prior_output)
     }
 
     /// A model from `to_json` text.
@@ -325,18 +464,24 @@ impl PyLwpr {
         prior_output: &str,
     ) -> PyResult<Self> {
         let m = Lwpr::from_json(text).or_raise()?;
-        Self::wrap(m, prior.as_deref(), prior_output)
+        Self::wrap(m, None, prior.as_deref(), prior_output)
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
-        self.with(py, |m| {
+        self.with(py, |s| {
+            let m = &s.model;
             format!(
-                "Lwpr(n_in={}, n_out={}, num_rfs={:?}, n_data={}{})",
+                "Lwpr(n_in={}, n_out={}, num_rfs={:?}, n_data={}{}{})",
                 m.n_in(),
                 m.n_out(),
                 m.rfs_per_output(),
                 m.n_data(),
-                if m.has_prior() { ", prior=True" } else { "" }
+                if m.has_prior() { ", prior=True" } else { "" },
+                if s.pending.is_some() {
+                    ", norm=\"std\" pending"
+                } else {
+                    ""
+                }
             )
         })
     }

@@ -83,6 +83,79 @@ def test_lwpr_batch_update_equals_loop(data2):
     assert rmse(a.predict(grid)[0], f2(grid)) < 0.1
 
 
+def test_lwpr_norm_std_is_resolved_from_the_first_batch(data2, tmp_path):
+    x, y = data2
+    xs = x * np.array([1.0, 100.0])  # columns of different scales
+    params = dict(init_D=50, w_gen=0.2)
+    m = invdyn.Lwpr(2, 1, norm_in="std", norm_out="std", **params)
+    assert m.config["norm_in"] == "std" and m.config["norm_out"] == "std"
+    assert "pending" in repr(m)
+    # before a batch: a single sample, query and saving are refused, saying what to do
+    with pytest.raises(invdyn.InvdynError, match=r"fit\(x, y\) or update\(x, y\) with a batch of at least 2"):
+        m.update(xs[0], y[0])
+    with pytest.raises(invdyn.InvdynError, match="batch of at least 2"):
+        m.update(xs[:1], y[:1])
+    for call in (lambda: m.to_json(), lambda: m.save(tmp_path / "m.json"), lambda: m.query(xs[0])):
+        with pytest.raises(invdyn.InvdynError, match='"std"'):
+            call()
+    assert m.n_data == 0 and m.num_rfs == [0]
+    # an empty model predicts zeros meanwhile
+    np.testing.assert_array_equal(m.predict(xs[:3])[0], np.zeros((3, 1)))
+    # fit resolves the factors (population standard deviations) from its data, then learns
+    m.fit(xs, y)
+    norm_in, norm_out = m.config["norm_in"], m.config["norm_out"]
+    np.testing.assert_allclose(norm_in, xs.std(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(norm_out, y.std(axis=0), rtol=1e-12)
+    assert m.n_data == 400 and "pending" not in repr(m)
+    # the same as a model given those factors as numbers
+    ref = invdyn.Lwpr(2, 1, norm_in=norm_in, norm_out=norm_out, **params)
+    ref.update(xs, y)
+    grid = np.random.default_rng(5).uniform(-0.8, 0.8, (30, 2)) * np.array([1.0, 100.0])
+    np.testing.assert_array_equal(m.predict(grid)[0], ref.predict(grid)[0])
+    assert rmse(m.predict(grid)[0], f2(grid / np.array([1.0, 100.0]))) < 0.1
+    # without "std" the input scale would matter: init_D = 50 on a column of spread 60
+    # makes RFs far too narrow there
+    plain = invdyn.Lwpr(2, 1, **params)
+    plain.update(xs, y)
+    assert plain.num_rfs[0] > 3 * m.num_rfs[0]
+    # once resolved, single samples learn, and the model saves with its factors
+    m.update(xs[0], y[0])
+    assert m.n_data == 401
+    loaded = round_trip(m, invdyn.Lwpr, tmp_path, grid)
+    assert loaded.config["norm_in"] == norm_in
+
+
+def test_lwpr_norm_std_from_a_batch_update_and_fit_needs_a_batch(data2):
+    x, y = data2
+    a = invdyn.Lwpr(2, 1, init_D=50, w_gen=0.2, norm_in="std")
+    b = invdyn.Lwpr(2, 1, init_D=50, w_gen=0.2, norm_in="std")
+    a.update(x, y)  # a batch resolves it as fit does
+    b.fit(x, y)
+    assert a.config["norm_in"] == b.config["norm_in"] and a.config["norm_out"] == 1.0
+    np.testing.assert_array_equal(a.predict(x[:20])[0], b.predict(x[:20])[0])
+    with pytest.raises(ValueError, match="batch of shape"):
+        b.fit(x[0], y[0])
+    # a constant column gets the factor 1
+    c = invdyn.Lwpr(2, 1, norm_in="std")
+    c.fit(np.column_stack([x[:, 0], np.full(400, 3.0)]), y)
+    assert c.config["norm_in"][1] == 1.0
+
+
+def test_lwpr_stats_report_a_full_pool(data2):
+    x, y = data2
+    m = invdyn.Lwpr(2, 1, init_D=50, w_gen=0.2)
+    m.update(x, y)
+    s = m.stats()
+    assert s["max_rfs"] == 2000 and s["capacity_reached"] is False
+    assert s["capacity_misses"] == 0 and s["outputs"][0]["capacity_reached"] is False
+    small = invdyn.Lwpr(2, 1, init_D=50, w_gen=0.2, max_rfs=3)
+    small.update(x, y)
+    s = small.stats()
+    assert small.num_rfs == [3] and s["capacity_reached"] is True
+    assert s["outputs"][0]["capacity_reached"] is True
+    assert s["capacity_misses"] == s["outputs"][0]["refused"] > 0
+
+
 def test_sogp_learns_online_and_round_trips(data2, tmp_path):
     x, y = data2
     m = invdyn.Sogp(2, 1, capacity=25)
@@ -223,7 +296,7 @@ def test_bad_samples_raise_value_error_and_change_nothing(cls):
         cls.load("/nonexistent/model.json")
 
 
-@pytest.mark.parametrize("cls", [invdyn.Sogp, invdyn.Spgp, invdyn.Gpr])
+@pytest.mark.parametrize("cls", [invdyn.Lwpr, invdyn.Sogp, invdyn.Spgp, invdyn.Gpr])
 def test_fit_needs_a_batch(cls):
     m = cls(2, 1)
     with pytest.raises(ValueError, match="batch of shape"):

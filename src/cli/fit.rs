@@ -18,6 +18,10 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         seed: args.seed,
         save: args.save.clone(),
     })?;
+    // warnings (e.g. a full LWPR pool) go to stderr in both output forms
+    for w in &report.warnings {
+        eprintln!("warning: {w}");
+    }
     let text = if args.json {
         // A report is plain data: serialising it cannot fail.
         serde_json::to_string(&report).unwrap_or_default() + "\n"

@@ -45,6 +45,16 @@ pub trait FitModel {
     fn predict(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), FitError>;
     /// Model size for the report.
     fn size(&self) -> Value;
+    /// Whether the learner's capacity was reached during training (`None`: the learner
+    /// has no capacity that training can fill). Reported as `capacity_reached`.
+    fn capacity_reached(&self) -> Option<bool> {
+        None
+    }
+    /// Warnings about the trained model (one line each, without a prefix), printed by
+    /// `invdyn fit` on stderr and listed in the report.
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
     /// The trained model as JSON (what `--save` writes).
     fn to_json(&self) -> Result<String, FitError>;
     /// Where the model holds its first non-finite number, and the number, if anywhere
@@ -102,6 +112,7 @@ fn lwpr_err(e: invdyn_lwpr::LwprError) -> FitError {
 /// LWPR for `invdyn fit`.
 pub struct LwprFit {
     model: invdyn_lwpr::Lwpr,
+    targets: Vec<String>,
 }
 
 impl LwprFit {
@@ -118,7 +129,10 @@ impl LwprFit {
         }
         let model = invdyn_lwpr::Lwpr::new(cfg, data.input_names.len(), data.target_names.len())
             .map_err(|e| FitError::Config(e.to_string()))?;
-        Ok(Self { model })
+        Ok(Self {
+            model,
+            targets: data.target_names.clone(),
+        })
     }
 }
 
@@ -134,6 +148,48 @@ impl FitModel for LwprFit {
     }
     fn size(&self) -> Value {
         json!({ "unit": "receptive fields per output", "per_output": self.model.rfs_per_output() })
+    }
+    fn capacity_reached(&self) -> Option<bool> {
+        Some(self.model.stats().capacity_reached)
+    }
+    fn warnings(&self) -> Vec<String> {
+        let stats = self.model.stats();
+        let full = stats.outputs_at_capacity();
+        if full.is_empty() {
+            return Vec::new();
+        }
+        let names: Vec<&str> = full.iter().map(|&d| self.targets[d].as_str()).collect();
+        let cfg = self.model.config();
+        // bytes of one more slot of one output
+        let with_cap = |max_rfs| {
+            invdyn_lwpr::LwprConfig {
+                max_rfs,
+                ..cfg.clone()
+            }
+            .model_bytes(self.model.n_in(), 1)
+        };
+        let bytes = with_cap(2).zip(with_cap(1)).map(|(two, one)| two - one);
+        let policy = match cfg.pool_full {
+            invdyn_lwpr::PoolFullPolicy::Skip => "skip",
+            invdyn_lwpr::PoolFullPolicy::ReplaceWeakest => "replace_weakest",
+        };
+        vec![format!(
+            "lwpr: the receptive-field capacity max_rfs = {} was reached for {} of {} \
+             target(s) ({}); {} new receptive field(s) were due when the pool was full \
+             ({} refused, {} replaced; pool_full = \"{}\"), so those regions are learned \
+             poorly. Raise `max_rfs` in the configuration{}.",
+            stats.max_rfs,
+            full.len(),
+            self.targets.len(),
+            names.join(", "),
+            stats.capacity_misses,
+            stats.outputs.iter().map(|o| o.refused).sum::<u64>(),
+            stats.outputs.iter().map(|o| o.replaced).sum::<u64>(),
+            policy,
+            bytes.map_or_else(String::new, |b| format!(
+                " (each receptive field takes {b} bytes per output)"
+            ))
+        )]
     }
     fn to_json(&self) -> Result<String, FitError> {
         self.model.to_json().map_err(lwpr_err)

@@ -231,7 +231,8 @@ pub fn fit(req: &FitRequest) -> Result<FitReport, FitError> {
         model.size(),
         updates,
         m,
-    );
+    )
+    .with_learner_notes(model.capacity_reached(), model.warnings());
     if !report.mean_nmse.is_finite() {
         return Err(FitError::NonFinite(format!(
             "the mean nMSE of the targets is {}",

@@ -35,6 +35,12 @@ pub struct FitReport {
     pub train_samples: usize,
     /// Test rows.
     pub test_samples: usize,
+    /// Whether the learner's capacity was reached during training (LWPR: some output's
+    /// receptive-field pool reached `max_rfs`); absent for learners without one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub capacity_reached: Option<bool>,
+    /// Warnings about the trained model (e.g. a full LWPR pool), also printed on stderr.
+    pub warnings: Vec<String>,
 }
 
 impl FitReport {
@@ -61,7 +67,20 @@ impl FitReport {
             size,
             train_samples,
             test_samples,
+            capacity_reached: None,
+            warnings: Vec::new(),
         }
+    }
+
+    /// The report with the learner's capacity flag and warnings.
+    pub fn with_learner_notes(
+        mut self,
+        capacity_reached: Option<bool>,
+        warnings: Vec<String>,
+    ) -> Self {
+        self.capacity_reached = capacity_reached;
+        self.warnings = warnings;
+        self
     }
 
     /// The human-readable form.
@@ -77,6 +96,12 @@ impl FitReport {
             self.train_samples, self.train_s, self.update_us, self.predict_us, self.test_samples
         ));
         s.push_str(&format!("size: {}\n", self.size));
+        if let Some(full) = self.capacity_reached {
+            s.push_str(&format!(
+                "capacity reached: {}\n",
+                if full { "yes" } else { "no" }
+            ));
+        }
         s
     }
 }

@@ -161,7 +161,26 @@ pub struct LwprConfig {
     pub cutoff: f64,
     /// Capacity: receptive fields per output, preallocated; `1..=MAX_RFS` (100000) and
     /// within the memory budget `MAX_MODEL_BYTES` (2 GiB) for the whole model. Default
-    /// 500.
+    /// 2000, enough for a 7-DOF arm's inverse dynamics (21 inputs), which needs about
+    /// 900 RFs per output after one pass over a real data set and about 1,200 after
+    /// five. Reaching it is reported, never silent:
+    /// [`OutputStats::capacity_reached`](crate::OutputStats::capacity_reached), the
+    /// counts `refused` / `replaced`, and a warning of `invdyn fit`.
+    ///
+    /// Memory: every slot is allocated at construction, `n_out x max_rfs` slots of
+    /// ```text
+    /// bytes per RF = 56 n + 80 m + 72 p n + 144 p + 225
+    /// ```
+    /// with `n = n_in`, `p` = projections per RF (`max_projections`) and `m = n` for a
+    /// diagonal metric (`diag_only`, the default) or `m = n^2` for a full one; this
+    /// counts the pool and the rollback copy that makes updates transactional
+    /// ([`LwprConfig::model_bytes`] gives the whole model). Diagonal examples: 18
+    /// inputs, 10 projections: 17,073 B (16.7 KiB); 21 inputs, 10 projections: 19,641 B
+    /// (19.2 KiB), so the default 2000 RFs x 7 outputs reserve 262 MiB; 21 inputs, 21
+    /// projections: 37,857 B. The memory is reserved zero-filled and the operating
+    /// system commits the pages as receptive fields are created, so an unused capacity
+    /// costs address space rather than resident memory (a clone of the model copies
+    /// it all).
     pub max_rfs: usize,
     /// Capacity: PLS projections per RF (at most `n_in`). Default `min(n_in, 10)`; the
     /// reference allows `n_in`. At least 1; larger values than `n_in` mean `n_in`.
@@ -217,7 +236,7 @@ impl Default for LwprConfig {
             norm_in: NormSpec::Value(1.0),
             norm_out: NormSpec::Value(1.0),
             cutoff: 0.001,
-            max_rfs: 500,
+            max_rfs: 2000,
             max_projections: None,
             pool_full: PoolFullPolicy::Skip,
             prior_weight: None,
@@ -260,6 +279,25 @@ impl LwprConfig {
         if matches!(self.norm_out, NormSpec::Keyword(NormKeyword::Std)) {
             self.norm_out = NormSpec::List(fix(output_std));
         }
+    }
+
+    /// Bytes a model of this configuration with `n_in` inputs and `n_out` outputs
+    /// reserves at construction (all `max_rfs` slots of every output, their rollback
+    /// copies and the scratch buffers), as [`Lwpr::new`](crate::Lwpr::new) checks it
+    /// against [`MAX_MODEL_BYTES`](crate::limits::MAX_MODEL_BYTES); see
+    /// [`max_rfs`](Self::max_rfs) for the bytes per receptive field. `None` on
+    /// arithmetic overflow.
+    pub fn model_bytes(&self, n_in: usize, n_out: usize) -> Option<u64> {
+        let p = match self.max_projections {
+            Some(p) => p.clamp(1, n_in.max(1)),
+            None => n_in.min(10),
+        };
+        let m = if self.diag_only {
+            n_in
+        } else {
+            n_in.checked_mul(n_in)?
+        };
+        crate::limits::model_bytes(n_in, n_out, m, p, self.max_rfs)
     }
 
     /// True when `norm_in` or `norm_out` still is the keyword `"std"`.

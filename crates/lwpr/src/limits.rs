@@ -39,7 +39,7 @@ pub const MAX_MODEL_BYTES: u64 = 2 << 30;
 ///
 /// Why 1e60: the highest-degree terms one update forms are products of four data
 /// magnitudes (for example the gradient trace `r <- lambda r + w^2 e_cv^2 s^2 / (1 - h)`,
-/// with `1 / (1 - h) <= 1e10` by its guard, and squared sums over up to
+/// with `|1 / (1 - h)| <= 1e10` by its guard, and squared sums over up to
 /// [`MAX_INPUTS`] entries), at most about `1e10 * 1e3 * (2e60)^4 ~ 1e255`, which
 /// leaves a margin of 50 orders of magnitude below `f64::MAX ~ 1.8e308` for the
 /// forgetting-weighted accumulation of such terms. Anything a model of physical data
@@ -114,11 +114,45 @@ pub(crate) fn human_bytes(bytes: u64) -> String {
 mod tests {
     use super::*;
 
+    /// The per-RF formula documented at `LwprConfig::max_rfs`.
+    fn doc_bytes_per_rf(n: u64, m: u64, p: u64) -> u64 {
+        56 * n + 80 * m + 72 * p * n + 144 * p + 225
+    }
+
+    #[test]
+    fn documented_bytes_per_rf() {
+        for (n, full, p) in [
+            (18, false, 10),
+            (21, false, 10),
+            (21, false, 21),
+            (7, true, 7),
+            (1, false, 1),
+        ] {
+            let m = if full { n * n } else { n };
+            let one = model_bytes(n, 1, m, p, 1).unwrap();
+            let two = model_bytes(n, 1, m, p, 2).unwrap();
+            let per_rf = two - one;
+            assert_eq!(
+                per_rf,
+                doc_bytes_per_rf(n as u64, m as u64, p as u64),
+                "n {n} m {m} p {p}"
+            );
+        }
+        assert_eq!(doc_bytes_per_rf(18, 18, 10), 17_073);
+        assert_eq!(doc_bytes_per_rf(21, 21, 10), 19_641);
+        assert_eq!(doc_bytes_per_rf(21, 21, 21), 37_857);
+        // the default capacity on 21 inputs and 7 outputs: 262 MiB, within the budget
+        let b = model_bytes(21, 7, 21, 10, 2000).unwrap();
+        assert_eq!(human_bytes(b), "262.2 MiB");
+        assert!(b < MAX_MODEL_BYTES);
+    }
+
     #[test]
     fn budget_arithmetic() {
-        // the default 18-D, 6-output model: ~9.2 kB per RF and output, ~7.7 kB of rollback
-        let b = model_bytes(18, 6, 18, 10, 500).unwrap();
-        assert!((50_000_000..60_000_000).contains(&b), "{b}");
+        // the default 18-D, 6-output model (2000 RFs per output): ~9.2 kB per RF and
+        // output, ~7.7 kB of rollback
+        let b = model_bytes(18, 6, 18, 10, 2000).unwrap();
+        assert!((200_000_000..210_000_000).contains(&b), "{b}");
         assert!(b < MAX_MODEL_BYTES);
         // the capacity = 100000 on 18 inputs: refused by the budget
         assert!(model_bytes(18, 6, 18, 10, 100_000).unwrap() > MAX_MODEL_BYTES);

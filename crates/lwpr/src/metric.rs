@@ -214,9 +214,14 @@ pub(crate) fn update_metric(
         gram_upper(m, d, n);
     }
 
-    // Memory traces of the gradient (guarded against h >= 1, which the reference is not).
+    // Memory traces of the gradient, as the reference updates them, also for h > 1: a
+    // sample revisited (later passes over the same data) has a leverage h above 1 in
+    // young RFs, and the reference's negative 1 / (1 - h) there is part of its
+    // behaviour (skipping h >= 1, as this crate did before, made multi-pass training
+    // diverge from the reference at the first such sample and end markedly worse).
+    // Only the pole h = 1 itself is skipped, which keeps |1 / (1 - h)| <= 1e10.
     let one_minus_h = 1.0 - h;
-    if one_minus_h > 1e-10 {
+    if one_minus_h.abs() > 1e-10 {
         for j in 0..r {
             if ws.ok[j] {
                 let sj = ws.s[j];

@@ -168,13 +168,15 @@ impl Lwpr {
         self.n_outliers
     }
 
-    /// Statistics: RF counts, creations, prunings, pool-full events, projections,
-    /// samples refused by the outlier gate.
+    /// Statistics: RF counts, creations, prunings, pool-full events and whether the
+    /// capacity `max_rfs` was reached, projections, samples refused by the outlier gate.
     pub fn stats(&self) -> LwprStats {
         LwprStats {
             n_data: self.n_data,
             outliers: self.n_outliers,
             max_rfs: self.params.max_rfs,
+            capacity_reached: self.stats.iter().any(|s| s.capacity_reached),
+            capacity_misses: self.stats.iter().map(|s| s.refused + s.replaced).sum(),
             max_projections: self.params.max_proj,
             outputs: self.stats.clone(),
             mean_projections: self
@@ -399,6 +401,7 @@ impl Lwpr {
         if pool.len == pool.cap && params.pool_full == PoolFullPolicy::Skip {
             // refused without evaluating the prior
             stats.refused += 1;
+            stats.capacity_reached = true;
             return None;
         }
         let mut with_prior = false;

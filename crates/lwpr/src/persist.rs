@@ -14,7 +14,8 @@
 //! number of receptive fields (at most `max_rfs`) and their numbers of projections (1 to
 //! `max_projections`); that every number is finite; and the invariants that training
 //! keeps: variances, metric diagonals, learning rates, sums of weights and errors,
-//! sample counts and traces non-negative (`SSs2` and `sum_w` positive), forgetting
+//! sample counts non-negative (`SSs2` and `sum_w` positive; the gradient traces `H` and
+//! `r` may take either sign, as in the reference, where `h > 1`), forgetting
 //! factors in `(0, 1]`, projection directions of unit length, `D = M^T M` with `M`
 //! upper triangular, the counters consistent with the number of receptive fields
 //! (`created - replaced - pruned = n_rfs`), and finite derived slopes. Syntax errors
@@ -172,7 +173,7 @@ fn check_pool(dim: usize, pool: &Pool, diag_only: bool) -> Result<()> {
         let so = k * rc;
         let nonneg = |x: f64| x >= 0.0;
         let pos = |x: f64| x > 0.0;
-        let scalar_checks: [ScalarCheck<'_>; 6] = [
+        let scalar_checks: [ScalarCheck<'_>; 5] = [
             ("SSs2", &pool.ss_s2[so..so + r], &pos, "must be positive"),
             ("sum_w", &pool.sum_w[so..so + r], &pos, "must be positive"),
             ("n_data", &pool.n_data[so..so + r], &nonneg, "must be >= 0"),
@@ -182,7 +183,6 @@ fn check_pool(dim: usize, pool: &Pool, diag_only: bool) -> Result<()> {
                 &nonneg,
                 "must be >= 0",
             ),
-            ("r", &pool.r_tr[so..so + r], &nonneg, "must be >= 0"),
             (
                 "lambda",
                 &pool.lambda[so..so + r],
@@ -435,6 +435,8 @@ fn from_file(file: ModelFile) -> Result<Lwpr> {
         }
         let mut stats = out.stats;
         stats.rfs = len;
+        // files written before the flag existed: derive it from what they record
+        stats.capacity_reached |= len == pool.cap || stats.refused > 0 || stats.replaced > 0;
         model.stats[dim] = stats;
     }
     Ok(model)

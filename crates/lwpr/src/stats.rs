@@ -1,5 +1,6 @@
 //! Counters of what the model did: receptive fields created, pruned, refused or replaced
-//! at full capacity, projections added, learning rates reduced by the step guard.
+//! at full capacity (and whether the capacity was reached), projections added, learning
+//! rates reduced by the step guard.
 
 use serde::{Deserialize, Serialize};
 
@@ -37,6 +38,13 @@ pub struct OutputStats {
     /// RF creations at which the prior returned non-finite values: a training point
     /// then gets a plain RF, a query none.
     pub prior_failures: u64,
+    /// Whether the pool has reached its capacity `max_rfs` at some point: it was full
+    /// after a creation, or a new RF was due while it was full (then `refused` or
+    /// `replaced` counts the samples that found it full). Once true it stays true,
+    /// also after pruning. A model that keeps finding its pool full learns new regions
+    /// poorly or not at all: raise `max_rfs` (see
+    /// [`LwprConfig::max_rfs`](crate::LwprConfig::max_rfs) for the memory per RF).
+    pub capacity_reached: bool,
 }
 
 /// Statistics of a whole model, from [`Lwpr::stats`](crate::Lwpr::stats).
@@ -49,6 +57,14 @@ pub struct LwprStats {
     pub outliers: u64,
     /// Receptive-field capacity per output.
     pub max_rfs: usize,
+    /// Whether any output's pool has reached `max_rfs`
+    /// ([`OutputStats::capacity_reached`]).
+    #[serde(default)]
+    pub capacity_reached: bool,
+    /// New receptive fields that were due while the pool was full, summed over the
+    /// outputs (`refused + replaced`): samples that found no free slot.
+    #[serde(default)]
+    pub capacity_misses: u64,
     /// Projection capacity per receptive field.
     pub max_projections: usize,
     /// Per output dimension.
@@ -66,5 +82,12 @@ impl LwprStats {
     /// Receptive fields per output.
     pub fn rfs_per_output(&self) -> Vec<usize> {
         self.outputs.iter().map(|o| o.rfs).collect()
+    }
+
+    /// The outputs whose pool has reached `max_rfs`.
+    pub fn outputs_at_capacity(&self) -> Vec<usize> {
+        (0..self.outputs.len())
+            .filter(|&d| self.outputs[d].capacity_reached)
+            .collect()
     }
 }

@@ -22,8 +22,10 @@ pub(crate) struct PriorInit<'a> {
 fn take_slot(pool: &mut Pool, params: &Params, stats: &mut OutputStats) -> Option<usize> {
     if pool.len < pool.cap {
         pool.len += 1;
+        stats.capacity_reached |= pool.len == pool.cap;
         return Some(pool.len - 1);
     }
+    stats.capacity_reached = true;
     match params.pool_full {
         PoolFullPolicy::Skip => {
             stats.refused += 1;

@@ -135,23 +135,66 @@ fn creation_and_pruning_keep_counts_consistent() {
         let max_rfs = config.max_rfs;
         let policy = config.pool_full;
         let model = trained(config, 3000, i as u64);
-        let s = &model.stats().outputs[0];
+        let stats = model.stats();
+        let s = &stats.outputs[0];
         assert_eq!(s.rfs, model.num_rfs(0).unwrap());
         assert_eq!(s.rfs as u64, s.created - s.replaced - s.pruned, "{s:?}");
         assert!(s.rfs <= max_rfs);
+        // the capacity is reported, never a silent limit
+        assert_eq!(stats.capacity_reached, s.capacity_reached);
+        assert_eq!(stats.capacity_misses, s.refused + s.replaced);
         match i {
-            0 | 1 => assert!(s.pruned > 0, "config {i}: {s:?}"),
+            0 | 1 => {
+                assert!(s.pruned > 0, "config {i}: {s:?}");
+                assert!(!s.capacity_reached && stats.outputs_at_capacity().is_empty());
+            }
             2 => {
                 assert_eq!(s.rfs, max_rfs);
                 assert!(s.refused > 0 && s.replaced == 0, "{s:?}");
+                assert!(s.capacity_reached && stats.outputs_at_capacity() == [0]);
                 assert_eq!(policy, PoolFullPolicy::Skip);
             }
             _ => {
                 assert_eq!(s.rfs, max_rfs);
                 assert!(s.replaced > 0 && s.refused == 0, "{s:?}");
+                assert!(s.capacity_reached);
             }
         }
+        // the flag survives saving and loading
+        let copy = invdyn_lwpr::Lwpr::from_json(&model.to_json().unwrap()).unwrap();
+        assert_eq!(copy.stats(), stats);
     }
+}
+
+#[test]
+fn a_pool_that_fills_is_flagged_before_any_refusal() {
+    // a training point per RF far apart: exactly max_rfs creations, none refused
+    let config = LwprConfig {
+        max_rfs: 3,
+        ..LwprConfig::default()
+    };
+    let mut model = Lwpr::new(config, 1, 2).unwrap();
+    for (i, x) in [0.0, 10.0].iter().enumerate() {
+        model.update(&[*x], &[1.0, 2.0]).unwrap();
+        assert!(!model.stats().capacity_reached, "after {} RFs", i + 1);
+    }
+    model.update(&[20.0], &[1.0, 2.0]).unwrap();
+    let s = model.stats();
+    assert!(s.capacity_reached && s.capacity_misses == 0, "{s:?}");
+    assert_eq!(s.outputs_at_capacity(), [0, 1]);
+    model.update(&[30.0], &[1.0, 2.0]).unwrap();
+    let s = model.stats();
+    assert_eq!((s.outputs[0].refused, s.capacity_misses), (1, 2));
+    // a file written before the flag existed: the load derives it from the pool
+    let mut v: serde_json::Value = serde_json::from_str(&model.to_json().unwrap()).unwrap();
+    for o in v["outputs"].as_array_mut().unwrap() {
+        o["stats"]
+            .as_object_mut()
+            .unwrap()
+            .remove("capacity_reached");
+    }
+    let old = Lwpr::from_json(&v.to_string()).unwrap();
+    assert!(old.stats().outputs.iter().all(|o| o.capacity_reached));
 }
 
 /// A 6-D function with structure in four directions, to exercise added projections.

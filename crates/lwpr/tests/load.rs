@@ -165,7 +165,7 @@ fn corrupted_arrays_and_values_are_refused_naming_the_field() {
         ),
         (
             Box::new(|v| v["outputs"][0]["n_rfs"] = json!(10_000)),
-            "`outputs[0].n_rfs` = 10000 exceeds max_rfs = 500",
+            "`outputs[0].n_rfs` = 10000 exceeds max_rfs = 2000",
         ),
         (
             Box::new(|v| v["outputs"][0]["n_projections"][0] = json!(-2)),
@@ -239,10 +239,6 @@ fn corrupted_arrays_and_values_are_refused_naming_the_field() {
             "`outputs[1].fields.sum_e_cv2[0]`",
         ),
         (
-            Box::new(|v| v["outputs"][1]["fields"]["r"][0] = json!(-3.0)),
-            "`outputs[1].fields.r[0]`",
-        ),
-        (
             Box::new(|v| v["outputs"][1]["fields"]["SSp"][0] = json!(-3.0)),
             "`outputs[1].fields.SSp[0]`",
         ),
@@ -278,6 +274,10 @@ fn corrupted_arrays_and_values_are_refused_naming_the_field() {
             "case {i}: expected `{expected}` in: {e}"
         );
     }
+    // the gradient trace `r` may be negative (the reference's 1 / (1 - h) for h > 1)
+    let mut v = good.clone();
+    v["outputs"][1]["fields"]["r"][0] = json!(-3.0);
+    assert!(Lwpr::from_json(&v.to_string()).is_ok());
 
     // syntax errors name the field they occur in: NaN, 1e309 and a truncated array
     let ss2 = "\"SSs2\":[";

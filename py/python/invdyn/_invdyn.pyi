@@ -1,7 +1,7 @@
 """Type stubs of the compiled module ``invdyn._invdyn``."""
 
 import os
-from typing import Any, Dict, List, Literal, Optional, Tuple, Union, final
+from typing import Any, Dict, List, Literal, Optional, Tuple, TypedDict, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -92,10 +92,51 @@ class Robot:
         """The gravity prior: ``rne_full`` returns ``G(q)`` alone."""
     def without_friction(self) -> "Robot": ...
 
+class _LwprOutputStats(TypedDict):
+    """``Lwpr.stats()["outputs"][i]`` (not a runtime class): what output ``i``'s RFs did."""
+
+    rfs: int
+    created: int
+    created_from_prior: int
+    created_at_query: int
+    pruned: int
+    refused: int
+    """New RFs not created because the pool was full (``pool_full = "skip"``)."""
+    replaced: int
+    """RFs overwritten because the pool was full (``pool_full = "replace_weakest"``)."""
+    projections_added: int
+    projections_refused: int
+    rate_reductions: int
+    prior_failures: int
+    capacity_reached: bool
+    """Whether this output's pool reached ``max_rfs`` at some point."""
+
+class _LwprStats(TypedDict):
+    """What ``Lwpr.stats()`` returns (not a runtime class)."""
+
+    n_data: int
+    outliers: int
+    max_rfs: int
+    capacity_reached: bool
+    """Whether any output's pool reached ``max_rfs``: raise it (memory per RF:
+    ``56 n + 80 m + 72 p n + 144 p + 225`` bytes, ``m = n`` for a diagonal metric)."""
+    capacity_misses: int
+    """New RFs due while the pool was full, summed over outputs (refused + replaced)."""
+    max_projections: int
+    outputs: List[_LwprOutputStats]
+    mean_projections: List[float]
+
 @final
 class Lwpr:
     """Locally Weighted Projection Regression; ``params`` are the reference library's
-    parameter names (``init_D``, ``init_alpha``, ``w_gen``, ``max_rfs``, ...)."""
+    parameter names (``init_D``, ``init_alpha``, ``w_gen``, ``max_rfs`` (default 2000
+    per output), ...).
+
+    ``norm_in="std"`` / ``norm_out="std"``: the factors are the population standard
+    deviations of the columns of the first batch learned (``fit(x, y)``, or
+    ``update(x, y)`` with at least 2 rows; a constant column gets 1). Before that, a
+    single-sample ``update``, ``query``, ``save`` and ``to_json`` raise ``InvdynError``
+    and ``predict`` answers as an empty model."""
 
     def __new__(
         cls,
@@ -107,7 +148,11 @@ class Lwpr:
         **params: Any,
     ) -> "Lwpr": ...
     def update(self, x: _ArrayLike, y: _ArrayLike) -> None:
-        """Learn one sample ``(n_in,)``, ``(n_out,)`` or a batch of rows."""
+        """Learn one sample ``(n_in,)``, ``(n_out,)`` or a batch of rows (a batch resolves
+        a pending ``"std"`` normalisation first)."""
+    def fit(self, x: _ArrayLike, y: _ArrayLike) -> None:
+        """One pass over a batch ``(N, n_in)``, ``(N, n_out)`` in order, resolving a
+        pending ``"std"`` normalisation from it first."""
     def predict(self, x: _ArrayLike) -> Tuple[_Array, _Array]:
         """``(mean, confidence)`` at one input or a batch."""
     def query(self, x: _ArrayLike) -> _Array:
@@ -126,7 +171,7 @@ class Lwpr:
         """Receptive fields per output."""
     @property
     def config(self) -> Dict[str, Any]: ...
-    def stats(self) -> Dict[str, Any]: ...
+    def stats(self) -> _LwprStats: ...
     def save(self, path: _PathLike) -> None: ...
     def to_json(self) -> str: ...
     @staticmethod
