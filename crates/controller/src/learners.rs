@@ -189,6 +189,13 @@ impl InverseModel for LwprModel {
     }
 }
 
+/// A GP's latent variances, in place, as standard deviations (round-off below zero as 0).
+fn variance_to_std(v: &mut [f64]) {
+    for s in v.iter_mut() {
+        *s = s.max(0.0).sqrt();
+    }
+}
+
 /// SOGP as an inverse model; background work is its online hyperparameter learning.
 pub struct SogpModel {
     sogp: Sogp,
@@ -240,9 +247,7 @@ impl InverseModel for SogpModel {
         self.sogp
             .predict(x, y, std)
             .map_err(|e| learner_err("sogp", e))?;
-        for s in std.iter_mut() {
-            *s = s.max(0.0).sqrt();
-        }
+        variance_to_std(std);
         Ok(true)
     }
     fn background_step(&mut self) -> Result<bool> {
@@ -305,9 +310,7 @@ impl InverseModel for SpgpModel {
         self.spgp
             .predict(x, y, std)
             .map_err(|e| learner_err("spgp", e))?;
-        for s in std.iter_mut() {
-            *s = s.max(0.0).sqrt();
-        }
+        variance_to_std(std);
         Ok(true)
     }
     fn background_step(&mut self) -> Result<bool> {

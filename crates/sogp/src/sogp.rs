@@ -365,22 +365,26 @@ impl Sogp {
         for r in &res {
             found.push(optimise_initial(&self.config, objective, &xs, r, n, d)?);
         }
-        let settings = Self::settings(&self.config);
         let mut reports = Vec::with_capacity(found.len());
         for (j, (hp, report)) in found.into_iter().enumerate() {
-            self.outputs[j] = SparseOnlineGp::new(hp, settings.clone());
-            if self.config.optimise {
-                self.learners[j] = HyperLearner::new(
-                    &self.outputs[j],
-                    self.config.learn_objective,
-                    self.config.ncg_options(),
-                    None,
-                )
-                .with_safeguards(self.config.validate_swap, self.config.restart_growth);
-            }
+            self.restart_output(j, hp);
             reports.push(report);
         }
         Ok(reports)
+    }
+
+    /// Output `j` starts again, empty, from `hp` (and so does its learner).
+    fn restart_output(&mut self, j: usize, hp: Hyperparameters) {
+        self.outputs[j] = SparseOnlineGp::new(hp, Self::settings(&self.config));
+        if self.config.optimise {
+            self.learners[j] = HyperLearner::new(
+                &self.outputs[j],
+                self.config.learn_objective,
+                self.config.ncg_options(),
+                None,
+            )
+            .with_safeguards(self.config.validate_swap, self.config.restart_growth);
+        }
     }
 
     /// Streams a batch (rows are samples) through [`Sogp::update`], taking one learning
@@ -396,19 +400,9 @@ impl Sogp {
         let d = self.front.n_in;
         let fresh = self.outputs.iter().all(|g| g.counters().updates == 0);
         if fresh && needs_data(&self.config) {
-            let settings = Self::settings(&self.config);
             for (j, r) in res.iter().enumerate() {
                 let hp = initial_hyperparameters(&self.config, &xs, r, n, d)?;
-                self.outputs[j] = SparseOnlineGp::new(hp, settings.clone());
-                if self.config.optimise {
-                    self.learners[j] = HyperLearner::new(
-                        &self.outputs[j],
-                        self.config.learn_objective,
-                        self.config.ncg_options(),
-                        None,
-                    )
-                    .with_safeguards(self.config.validate_swap, self.config.restart_growth);
-                }
+                self.restart_output(j, hp);
             }
         }
         let every = self.config.learn_every.max(1);
