@@ -28,8 +28,8 @@
 //!   hundreds), then spends minutes polishing that.
 //! - **Validated swap** ([`GpConfig::validate_swap`]): when NCG stops, the objective of
 //!   the new hyperparameters and of those in use are both evaluated on the *current* BVs
-//!   and window, the data the rebuilt posterior will be computed from (one evaluation per
-//!   step, two extra steps), and the new ones are swapped in only if they are better
+//!   and window, the data the rebuilt posterior will be computed from (two more
+//!   evaluations, in bounded steps as every evaluation), and the new ones are swapped in only if they are better
 //!   there. The comparison NCG itself makes is against its own start point on its own
 //!   (old) snapshot, which says nothing about the data the model has now.
 //!

@@ -9,7 +9,8 @@
 //!   (eta-scaled) updates, deletion of the least informative BV, symmetric updates and
 //!   periodic rebuilds of `Q = K_B^{-1}`, one GP per output. `update` is
 //!   `O(M^2 + M D)`, prediction `O(M D)` (mean) / `O(M^2)` (variance); neither allocates.
-//!   Hyperparameters are learned online ([`Sogp::learn_step`]) by NCG on the BV set plus
+//!   Hyperparameters are learned online ([`Sogp::learn_step`], each step a bounded
+//!   amount of work, [`GpConfig::learn_step_flops`]) by NCG on the BV set plus
 //!   a bounded window of recent samples, with the sparse model's own likelihood (see
 //!   [`hyperlearn`] for why not the exact evidence), and swapped in with a posterior
 //!   rebuild when an optimisation finishes, if they are better than those in use on the
@@ -23,7 +24,10 @@
 //!   case); [`evidence`] and [`sparse_evidence`]: exact, FITC, DTC and VFE negative log
 //!   likelihoods with gradients (no `n x n x D` tensors, finite-difference tested).
 //! - [`ncg`]: Polak-Ribiere nonlinear conjugate gradients with the secant line search
-//!   (Algorithm 5, corrected) as a resumable state machine, one evaluation per `step`.
+//!   (Algorithm 5, corrected) as a resumable state machine, one evaluation per `step`
+//!   (or ask / tell, for evaluations split over several steps:
+//!   [`SparseWorkspace::resume`]); [`pretrain`]: initial hyperparameters from a batch
+//!   (thesis 5.3).
 //!
 //! Every model has the same interface: `new(config, n_in, n_out)`, `update(x, y)`,
 //! `predict(x, mean_out, var_out)` (latent variance; add `noise_variance(j)` for a new
