@@ -98,7 +98,8 @@ pub struct GpConfig {
     /// toolbox) or use `eta = 1` (the paper and Algorithm 3).
     pub eta_scaling: bool,
     /// Rebuild SOGP's `Q = K_B^{-1}` from the basis vectors every this many updates
-    /// (default 500; 0 never).
+    /// (default 500; 0 never). The outputs' rebuilds are spread over the period (output
+    /// `j` of `n` first after `(n - j) / n` of it), so that no update rebuilds them all.
     pub rebuild_every: usize,
     /// Jitter `jitter * sf^2` added to the diagonal of kernel matrices that are
     /// factorised (default: `1e-8` for SOGP's rebuilt `K_B`, `1e-6` for SPGP's `K_M`;

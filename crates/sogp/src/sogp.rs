@@ -93,6 +93,13 @@ pub struct Sogp {
     scratch: Scratch,
 }
 
+/// Where output `j` of `n_out` starts its count towards the periodic rebuild of `Q`
+/// ([`GpConfig::rebuild_every`]): spread over the period, so that the outputs (updated
+/// together, one sample each) do not all rebuild, `O(M^3)` each, in the same update.
+fn rebuild_phase(settings: &SogpSettings, j: usize, n_out: usize) -> usize {
+    settings.rebuild_every * j / n_out.max(1)
+}
+
 impl Sogp {
     /// A model with no data for `n_in` inputs and `n_out` outputs. Hyperparameters not
     /// given in `config` start at `l = 1`, `sf^2 = 1`, `sn^2 = 0.1` (normalised units) and,
@@ -108,7 +115,12 @@ impl Sogp {
         let hp = initial_hyperparameters(&config, &[], &[], 0, n_in)?;
         let settings = Self::settings(&config);
         let outputs: Vec<SparseOnlineGp> = (0..n_out)
-            .map(|_| SparseOnlineGp::new(hp.clone(), settings.clone()))
+            .enumerate()
+            .map(|(j, _)| {
+                let mut gp = SparseOnlineGp::new(hp.clone(), settings.clone());
+                gp.since_rebuild = rebuild_phase(&settings, j, n_out);
+                gp
+            })
             .collect();
         let auto = needs_data(&config).then(|| config.clone());
         let learners = if config.optimise {
@@ -375,7 +387,10 @@ impl Sogp {
 
     /// Output `j` starts again, empty, from `hp` (and so does its learner).
     fn restart_output(&mut self, j: usize, hp: Hyperparameters) {
-        self.outputs[j] = SparseOnlineGp::new(hp, Self::settings(&self.config));
+        let settings = Self::settings(&self.config);
+        let phase = rebuild_phase(&settings, j, self.outputs.len());
+        self.outputs[j] = SparseOnlineGp::new(hp, settings);
+        self.outputs[j].since_rebuild = phase;
         if self.config.optimise {
             self.learners[j] = HyperLearner::new(
                 &self.outputs[j],

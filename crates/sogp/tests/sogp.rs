@@ -413,3 +413,30 @@ fn models_are_send_and_sync() {
     check::<Gpr>();
     check::<invdyn_sogp::Spgp>();
 }
+
+/// The periodic rebuilds of `Q` (`O(M^3)` each) of a multi-output SOGP are spread over
+/// the period: no single update rebuilds every output.
+#[test]
+fn outputs_rebuild_q_in_different_updates() {
+    let mut rng = Rng::new(8);
+    let cfg = GpConfig {
+        capacity: Some(10),
+        rebuild_every: 60,
+        optimise: false,
+        ..GpConfig::default()
+    };
+    let mut gp = invdyn_sogp::Sogp::new(cfg, 2, 3).unwrap();
+    let mut seen = std::collections::BTreeSet::new();
+    for i in 0..240 {
+        let x = [rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0)];
+        let before: Vec<u64> = (0..3).map(|j| gp.output(j).counters().q_rebuilds).collect();
+        gp.update(&x, &[x[0].sin(), x[1].cos(), x[0] * x[1]])
+            .unwrap();
+        let rebuilt: Vec<usize> = (0..3)
+            .filter(|&j| gp.output(j).counters().q_rebuilds > before[j])
+            .collect();
+        assert!(rebuilt.len() <= 1, "update {i} rebuilt outputs {rebuilt:?}");
+        seen.extend(rebuilt);
+    }
+    assert_eq!(seen.len(), 3, "every output rebuilt at some point");
+}
