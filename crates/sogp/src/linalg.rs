@@ -74,9 +74,9 @@ pub fn solve_lower_transpose(l: &[f64], ld: usize, n: usize, b: &mut [f64]) {
 }
 
 /// Solves `L X = B` in place for the `k <= 4` columns of `b` (column `c` is
-/// `b[c * ldb..c * ldb + n]`), with `inv_diag[j] = 1 / L_jj`. The same arithmetic as
-/// [`solve_lower`] (up to the reciprocal of the diagonal), but the columns' substitution
-/// chains run side by side instead of one after the other.
+/// `b[c * ldb..c * ldb + n]`), with `inv_diag[j] = 1 / L_jj`. For four columns the
+/// arithmetic of [`solve_lower`] (multiplying by the reciprocal of the diagonal) with the
+/// columns' substitution chains side by side; fewer columns are [`solve_lower`] each.
 pub fn solve_lower_multi(
     l: &[f64],
     ld: usize,
@@ -114,17 +114,10 @@ pub fn solve_lower_multi(
                 }
             }
         }
+        // Fewer than four columns: one after the other.
         _ => {
             for c in 0..k {
-                let col = &mut b[c * ldb..c * ldb + n];
-                for j in 0..n {
-                    let xj = col[j] * inv_diag[j];
-                    col[j] = xj;
-                    let lcol = &l[j * ld + j + 1..j * ld + n];
-                    for (a, &lij) in col[j + 1..n].iter_mut().zip(lcol) {
-                        *a -= lij * xj;
-                    }
-                }
+                solve_lower(l, ld, n, &mut b[c * ldb..c * ldb + n]);
             }
         }
     }
@@ -158,14 +151,10 @@ pub fn solve_lower_transpose_multi(
                 c3[j] = (c3[j] - s[3]) * inv;
             }
         }
+        // Fewer than four columns: one after the other.
         _ => {
             for c in 0..k {
-                let col = &mut b[c * ldb..c * ldb + n];
-                for j in (0..n).rev() {
-                    let lcol = &l[j * ld + j + 1..j * ld + n];
-                    let s = dot(lcol, &col[j + 1..n]);
-                    col[j] = (col[j] - s) * inv_diag[j];
-                }
+                solve_lower_transpose(l, ld, n, &mut b[c * ldb..c * ldb + n]);
             }
         }
     }
