@@ -7,8 +7,19 @@
 //! held-out states (between the training samples) is lower than with the
 //! hyperparameters the run started from. (The cost of a step is measured by the criterion bench `hyper_step`, the ticks
 //! by the controller's `tick` bench.)
+//!
+//! Closed loop: the simulated PUMA 560 tracks the same multi-sine at 1 kHz with
+//! feedforward from such a SOGP, learning a sample at 100 Hz and taking one
+//! hyperparameter step of 200000 flops every tick, on the deterministic cost clock.
+//! Within 5 s every output has finished an optimisation, validated swaps have
+//! happened, and over the fifth second the tracking error is a fraction of the error
+//! of the same controller with its hyperparameters fixed. (The tick latencies of this
+//! loop: `cargo bench -p invdyn-controller --bench tick -- tick_closed_loop`.)
 
-use invdyn_controller::{Output, RbdPrior, gp_prior};
+use invdyn_controller::{
+    Controller, ControllerConfig, CostClock, Costs, Gains, Law, Measured, Output, RbdPrior,
+    Reference, Schedule, SogpModel, gp_prior,
+};
 use invdyn_dynamics::{Model, Workspace, inverse_dynamics};
 use invdyn_sogp::{GpConfig, Sogp};
 
@@ -137,4 +148,103 @@ fn sogp_hyperparameters_learn_within_5_s_at_1_khz_on_puma_data() {
     // written; the open part of online hyperparameter learning.)
     assert!(e_learned < 0.3, "{e_learned}");
     assert!(e_learned < 1.5 * e_fixed, "{e_learned} vs {e_fixed}");
+}
+
+/// RMS tracking error (deg, over all joints) of each second of a 5 s closed-loop run,
+/// and the SOGP's optimisations finished and swaps per output at its end.
+fn closed_loop(optimise: bool) -> (Vec<f64>, Vec<u64>, Vec<u64>) {
+    let model = Model::load("puma560").unwrap();
+    let gravity = RbdPrior::new(model.gravity_only(), Output::Torque).unwrap();
+    let cfg = GpConfig {
+        capacity: Some(35),
+        window: Some(WINDOW),
+        max_iterations: 10,
+        line_search_iterations: 3,
+        learn_step_flops: 200_000,
+        optimise,
+        ..GpConfig::default()
+    };
+    let mut sogp = Sogp::new(cfg, 18, 6).unwrap();
+    sogp.set_prior(Some(gp_prior(&gravity)));
+    let schedule = Schedule {
+        update_hz: Some(100.0),
+        background_hz: None,
+        ..Schedule::default()
+    };
+    let config = ControllerConfig {
+        period_s: 1e-3,
+        gains: Gains::from_natural_frequency(6, 20.0, 1.0),
+        fallback_gains: None,
+        limits: vec![300.0; 6],
+        max_model_output: None,
+        schedule,
+    };
+    // Costs well inside the 800 us budget: every sample and step runs.
+    let costs = Costs {
+        control_ns: 20_000,
+        update_ns: 20_000,
+        background_ns: 45_000,
+    };
+    let law = Law::Feedforward(Box::new(SogpModel::new(sogp)));
+    let mut ctl = Controller::new(config, law, None, Box::new(CostClock::new(costs))).unwrap();
+    let mut plant = invdyn_sim::Plant::new(model.clone(), Default::default()).unwrap();
+    let mut x = [0.0; 18];
+    state(0.0, &mut x);
+    plant.reset(&x[..6], &x[6..12]).unwrap();
+    let (mut m, mut u) = ([0.0; 18], [0.0; 6]);
+    let mut rms = Vec::new();
+    let mut sum = 0.0;
+    for k in 0..TICKS {
+        state(k as f64 * 1e-3, &mut x);
+        m[..6].copy_from_slice(plant.q());
+        m[6..12].copy_from_slice(plant.qd());
+        m[12..].copy_from_slice(plant.qdd());
+        let reference = Reference {
+            q: &x[..6],
+            qd: &x[6..12],
+            qdd: &x[12..],
+        };
+        let measured = Measured {
+            q: &m[..6],
+            qd: &m[6..12],
+            qdd: &m[12..],
+        };
+        ctl.tick(reference, measured, &mut u).unwrap();
+        plant.step(&u).unwrap();
+        sum += x[..6]
+            .iter()
+            .zip(plant.q())
+            .map(|(r, q)| (r - q).powi(2))
+            .sum::<f64>();
+        if (k + 1) % 1000 == 0 {
+            rms.push((sum / 6000.0).sqrt().to_degrees());
+            sum = 0.0;
+        }
+    }
+    let c = ctl.counters();
+    assert_eq!((c.samples_enqueued, c.samples_learned), (500, 500), "{c:?}");
+    let Law::Feedforward(f) = ctl.law() else {
+        unreachable!()
+    };
+    let stats = f
+        .as_any()
+        .and_then(|a| a.downcast_ref::<SogpModel>())
+        .unwrap()
+        .sogp()
+        .stats();
+    let runs = stats.outputs.iter().map(|o| o.learning_runs).collect();
+    let swaps = stats.outputs.iter().map(|o| o.counters.swaps).collect();
+    (rms, runs, swaps)
+}
+
+#[test]
+fn sogp_hyperparameters_learned_in_a_closed_1_khz_loop_cut_the_tracking_error_within_5_s() {
+    let (learned, runs, swaps) = closed_loop(true);
+    let (fixed, _, _) = closed_loop(false);
+    eprintln!("RMS tracking error per second (deg): learning {learned:.3?}, fixed {fixed:.3?}");
+    eprintln!("optimisations finished {runs:?}, swapped in {swaps:?}");
+    assert!(runs.iter().all(|&r| r >= 1), "{runs:?}");
+    assert!(swaps.iter().sum::<u64>() >= 3, "{swaps:?}");
+    // When this was written: 0.14 deg against 1.6 deg over the fifth second.
+    assert!(learned[4] < 0.3 * fixed[4], "{learned:?} vs {fixed:?}");
 }

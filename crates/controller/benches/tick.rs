@@ -8,7 +8,16 @@
 //! samples learned, deferred and dropped are printed, and once all of them have run the
 //! bench panics, naming each, if more than 1 % of the samples that entered a queue were
 //! not learned (dropped, or still waiting), instead of reporting the fast p99 of a
-//! controller that did not learn.
+//! controller that did not learn. A bench left out by a criterion filter is not checked.
+//!
+//! `tick_closed_loop/sogp35_hyperparameters_learned_in_5s` closes the loop: the
+//! simulated PUMA 560 at 1 kHz tracks a multi-sine with feedforward from a 35-BV SOGP on
+//! the gravity prior, which learns a sample at 100 Hz (chapter 5's rate) and takes one
+//! bounded hyperparameter step every tick (window 50, NCG runs of 10 iterations with
+//! at most 3 secant steps, steps of 200000 flops). Every 5 s of simulated time a run ends and starts afresh;
+//! each run's tick latencies, overruns and samples learned are printed with the
+//! optimisations each output finished and swapped in, and the bench panics if in some
+//! run an output finished none within its 5 s, or samples went unlearned.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use invdyn_controller::*;
@@ -43,6 +52,10 @@ const MAX_NOT_LEARNED: f64 = 0.01;
 fn check_learned(name: &str, ctl: &Controller) -> Option<String> {
     let r = ctl.wall_report();
     let c = ctl.counters();
+    if c.ticks == 0 {
+        // Left out by a criterion filter: nothing ran, nothing to check.
+        return None;
+    }
     eprintln!(
         "{name}: wall p50 {:.1} us, p99 {:.1} us, max {:.1} us over {} ticks; samples enqueued {}, learned {}, refused {}, deferred {} (ticks), dropped {}; background steps run {}, deferred {}, dropped {}; overruns {}{}",
         r.p50_us,
@@ -219,5 +232,172 @@ fn bench(c: &mut Criterion) {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-criterion_group!(benches, bench);
+/// Simulated time of one closed-loop run, in ticks of 1 ms.
+const RUN_TICKS: usize = 5000;
+
+/// The reference at time `t`: a multi-sine of every joint about a mid-range
+/// configuration (as in the workspace test `gp_learning_at_control_rate`).
+fn multi_sine(t: f64, q: &mut [f64; 6], qd: &mut [f64; 6], qdd: &mut [f64; 6]) {
+    let centre = [0.0, 0.6, -2.4, 0.0, 0.8, 0.0];
+    for i in 0..6 {
+        (q[i], qd[i], qdd[i]) = (centre[i], 0.0, 0.0);
+        for (a, w) in [(0.35, 0.9 + 0.23 * i as f64), (0.15, 2.1 + 0.31 * i as f64)] {
+            let p = 0.7 * i as f64;
+            q[i] += a * (w * t + p).sin();
+            qd[i] += a * w * (w * t + p).cos();
+            qdd[i] -= a * w * w * (w * t + p).sin();
+        }
+    }
+}
+
+/// One closed-loop run: the plant, the learning controller and the tick reached.
+struct Run {
+    plant: invdyn_sim::Plant,
+    ctl: Controller,
+    k: usize,
+}
+
+impl Run {
+    fn new(model: &Model) -> Self {
+        let gravity = RbdPrior::new(model.gravity_only(), Output::Torque).unwrap();
+        let cfg = invdyn_sogp::GpConfig {
+            capacity: Some(35),
+            window: Some(50),
+            max_iterations: 10,
+            line_search_iterations: 3,
+            // Twice the default step: nine ticks in ten learn no sample at 100 Hz.
+            learn_step_flops: 200_000,
+            ..Default::default()
+        };
+        let mut sogp = invdyn_sogp::Sogp::new(cfg, 18, 6).unwrap();
+        sogp.set_prior(Some(gp_prior(&gravity)));
+        let schedule = Schedule {
+            update_hz: Some(100.0),
+            background_hz: None,
+            ..Schedule::default()
+        };
+        let ctl = controller_with(
+            Law::Feedforward(Box::new(SogpModel::new(sogp))),
+            schedule,
+            None,
+        );
+        let mut plant = invdyn_sim::Plant::new(model.clone(), Default::default()).unwrap();
+        let (mut q, mut qd, mut qdd) = ([0.0; 6], [0.0; 6], [0.0; 6]);
+        multi_sine(0.0, &mut q, &mut qd, &mut qdd);
+        plant.reset(&q, &qd).unwrap();
+        Self { plant, ctl, k: 0 }
+    }
+
+    /// One tick and plant step; the wall time of the tick alone.
+    fn tick(&mut self) -> std::time::Duration {
+        let (mut q, mut qd, mut qdd) = ([0.0; 6], [0.0; 6], [0.0; 6]);
+        multi_sine(self.k as f64 * 1e-3, &mut q, &mut qd, &mut qdd);
+        let mut m = [0.0; 18];
+        m[..6].copy_from_slice(self.plant.q());
+        m[6..12].copy_from_slice(self.plant.qd());
+        m[12..].copy_from_slice(self.plant.qdd());
+        let mut u = [0.0; 6];
+        let t0 = std::time::Instant::now();
+        self.ctl
+            .tick(
+                Reference {
+                    q: &q,
+                    qd: &qd,
+                    qdd: &qdd,
+                },
+                Measured {
+                    q: &m[..6],
+                    qd: &m[6..12],
+                    qdd: &m[12..],
+                },
+                &mut u,
+            )
+            .unwrap();
+        let dt = t0.elapsed();
+        self.plant.step(&u).unwrap();
+        self.k += 1;
+        dt
+    }
+
+    /// What the run did; the reason to fail the bench if it did not learn.
+    fn summary(&self, index: usize) -> (String, Option<String>) {
+        let r = self.ctl.wall_report();
+        let c = self.ctl.counters();
+        let Law::Feedforward(model) = self.ctl.law() else {
+            unreachable!()
+        };
+        let stats = model
+            .as_any()
+            .and_then(|a| a.downcast_ref::<SogpModel>())
+            .unwrap()
+            .sogp()
+            .stats();
+        let runs: Vec<u64> = stats.outputs.iter().map(|o| o.learning_runs).collect();
+        let swaps: Vec<u64> = stats.outputs.iter().map(|o| o.counters.swaps).collect();
+        let mut error = 0.0f64;
+        let (mut q, mut qd, mut qdd) = ([0.0; 6], [0.0; 6], [0.0; 6]);
+        multi_sine(self.k as f64 * 1e-3, &mut q, &mut qd, &mut qdd);
+        for (qi, pi) in q.iter().zip(self.plant.q()) {
+            error = error.max((qi - pi).abs().to_degrees());
+        }
+        let line = format!(
+            "closed-loop run {index}: {} ticks ({:.1} s simulated), wall p50 {:.1} us, p99 {:.1} us, max {:.1} us, overruns {}; samples enqueued {}, learned {}, dropped {}; background steps {} (deferred {}); optimisations finished per output {runs:?}, swapped in {swaps:?}; final tracking error {error:.2} deg",
+            r.ticks,
+            self.k as f64 * 1e-3,
+            r.p50_us,
+            r.p99_us,
+            r.max_us,
+            r.overruns,
+            c.samples_enqueued,
+            c.samples_learned,
+            c.samples_dropped,
+            c.background_steps,
+            c.background_deferred,
+        );
+        let mut why = Vec::new();
+        if let Some(j) = runs.iter().position(|&n| n == 0) {
+            why.push(format!("output {j} finished no optimisation"));
+        }
+        let not = c.samples_not_learned();
+        if not as f64 > MAX_NOT_LEARNED * c.samples_enqueued.max(1) as f64 {
+            why.push(format!(
+                "{not} of {} samples not learned",
+                c.samples_enqueued
+            ));
+        }
+        let fail = (!why.is_empty())
+            .then(|| format!("closed-loop run {index}: {} within 5 s", why.join(", ")));
+        (line, fail)
+    }
+}
+
+/// Online hyperparameter learning in a closed 1 kHz loop, 5 s runs (see the module doc).
+fn closed_loop(c: &mut Criterion) {
+    let model = Model::load("puma560").unwrap();
+    let mut g = c.benchmark_group("tick_closed_loop");
+    let mut run = Run::new(&model);
+    let mut finished = Vec::new();
+    g.bench_function("sogp35_hyperparameters_learned_in_5s", |b| {
+        b.iter_custom(|iters| {
+            let mut total = std::time::Duration::ZERO;
+            for _ in 0..iters {
+                if run.k == RUN_TICKS {
+                    finished.push(run.summary(finished.len()));
+                    run = Run::new(&model);
+                }
+                total += run.tick();
+            }
+            total
+        })
+    });
+    g.finish();
+    let mut failures = Vec::new();
+    for (line, fail) in finished {
+        eprintln!("{line}");
+        failures.extend(fail);
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+criterion_group!(benches, bench, closed_loop);
 criterion_main!(benches);

@@ -8,8 +8,9 @@
 //! 2. safety: a learned output that is not finite or exceeds `max_model_output` is
 //!    replaced by the fallback (the prior model, or feedback alone) and counted; the
 //!    command is saturated at `limits` — nothing non-finite is ever emitted;
-//! 3. the training sample `([q, qd, qdd_train], u)` goes into a bounded queue if it
-//!    lies inside the schedule's [`Envelope`] (samples outside are counted, not learned);
+//! 3. the training sample `([q, qd, qdd_train], u)` goes into a bounded queue if it is
+//!    due (every tick's sample, or samples taken at `update_hz`) and lies inside the
+//!    schedule's [`Envelope`] (samples outside are counted, not learned);
 //! 4. due learner updates and background steps (hyperparameter NCG) run while the
 //!    clock says they fit into the tick's budget; work that does not fit is deferred (or
 //!    dropped, by policy) and counted: samples learned, deferred and dropped, and
@@ -85,7 +86,9 @@ pub enum OverrunPolicy {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Schedule {
-    /// Learner update rate, Hz; `None`: as often as the budget allows.
+    /// Learner update rate, Hz: training samples are taken at this rate (the latest
+    /// tick's sample each time one is due) and each is learned, as soon as the budget
+    /// allows; `None`: every tick's sample is taken, and learned as the budget allows.
     pub update_hz: Option<f64>,
     /// Background (hyperparameter) step rate, Hz; `None`: as the budget allows.
     pub background_hz: Option<f64>,
@@ -194,7 +197,8 @@ pub struct Controller {
     e: Vec<f64>,
     ed: Vec<f64>,
     u: Vec<f64>,
-    update_credit: f64,
+    /// Accumulated sampling rate `update_hz * period` not yet spent on a sample.
+    sample_credit: f64,
     background_credit: f64,
     background_pending: bool,
     est_update_ns: u64,
@@ -345,7 +349,7 @@ impl Controller {
             e: vec![0.0; n],
             ed: vec![0.0; n],
             u: vec![0.0; n],
-            update_credit: 0.0,
+            sample_credit: 0.0,
             background_credit: 0.0,
             background_pending: true,
             est_update_ns,
@@ -621,6 +625,15 @@ impl Controller {
     }
 
     fn enqueue(&mut self, m: Measured<'_>, r: Reference<'_>) {
+        if let Some(hz) = self.config.schedule.update_hz {
+            // Sampling at the update rate: a sample is due when a whole one has accrued.
+            // (The tolerance keeps rounding from skipping a sample: 10 x 0.1 < 1.)
+            self.sample_credit += hz * self.config.period_s;
+            if self.sample_credit < 1.0 - 1e-9 {
+                return;
+            }
+            self.sample_credit = (self.sample_credit - 1.0).min(1.0);
+        }
         let n = self.n;
         self.x[..n].copy_from_slice(m.q);
         self.x[n..2 * n].copy_from_slice(m.qd);
@@ -641,21 +654,18 @@ impl Controller {
         }
     }
 
+    fn budget_ns(&self) -> u64 {
+        (self.config.schedule.budget_fraction * self.config.period_s * 1e9) as u64
+    }
+
     fn budget_end(&self, t0: u64) -> u64 {
-        t0 + (self.config.schedule.budget_fraction * self.config.period_s * 1e9) as u64
+        t0 + self.budget_ns()
     }
 
     fn run_updates(&mut self, t0: u64) -> Result<()> {
         let s = &self.config.schedule;
-        let mut due = match s.update_hz {
-            Some(hz) => {
-                self.update_credit = (self.update_credit + hz * self.config.period_s)
-                    .min(self.queue.capacity() as f64);
-                self.update_credit.floor() as u32
-            }
-            None => u32::MAX,
-        }
-        .min(s.max_updates_per_tick);
+        // Every queued sample is due (it was taken at the update rate, if any).
+        let mut due = s.max_updates_per_tick;
         let end = self.budget_end(t0);
         while due > 0 && !self.queue.is_empty() {
             let now = self.clock.now_ns();
@@ -665,7 +675,6 @@ impl Controller {
                 if s.update_hz.is_some() && s.policy == OverrunPolicy::Drop {
                     self.queue.pop();
                     self.counters.samples_dropped += 1;
-                    self.update_credit -= 1.0;
                 } else {
                     self.counters.samples_deferred += 1;
                 }
@@ -697,11 +706,8 @@ impl Controller {
             self.est_update_ns = if self.clock.is_deterministic() {
                 cost
             } else {
-                cost.max(self.est_update_ns * 99 / 100)
+                next_estimate(self.est_update_ns, cost, self.budget_ns())
             };
-            if s.update_hz.is_some() {
-                self.update_credit -= 1.0;
-            }
             due -= 1;
         }
         Ok(())
@@ -744,13 +750,27 @@ impl Controller {
         self.est_background_ns = if self.clock.is_deterministic() {
             cost
         } else {
-            cost.max(self.est_background_ns * 99 / 100)
+            next_estimate(self.est_background_ns, cost, self.budget_ns())
         };
         self.counters.background_steps += 1;
         if s.background_hz.is_some() {
             self.background_credit -= 1.0;
         }
         Ok(())
+    }
+}
+
+/// The running estimate of a measured (wall-clock) cost after one more measurement
+/// `cost`: the first measurement, at most the budget; then the new cost, but at most
+/// twice the estimate (a thread preempted for milliseconds makes one step look slow:
+/// it should not stop that work for hundreds of ticks, while a learner that really has
+/// become slow is caught within a few doublings) and at least 99 % of it (it decays
+/// slowly, and also while work waits: see the callers).
+fn next_estimate(est: u64, cost: u64, budget: u64) -> u64 {
+    if est == 0 {
+        cost.min(budget)
+    } else {
+        cost.min(est.saturating_mul(2)).max(est * 99 / 100)
     }
 }
 

@@ -56,6 +56,15 @@ pub trait InverseModel: Send {
     ) -> Result<bool> {
         Ok(false)
     }
+    /// The model as [`std::any::Any`], so that a caller can reach the concrete model
+    /// inside a [`crate::Law`] after a run (e.g. a learner's statistics:
+    /// `m.as_any().and_then(|a| a.downcast_ref::<SogpModel>())`). `None` (the default)
+    /// for models that do not offer it; the learners of this crate do.
+    ///
+    /// [`SogpModel`]: crate::SogpModel
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        None
+    }
 }
 
 /// What an analytic model outputs.

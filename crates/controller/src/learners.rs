@@ -110,6 +110,9 @@ impl LwprModel {
 }
 
 impl InverseModel for LwprModel {
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
     fn name(&self) -> &'static str {
         "lwpr"
     }
@@ -213,6 +216,9 @@ impl SogpModel {
 }
 
 impl InverseModel for SogpModel {
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
     fn name(&self) -> &'static str {
         "sogp"
     }
@@ -276,6 +282,9 @@ impl SpgpModel {
 }
 
 impl InverseModel for SpgpModel {
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
     fn name(&self) -> &'static str {
         "spgp"
     }

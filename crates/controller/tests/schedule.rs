@@ -254,6 +254,8 @@ fn samples_and_background_steps_are_counted_apart() {
 struct Spiky {
     t: u64,
     updates: u32,
+    /// From this update on every update costs 2 ms (`u32::MAX`: never).
+    slow_from: u32,
 }
 
 impl Clock for Spiky {
@@ -265,7 +267,13 @@ impl Clock for Spiky {
             Operation::Control => 10_000,
             Operation::Update => {
                 self.updates += 1;
-                if self.updates == 5 { 5_000_000 } else { 50_000 }
+                if self.updates == 5 {
+                    5_000_000
+                } else if self.updates >= self.slow_from {
+                    2_000_000
+                } else {
+                    50_000
+                }
             }
             _ => 0,
         };
@@ -275,28 +283,54 @@ impl Clock for Spiky {
     }
 }
 
-#[test]
-fn one_slow_update_does_not_stop_learning_for_ever() {
-    // After the 5 ms update the running estimate is 5 ms, over the 800 us budget; it
-    // decays while updates wait, so learning resumes within a few hundred ticks.
+fn spiky(slow_from: u32) -> Controller {
     let schedule = Schedule {
         update_hz: Some(1000.0),
         ..Schedule::default()
     };
-    let mut ctl = Controller::new(
+    Controller::new(
         config(schedule),
         Law::Feedforward(mock(1.0, false)),
         None,
-        Box::new(Spiky { t: 0, updates: 0 }),
+        Box::new(Spiky {
+            t: 0,
+            updates: 0,
+            slow_from,
+        }),
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn one_slow_update_does_not_stop_learning() {
+    // The 5 ms update (a preempted thread, say) raises the running estimate from 50 us
+    // to 100 us only: learning goes on at once, nothing waits.
+    let mut ctl = spiky(u32::MAX);
     run(&mut ctl, 3000);
     let c = *ctl.counters();
-    // ln(5000 / 790) / 0.01 = 185 ticks without updates, then all of them (the queue of
-    // 64 overflowing meanwhile).
-    assert!(c.samples_learned > 2700, "{c:?}");
-    assert!((150..=250).contains(&c.samples_deferred), "{c:?}");
-    assert!(c.samples_not_learned() < 300, "{c:?}");
+    assert_eq!(c.samples_learned, 3000, "{c:?}");
+    assert_eq!(
+        (c.samples_deferred, c.samples_not_learned()),
+        (0, 0),
+        "{c:?}"
+    );
+}
+
+#[test]
+fn a_learner_that_became_slow_is_deferred_within_a_few_updates() {
+    // From update 100 on every update costs 2 ms: the estimate doubles per update
+    // (100, 200, ..., 1600 us) and passes the 800 us budget after five of them; after
+    // that an update runs only when the estimate has decayed below the budget again
+    // (from 1.6 ms, ln 2 / 0.01 = 70 ticks), each time doubling it back.
+    let mut ctl = spiky(100);
+    run(&mut ctl, 3000);
+    let c = *ctl.counters();
+    let slow_updates = c.samples_learned - 99;
+    assert!(
+        (5..=5 + 2900 / 60).contains(&slow_updates),
+        "{slow_updates} slow updates: {c:?}"
+    );
+    assert!(c.samples_deferred > 2800, "{c:?}");
 }
 
 #[test]
@@ -620,4 +654,89 @@ fn computed_torque_with_an_unusable_model_and_prior_falls_back_to_feedback() {
     // e = [0.1, -0.2], e' = [-0.1, 0.4]; kp = 100, kd = 10.
     assert_eq!(u, vec![100.0 * 0.1 - 10.0 * 0.1, -100.0 * 0.2 + 10.0 * 0.4]);
     assert_eq!(ctl.counters().fallbacks, 1);
+}
+
+/// Records the first input of every sample it learns.
+struct Recorder {
+    learned: Vec<f64>,
+}
+
+impl InverseModel for Recorder {
+    fn name(&self) -> &'static str {
+        "recorder"
+    }
+    fn input_dim(&self) -> usize {
+        6
+    }
+    fn output_dim(&self) -> usize {
+        2
+    }
+    fn predict(&mut self, _x: &[f64], y: &mut [f64]) -> Result<()> {
+        y.fill(0.0);
+        Ok(())
+    }
+    fn learns(&self) -> bool {
+        true
+    }
+    fn update(&mut self, x: &[f64], _y: &[f64]) -> Result<()> {
+        self.learned.push(x[0]);
+        Ok(())
+    }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
+    }
+}
+
+#[test]
+fn samples_are_taken_at_the_update_rate_and_each_is_learned_fresh() {
+    // 100 Hz at 1 kHz: every tenth tick's sample is taken and learned in its own tick;
+    // nothing is queued up, deferred or dropped. The measured q[0] is the tick number.
+    for (hz, every) in [(100.0, 10usize), (250.0, 4), (1000.0, 1)] {
+        let schedule = Schedule {
+            update_hz: Some(hz),
+            ..Schedule::default()
+        };
+        let law = Law::Feedforward(Box::new(Recorder {
+            learned: Vec::new(),
+        }));
+        let mut ctl = Controller::new(
+            config(schedule),
+            law,
+            None,
+            Box::new(CostClock::new(Costs::default())),
+        )
+        .unwrap();
+        let mut u = [0.0; 2];
+        for k in 0..1000 {
+            let q = [k as f64, 0.0];
+            ctl.tick(
+                Reference {
+                    q: &q,
+                    qd: &[0.0; 2],
+                    qdd: &[0.0; 2],
+                },
+                Measured {
+                    q: &q,
+                    qd: &[0.0; 2],
+                    qdd: &[0.0; 2],
+                },
+                &mut u,
+            )
+            .unwrap();
+        }
+        let c = *ctl.counters();
+        let n = 1000 / every;
+        assert_eq!(
+            (c.samples_enqueued, c.samples_learned, c.samples_dropped),
+            (n as u64, n as u64, 0),
+            "{hz} Hz: {c:?}"
+        );
+        assert_eq!((c.samples_deferred, c.samples_not_learned()), (0, 0));
+        let Law::Feedforward(m) = ctl.law() else {
+            unreachable!()
+        };
+        let rec = m.as_any().unwrap().downcast_ref::<Recorder>().unwrap();
+        let want: Vec<f64> = (0..n).map(|i| (every - 1 + i * every) as f64).collect();
+        assert_eq!(rec.learned, want, "{hz} Hz");
+    }
 }
