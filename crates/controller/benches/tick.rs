@@ -9,6 +9,9 @@
 //! bench panics, naming each, if more than 1 % of the samples that entered a queue were
 //! not learned (dropped, or still waiting), instead of reporting the fast p99 of a
 //! controller that did not learn. A bench left out by a criterion filter is not checked.
+//! Beside the wall-clock latencies the benches print each tick's CPU time on its
+//! thread (`CLOCK_THREAD_CPUTIME_ID`), which leaves out the time the thread was
+//! preempted: the work a tick did, apart from the machine's jitter.
 //!
 //! `tick_closed_loop/sogp35_hyperparameters_learned_in_5s` closes the loop: the
 //! simulated PUMA 560 at 1 kHz tracks a multi-sine with feedforward from a 35-BV SOGP on
@@ -43,13 +46,45 @@ fn controller_with(
     Controller::new(cfg, law, fallback, Box::new(WallClock::default())).unwrap()
 }
 
+/// CPU time of the calling thread, ns.
+fn thread_cpu_ns() -> u64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid, writable timespec; the clock id is a constant of libc.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+}
+
+/// Per-tick CPU times; `summary` gives p50, p99 and max in us.
+#[derive(Default)]
+struct CpuTimes(Vec<u64>);
+
+impl CpuTimes {
+    fn summary(&self) -> String {
+        if self.0.is_empty() {
+            return String::new();
+        }
+        let mut v = self.0.clone();
+        v.sort_unstable();
+        let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize] as f64 * 1e-3;
+        format!(
+            "; cpu p50 {:.1} us, p99 {:.1} us, max {:.1} us",
+            q(0.5),
+            q(0.99),
+            q(1.0)
+        )
+    }
+}
+
 /// Most of the enqueued samples that may go unlearned (dropped or still queued) before
 /// a learning bench refuses to report its latency.
 const MAX_NOT_LEARNED: f64 = 0.01;
 
 /// Prints what a learning bench did; the reason to refuse its latency if it did not
 /// learn what it was given.
-fn check_learned(name: &str, ctl: &Controller) -> Option<String> {
+fn check_learned(name: &str, ctl: &Controller, cpu: &CpuTimes) -> Option<String> {
     let r = ctl.wall_report();
     let c = ctl.counters();
     if c.ticks == 0 {
@@ -57,7 +92,7 @@ fn check_learned(name: &str, ctl: &Controller) -> Option<String> {
         return None;
     }
     eprintln!(
-        "{name}: wall p50 {:.1} us, p99 {:.1} us, max {:.1} us over {} ticks; samples enqueued {}, learned {}, refused {}, deferred {} (ticks), dropped {}; background steps run {}, deferred {}, dropped {}; overruns {}{}",
+        "{name}: wall p50 {:.1} us, p99 {:.1} us, max {:.1} us over {} ticks; samples enqueued {}, learned {}, refused {}, deferred {} (ticks), dropped {}; background steps run {}, deferred {}, dropped {}; overruns {}{}{}",
         r.p50_us,
         r.p99_us,
         r.max_us,
@@ -73,6 +108,7 @@ fn check_learned(name: &str, ctl: &Controller) -> Option<String> {
         r.overruns,
         c.mean_blend_weight()
             .map_or(String::new(), |w| format!("; mean blend weight {w:.3}")),
+        cpu.summary(),
     );
     let not = c.samples_not_learned();
     let share = not as f64 / c.samples_enqueued.max(1) as f64;
@@ -205,11 +241,13 @@ fn bench(c: &mut Criterion) {
         let mut ctl = controller_with(law, schedule, fallback);
         let mut u = [0.0; 6];
         let mut k = 0usize;
+        let mut cpu = CpuTimes(Vec::with_capacity(1 << 21));
         g.bench_function(name, |b| {
             b.iter(|| {
                 let s = &states[k % states.len()];
                 k += 1;
-                ctl.tick(
+                let c0 = thread_cpu_ns();
+                let r = ctl.tick(
                     Reference {
                         q: &s[..6],
                         qd: &s[6..12],
@@ -221,11 +259,14 @@ fn bench(c: &mut Criterion) {
                         qdd: &s[12..],
                     },
                     std::hint::black_box(&mut u),
-                )
-                .unwrap()
+                );
+                if cpu.0.len() < cpu.0.capacity() {
+                    cpu.0.push(thread_cpu_ns() - c0);
+                }
+                r.unwrap()
             })
         });
-        failures.extend(check_learned(name, &ctl));
+        failures.extend(check_learned(name, &ctl, &cpu));
     }
     g.finish();
     // Every learning bench has run and printed its counts; now fail loudly.
@@ -255,6 +296,7 @@ struct Run {
     plant: invdyn_sim::Plant,
     ctl: Controller,
     k: usize,
+    cpu: CpuTimes,
 }
 
 impl Run {
@@ -285,7 +327,12 @@ impl Run {
         let (mut q, mut qd, mut qdd) = ([0.0; 6], [0.0; 6], [0.0; 6]);
         multi_sine(0.0, &mut q, &mut qd, &mut qdd);
         plant.reset(&q, &qd).unwrap();
-        Self { plant, ctl, k: 0 }
+        Self {
+            plant,
+            ctl,
+            k: 0,
+            cpu: CpuTimes(Vec::with_capacity(RUN_TICKS)),
+        }
     }
 
     /// One tick and plant step; the wall time of the tick alone.
@@ -298,6 +345,7 @@ impl Run {
         m[12..].copy_from_slice(self.plant.qdd());
         let mut u = [0.0; 6];
         let t0 = std::time::Instant::now();
+        let c0 = thread_cpu_ns();
         self.ctl
             .tick(
                 Reference {
@@ -314,6 +362,7 @@ impl Run {
             )
             .unwrap();
         let dt = t0.elapsed();
+        self.cpu.0.push(thread_cpu_ns() - c0);
         self.plant.step(&u).unwrap();
         self.k += 1;
         dt
@@ -341,7 +390,7 @@ impl Run {
             error = error.max((qi - pi).abs().to_degrees());
         }
         let line = format!(
-            "closed-loop run {index}: {} ticks ({:.1} s simulated), wall p50 {:.1} us, p99 {:.1} us, max {:.1} us, overruns {}; samples enqueued {}, learned {}, dropped {}; background steps {} (deferred {}); optimisations finished per output {runs:?}, swapped in {swaps:?}; final tracking error {error:.2} deg",
+            "closed-loop run {index}: {} ticks ({:.1} s simulated), wall p50 {:.1} us, p99 {:.1} us, max {:.1} us, overruns {}; samples enqueued {}, learned {}, dropped {}; background steps {} (deferred {}); optimisations finished per output {runs:?}, swapped in {swaps:?}; final tracking error {error:.2} deg{}",
             r.ticks,
             self.k as f64 * 1e-3,
             r.p50_us,
@@ -353,6 +402,7 @@ impl Run {
             c.samples_dropped,
             c.background_steps,
             c.background_deferred,
+            self.cpu.summary(),
         );
         let mut why = Vec::new();
         if let Some(j) = runs.iter().position(|&n| n == 0) {
