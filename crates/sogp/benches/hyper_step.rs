@@ -18,9 +18,9 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use invdyn_sogp::{
-    GpConfig, Hyperparameters, KernelKind, Sogp, SparseObjective, SparseWorkspace, Spgp,
-};
+// The one internal this bench needs (see `invdyn_sogp::bench_support`).
+use invdyn_sogp::bench_support::{SparseObjective, SparseWorkspace};
+use invdyn_sogp::{GpConfig, Hyperparameters, KernelKind, Sogp, Spgp};
 
 #[path = "common/arm_data.rs"]
 mod arm_data;

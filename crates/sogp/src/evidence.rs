@@ -48,11 +48,6 @@ impl EvidenceWorkspace {
         }
     }
 
-    /// The largest data set this workspace can evaluate.
-    pub fn capacity(&self) -> usize {
-        self.capacity
-    }
-
     /// Negative log marginal likelihood of the first `n` points of the row-major inputs
     /// `x` (`n x D`) with targets `y` (already minus the prior mean), and, if `grad` is
     /// given, its gradient with respect to [`Hyperparameters::to_params`].

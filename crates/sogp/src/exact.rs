@@ -51,7 +51,7 @@ pub struct ExactGp {
 /// lower triangle of `L` packed by columns), so that a loaded model predicts exactly as
 /// the saved one however it was built (batch or incrementally).
 #[derive(Serialize, Deserialize)]
-pub(crate) struct ExactGpState {
+pub struct ExactGpState {
     hyperparameters: Hyperparameters,
     capacity: usize,
     x: Vec<f64>,

@@ -12,7 +12,7 @@ use crate::prior::SharedPrior;
 
 /// Dimensions, normalisation and the (not serialised) prior of a model.
 #[derive(Clone, Serialize, Deserialize)]
-pub(crate) struct Frontend {
+pub struct Frontend {
     pub n_in: usize,
     pub n_out: usize,
     pub norm: Normaliser,

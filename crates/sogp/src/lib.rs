@@ -86,47 +86,56 @@
 
 pub mod config;
 pub mod error;
-pub mod evidence;
-pub mod exact;
-pub mod fitc;
+mod evidence;
+mod exact;
+mod fitc;
 mod frontend;
-pub mod gpr;
-pub mod hyperlearn;
-pub mod init;
-pub mod kernel;
+mod gpr;
+mod hyperlearn;
+mod init;
+mod kernel;
 pub mod limits;
-pub mod linalg;
-pub mod ncg;
-pub mod normalise;
-pub mod online;
-pub mod persist;
-pub mod pretrain;
+mod linalg;
+mod multi;
+mod ncg;
+mod normalise;
+mod online;
+mod persist;
+mod pretrain;
 pub mod prior;
-pub mod rebuild;
-pub mod rng;
+mod rebuild;
+mod rng;
 mod scratch;
-pub mod sogp;
-pub mod sparse_evidence;
-pub mod spgp;
+mod sogp;
+mod sparse_evidence;
+mod spgp;
 pub mod stats;
-pub mod window;
+#[cfg(test)]
+mod unit_tests;
+mod window;
 
 pub use config::GpConfig;
 pub use error::{GpError, Result};
-pub use evidence::EvidenceWorkspace;
 pub use exact::ExactGp;
 pub use fitc::FitcGp;
 pub use gpr::{Gpr, GprStats};
 pub use hyperlearn::{HyperLearner, LearnObjective, LearnStatus};
-pub use kernel::{Hyperparameters, KernelKind, SeKernel};
+pub use kernel::{Hyperparameters, KernelKind};
 pub use limits::{
     MAX_CAPACITY, MAX_INPUTS, MAX_MAGNITUDE, MAX_MODEL_BYTES, MAX_OUTPUTS, MAX_STATE, MAX_WINDOW,
 };
-pub use ncg::{Ncg, NcgOptions, NcgStatus, Objective};
+pub use multi::MultiOutput;
+pub use ncg::NcgStatus;
 pub use online::{SogpCounters, SogpSettings, SparseOnlineGp, StepKind};
 pub use prior::{PriorMean, SharedPrior};
-pub use rebuild::RebuildWork;
 pub use sogp::{Sogp, SogpOutputStats, SogpStats};
-pub use sparse_evidence::{Gradients, SparseObjective, SparseWorkspace};
 pub use spgp::{Spgp, SpgpOutputStats, SpgpStats};
 pub use stats::{FitReport, OptimiseReport};
+
+/// Internals re-exported only for this crate's criterion benches
+/// (`benches/hyper_step.rs` times one whole evaluation of the sparse objective, which no
+/// public method runs by itself). Not part of the API: it may change at any time.
+#[doc(hidden)]
+pub mod bench_support {
+    pub use crate::sparse_evidence::{SparseObjective, SparseWorkspace};
+}

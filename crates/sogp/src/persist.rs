@@ -23,15 +23,6 @@ pub fn from_json<T: DeserializeOwned>(s: &str) -> Result<T> {
     serde_json::from_str(s).map_err(|e| GpError::Serde(e.to_string()))
 }
 
-/// Writes `v` as JSON to `path`.
-pub fn save_json<T: Serialize>(v: &T, path: &Path) -> Result<()> {
-    let s = to_json(v)?;
-    std::fs::write(path, s).map_err(|e| GpError::Io {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    })
-}
-
 /// Writes `text` to `path`: to a temporary file next to it, renamed over `path` (a
 /// failed write leaves no partial file behind).
 pub fn save_text(text: &str, path: &Path) -> Result<()> {
@@ -57,13 +48,4 @@ pub fn read_text(path: &Path) -> Result<String> {
         path: path.display().to_string(),
         reason: e.to_string(),
     })
-}
-
-/// Reads JSON from `path`.
-pub fn load_json<T: DeserializeOwned>(path: &Path) -> Result<T> {
-    let s = std::fs::read_to_string(path).map_err(|e| GpError::Io {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    })?;
-    from_json(&s)
 }

@@ -1,24 +1,20 @@
 //! The sparse online GP for `n_out` outputs (one [`SparseOnlineGp`] per output, e.g. per
 //! joint, each with its own hyperparameters, as the thesis tunes them per joint), with
-//! normalisation, a prior mean function and online hyperparameter learning.
-
-use std::path::Path;
+//! normalisation, a prior mean function ([`MultiOutput`]) and online hyperparameter
+//! learning.
 
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::config::GpConfig;
-use crate::error::{GpError, Result, at_most, invalid_model};
+use crate::error::{GpError, Result, invalid_model};
 use crate::frontend::Frontend;
 use crate::hyperlearn::{HyperLearner, LearnObjective, LearnStatus};
 use crate::init::{initial_hyperparameters, needs_data};
 use crate::kernel::Hyperparameters;
 use crate::limits::{Model, check_memory};
+use crate::multi::{MultiOutput, OutputGp, round_robin};
 use crate::online::{SogpCounters, SogpSettings, SparseOnlineGp};
-use crate::persist;
-use crate::pretrain::optimise_initial;
-use crate::prior::SharedPrior;
-use crate::scratch::Scratch;
 use crate::sparse_evidence::SparseObjective;
 use crate::stats::{FitReport, OptimiseReport};
 
@@ -56,11 +52,8 @@ pub struct SogpStats {
     pub outliers: u64,
 }
 
-pub(crate) fn is_zero(v: &u64) -> bool {
-    *v == 0
-}
-
-/// Sparse online GP regression with `n_out` outputs.
+/// Sparse online GP regression with `n_out` outputs: `M` basis vectors per output fixed
+/// at construction, hyperparameters learned online ([`Sogp::learn_step`]).
 ///
 /// ```
 /// use invdyn_sogp::{GpConfig, Sogp};
@@ -79,18 +72,13 @@ pub(crate) fn is_zero(v: &u64) -> bool {
 /// assert!(gp.update(&[f64::NAN], &[0.0]).is_err()); // rejected, model unchanged
 /// # Ok::<(), invdyn_sogp::GpError>(())
 /// ```
+pub type Sogp = MultiOutput<SparseOnlineGp>;
+
+/// What a [`Sogp`] holds besides its outputs: the hyperparameter learners.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Sogp {
-    config: GpConfig,
-    front: Frontend,
-    outputs: Vec<SparseOnlineGp>,
+pub struct SogpShared {
     learners: Vec<HyperLearner>,
     next_learner: usize,
-    /// Samples refused by the outlier gate.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    outliers: u64,
-    #[serde(skip)]
-    scratch: Scratch,
 }
 
 /// Where output `j` of `n_out` starts its count towards the periodic rebuild of `Q`
@@ -100,54 +88,50 @@ fn rebuild_phase(settings: &SogpSettings, j: usize, n_out: usize) -> usize {
     settings.rebuild_every * j / n_out.max(1)
 }
 
-impl Sogp {
-    /// A model with no data for `n_in` inputs and `n_out` outputs. Hyperparameters not
-    /// given in `config` start at `l = 1`, `sf^2 = 1`, `sn^2 = 0.1` (normalised units) and,
-    /// with `optimise`, the first online optimisation restarts them from its data.
-    ///
-    /// The configuration is validated whole first ([`GpConfig::validate`]), and the
-    /// sizes (`n_in`, `n_out`, `capacity`, `window`) against [`crate::limits`], including
-    /// the memory budget [`MAX_MODEL_BYTES`](crate::limits::MAX_MODEL_BYTES) for all
-    /// buffers, before anything is allocated.
-    pub fn new(config: GpConfig, n_in: usize, n_out: usize) -> Result<Self> {
-        let front = Frontend::new(&config, n_in, n_out)?;
-        Self::check_memory(&config, n_in, n_out)?;
-        let hp = initial_hyperparameters(&config, &[], &[], 0, n_in)?;
-        let settings = Self::settings(&config);
-        let outputs: Vec<SparseOnlineGp> = (0..n_out)
-            .enumerate()
-            .map(|(j, _)| {
-                let mut gp = SparseOnlineGp::new(hp.clone(), settings.clone());
-                gp.since_rebuild = rebuild_phase(&settings, j, n_out);
-                gp
-            })
-            .collect();
-        let auto = needs_data(&config).then(|| config.clone());
+fn settings(config: &GpConfig) -> SogpSettings {
+    SogpSettings {
+        capacity: config.capacity.unwrap_or(DEFAULT_CAPACITY),
+        novelty: config.novelty,
+        eta_scaling: config.eta_scaling,
+        rebuild_every: config.rebuild_every,
+        jitter: config.jitter.unwrap_or(DEFAULT_JITTER),
+        window: config.window.unwrap_or(DEFAULT_WINDOW),
+    }
+}
+
+/// The learner of `gp` (`auto`: the configuration its first run restarts the
+/// hyperparameters from the data with, when they are not all given).
+fn learner(config: &GpConfig, gp: &SparseOnlineGp, auto: Option<GpConfig>) -> HyperLearner {
+    HyperLearner::new(gp, config.learn_objective, config.ncg_options(), auto)
+        .with_safeguards(config.validate_swap, config.restart_growth)
+}
+
+impl OutputGp for SparseOnlineGp {
+    type Shared = SogpShared;
+    type Saved = Self;
+
+    fn fresh(config: &GpConfig, hp: Hyperparameters, j: usize, n_out: usize) -> Self {
+        let settings = settings(config);
+        let phase = rebuild_phase(&settings, j, n_out);
+        let mut gp = SparseOnlineGp::new(hp, settings);
+        gp.since_rebuild = phase;
+        gp
+    }
+
+    fn fresh_shared(config: &GpConfig, outputs: &[Self]) -> SogpShared {
+        let auto = needs_data(config).then(|| config.clone());
         let learners = if config.optimise {
             outputs
                 .iter()
-                .map(|gp| {
-                    HyperLearner::new(
-                        gp,
-                        config.learn_objective,
-                        config.ncg_options(),
-                        auto.clone(),
-                    )
-                    .with_safeguards(config.validate_swap, config.restart_growth)
-                })
+                .map(|gp| learner(config, gp, auto.clone()))
                 .collect()
         } else {
             Vec::new()
         };
-        Ok(Self {
-            scratch: Scratch::new(n_in + n_out),
-            config,
-            front,
-            outputs,
+        SogpShared {
             learners,
             next_learner: 0,
-            outliers: 0,
-        })
+        }
     }
 
     fn check_memory(config: &GpConfig, n_in: usize, n_out: usize) -> Result<()> {
@@ -162,163 +146,103 @@ impl Sogp {
         )
     }
 
-    fn settings(config: &GpConfig) -> SogpSettings {
-        SogpSettings {
-            capacity: config.capacity.unwrap_or(DEFAULT_CAPACITY),
-            novelty: config.novelty,
-            eta_scaling: config.eta_scaling,
-            rebuild_every: config.rebuild_every,
-            jitter: config.jitter.unwrap_or(DEFAULT_JITTER),
-            window: config.window.unwrap_or(DEFAULT_WINDOW),
-        }
+    fn hyperparameters(&self) -> &Hyperparameters {
+        SparseOnlineGp::hyperparameters(self)
     }
 
-    /// Attaches (or removes) the prior mean function.
-    pub fn set_prior(&mut self, prior: Option<SharedPrior>) {
-        self.front.prior = prior;
+    fn predict_mean(&self, x: &[f64]) -> f64 {
+        SparseOnlineGp::predict_mean(self, x)
     }
 
-    /// Builder form of [`Sogp::set_prior`].
-    pub fn with_prior(mut self, prior: SharedPrior) -> Self {
-        self.set_prior(Some(prior));
-        self
+    fn predict(&self, x: &[f64]) -> (f64, f64) {
+        SparseOnlineGp::predict(self, x)
     }
 
-    /// The configuration.
-    pub fn config(&self) -> &GpConfig {
-        &self.config
+    /// The gate scores the planned step: its moments come after any recovery rebuild.
+    const GATE_AFTER_PREPARE: bool = true;
+
+    fn gate_moments(&self, _x: &[f64]) -> (f64, f64) {
+        (self.plan.mu, self.plan.var)
     }
 
-    /// Input dimension.
-    pub fn n_in(&self) -> usize {
-        self.front.n_in
+    fn prepare(&mut self, output: usize, x: &[f64], r: f64) -> Result<()> {
+        SparseOnlineGp::prepare(self, x, r, None)
+            .map_err(|field| GpError::NonFiniteUpdate { output, field })
     }
 
-    /// Output dimension.
-    pub fn n_out(&self) -> usize {
-        self.front.n_out
+    /// Cannot fail: [`OutputGp::prepare`] checked everything.
+    fn commit(&mut self, _output: usize, x: &[f64], r: f64) -> Result<()> {
+        SparseOnlineGp::commit(self, x, r);
+        Ok(())
     }
 
-    /// The GP of output `j`.
-    pub fn output(&self, j: usize) -> &SparseOnlineGp {
-        &self.outputs[j]
+    /// Never needed: no commit fails.
+    fn rollback(&mut self) {}
+
+    fn build(_: &GpConfig, _: &Frontend, saved: Vec<Self>) -> Result<Vec<Self>> {
+        Ok(saved)
     }
 
-    /// The hyperparameter learner of output `j` (`None` if `optimise = false`).
-    pub fn learner(&self, j: usize) -> Option<&HyperLearner> {
-        self.learners.get(j)
-    }
-
-    /// Learns from one sample with the attached prior (zero without one):
-    /// `O(M^2 + M D)` per output, allocation-free (also when it refuses).
-    ///
-    /// The update is transactional: the model is unchanged (bit for bit) when it returns
-    /// an error, which it does for
-    /// - wrong lengths ([`GpError::WrongLength`]) and NaN or infinite values, also in the
-    ///   prior's output ([`GpError::NonFinite`]);
-    /// - finite values too large to learn safely ([`GpError::TooLarge`]): `|x_d|`,
-    ///   `|x_d / norm_in_d|`, `|y_j|` or `|(y_j - m_j(x)) / norm_out_j|` above
-    ///   [`MAX_MAGNITUDE`](crate::limits::MAX_MAGNITUDE);
-    /// - a sample that would make `alpha`, `C` or `Q` of any output non-finite or larger
-    ///   than [`MAX_STATE`](crate::limits::MAX_STATE) ([`GpError::NonFiniteUpdate`]):
-    ///   every output's step (and deletion) is planned and checked in `O(M)` before any
-    ///   output is changed;
-    /// - with [`GpConfig::outlier_gate`], an outlier ([`GpError::Outlier`]; counted in
-    ///   [`SogpStats::outliers`]).
-    ///
-    /// (A posterior found broken by round-off at `x`, with a negative predictive
-    /// variance, is still rebuilt from the BVs and window first, as before.)
-    pub fn update(&mut self, x: &[f64], y: &[f64]) -> Result<()> {
-        self.update_inner(x, y, None)
-    }
-
-    /// As [`Sogp::update`] with the prior mean `m(x)` given by the caller.
-    pub fn update_with_prior(&mut self, x: &[f64], y: &[f64], prior: &[f64]) -> Result<()> {
-        self.update_inner(x, y, Some(prior))
-    }
-
-    fn update_inner(&mut self, x: &[f64], y: &[f64], prior: Option<&[f64]>) -> Result<()> {
-        let (n_in, n_out) = (self.front.n_in, self.front.n_out);
-        let buf = self.scratch.get_mut(n_in + n_out);
-        let (xs, r) = buf.split_at_mut(n_in);
-        self.front.residuals(x, y, prior, xs, r)?;
-        for (output, (gp, &rj)) in self.outputs.iter_mut().zip(r.iter()).enumerate() {
-            gp.prepare(xs, rj, None)
-                .map_err(|field| GpError::NonFiniteUpdate { output, field })?;
-        }
-        if let Some(limit) = self.config.outlier_gate {
-            let mut worst: Option<(usize, f64)> = None;
-            for (j, (gp, &rj)) in self.outputs.iter().zip(r.iter()).enumerate() {
-                let sn2 = gp.hyperparameters().noise_variance();
-                let score = (rj - gp.plan.mu).abs() / (gp.plan.var + sn2).sqrt();
-                if !at_most(score, limit) && worst.is_none_or(|(_, w)| score > w) {
-                    worst = Some((j, score));
-                }
+    fn validate(m: &Sogp, _built: bool) -> Result<()> {
+        let cfg = &m.config;
+        let (n_in, n_out) = (m.front.n_in, m.front.n_out);
+        let shared = &m.shared;
+        <Self as OutputGp>::check_memory(cfg, n_in, n_out)
+            .map_err(|e| invalid_model("config", e.to_string()))?;
+        m.front.validate_against(cfg, m.outputs.len())?;
+        let settings = settings(cfg);
+        for (j, gp) in m.outputs.iter().enumerate() {
+            if gp.settings != settings {
+                return Err(invalid_model(
+                    format!("outputs[{j}].settings"),
+                    "do not match the configuration",
+                ));
             }
-            if let Some((output, score)) = worst {
-                self.outliers += 1;
-                return Err(GpError::Outlier {
-                    output,
-                    score,
-                    limit,
-                });
-            }
+            gp.validate(&format!("outputs[{j}]"), n_in)?;
         }
-        for (gp, &rj) in self.outputs.iter_mut().zip(r.iter()) {
-            gp.commit(xs, rj);
+        let expected = if cfg.optimise { n_out } else { 0 };
+        if shared.learners.len() != expected {
+            return Err(invalid_model(
+                "learners",
+                format!(
+                    "has {} learners, expected {expected} (optimise = {})",
+                    shared.learners.len(),
+                    cfg.optimise
+                ),
+            ));
+        }
+        for (j, (l, gp)) in shared.learners.iter().zip(&m.outputs).enumerate() {
+            if l.objective() != cfg.learn_objective {
+                return Err(invalid_model(
+                    format!("learners[{j}].objective"),
+                    "does not match learn_objective of the configuration",
+                ));
+            }
+            l.validate(&format!("learners[{j}]"), gp)?;
+        }
+        if shared.next_learner >= shared.learners.len().max(1) {
+            return Err(invalid_model(
+                "next_learner",
+                format!("{} is not an output", shared.next_learner),
+            ));
         }
         Ok(())
     }
 
-    /// Predictive mean `m(x) + k^T alpha` and latent variance (never negative) of every
-    /// output, `O(M^2 + M D)` per output, allocation-free. Add
-    /// [`Sogp::noise_variance`] for the variance of a new observation. A result that
-    /// would not be finite is an error ([`GpError::NonFiniteResult`]).
-    pub fn predict(&self, x: &[f64], mean_out: &mut [f64], var_out: &mut [f64]) -> Result<()> {
-        self.predict_inner(x, None, mean_out, Some(var_out))
+    fn restore(outputs: &mut [Self], shared: &mut SogpShared) {
+        for gp in outputs.iter_mut() {
+            gp.restore();
+        }
+        for (l, gp) in shared.learners.iter_mut().zip(outputs.iter()) {
+            l.restore(gp);
+        }
     }
+}
 
-    /// Predictive mean only, `O(M D)` per output.
-    pub fn predict_mean(&self, x: &[f64], mean_out: &mut [f64]) -> Result<()> {
-        self.predict_inner(x, None, mean_out, None)
-    }
-
-    /// As [`Sogp::predict`] with the prior mean `m(x)` given by the caller.
-    pub fn predict_with_prior(
-        &self,
-        x: &[f64],
-        prior: &[f64],
-        mean_out: &mut [f64],
-        var_out: Option<&mut [f64]>,
-    ) -> Result<()> {
-        self.predict_inner(x, Some(prior), mean_out, var_out)
-    }
-
-    fn predict_inner(
-        &self,
-        x: &[f64],
-        prior: Option<&[f64]>,
-        mean_out: &mut [f64],
-        mut var_out: Option<&mut [f64]>,
-    ) -> Result<()> {
-        self.front.check_outputs(mean_out, var_out.as_deref())?;
-        self.scratch.with(self.front.n_in, |xs| -> Result<()> {
-            self.front.input(x, xs)?;
-            self.front.prior_mean(x, prior, mean_out)?;
-            for (j, gp) in self.outputs.iter().enumerate() {
-                let s = self.front.norm.norm_out[j];
-                match var_out.as_deref_mut() {
-                    Some(v) => {
-                        let (mu, var) = gp.predict(xs);
-                        mean_out[j] += s * mu;
-                        v[j] = s * s * var;
-                    }
-                    None => mean_out[j] += s * gp.predict_mean(xs),
-                }
-            }
-            Ok(())
-        })?;
-        self.front.check_results(mean_out, var_out.as_deref())
+impl MultiOutput<SparseOnlineGp> {
+    /// The hyperparameter learner of output `j` (`None` if `optimise = false`).
+    pub fn learner(&self, j: usize) -> Option<&HyperLearner> {
+        self.shared.learners.get(j)
     }
 
     /// One bounded step of online hyperparameter learning: advances the optimisation of
@@ -330,22 +254,19 @@ impl Sogp {
     /// window). Allocation-free.
     /// Returns `None` if learning is off (`optimise = false`).
     pub fn learn_step(&mut self) -> Option<(usize, LearnStatus)> {
-        if self.learners.is_empty() {
-            return None;
-        }
-        let j = self.next_learner % self.learners.len();
-        self.next_learner = (j + 1) % self.learners.len();
+        let shared = &mut self.shared;
+        let j = round_robin(&mut shared.next_learner, shared.learners.len())?;
         let budget = self.config.step_budget();
         Some((
             j,
-            self.learners[j].step_with_budget(&mut self.outputs[j], budget),
+            shared.learners[j].step_with_budget(&mut self.outputs[j], budget),
         ))
     }
 
     /// Ends every running optimisation now and swaps in the best hyperparameters found
     /// so far (instead of waiting for them to finish).
     pub fn apply_learned_now(&mut self) {
-        for (l, gp) in self.learners.iter_mut().zip(&mut self.outputs) {
+        for (l, gp) in self.shared.learners.iter_mut().zip(&mut self.outputs) {
             l.apply_now(gp);
         }
     }
@@ -361,44 +282,20 @@ impl Sogp {
         x: &DMatrix<f64>,
         y: &DMatrix<f64>,
     ) -> Result<Vec<OptimiseReport>> {
-        if self.outputs.iter().any(|g| g.counters().updates > 0) {
-            return Err(GpError::InvalidData(
-                "initial hyperparameters can only be set before the model learns".into(),
-            ));
-        }
-        let (xs, res) = self.front.batch(x, y)?;
-        let (n, d) = (x.nrows(), self.front.n_in);
         let objective = match self.config.learn_objective {
             LearnObjective::Fitc => SparseObjective::Fitc,
             LearnObjective::Dtc => SparseObjective::Dtc,
             LearnObjective::Vfe | LearnObjective::Exact => SparseObjective::Vfe,
         };
-        let mut found = Vec::with_capacity(res.len());
-        for r in &res {
-            found.push(optimise_initial(&self.config, objective, &xs, r, n, d)?);
-        }
-        let mut reports = Vec::with_capacity(found.len());
-        for (j, (hp, report)) in found.into_iter().enumerate() {
-            self.restart_output(j, hp);
-            reports.push(report);
-        }
-        Ok(reports)
+        let fresh = self.outputs.iter().all(|g| g.counters().updates == 0);
+        self.pretrain(fresh, objective, x, y, Self::restart_output)
     }
 
     /// Output `j` starts again, empty, from `hp` (and so does its learner).
     fn restart_output(&mut self, j: usize, hp: Hyperparameters) {
-        let settings = Self::settings(&self.config);
-        let phase = rebuild_phase(&settings, j, self.outputs.len());
-        self.outputs[j] = SparseOnlineGp::new(hp, settings);
-        self.outputs[j].since_rebuild = phase;
+        self.outputs[j] = OutputGp::fresh(&self.config, hp, j, self.outputs.len());
         if self.config.optimise {
-            self.learners[j] = HyperLearner::new(
-                &self.outputs[j],
-                self.config.learn_objective,
-                self.config.ncg_options(),
-                None,
-            )
-            .with_safeguards(self.config.validate_swap, self.config.restart_growth);
+            self.shared.learners[j] = learner(&self.config, &self.outputs[j], None);
         }
     }
 
@@ -437,7 +334,7 @@ impl Sogp {
                 refused += 1;
             }
             if (i + 1) % every == 0 {
-                for (l, gp) in self.learners.iter_mut().zip(&mut self.outputs) {
+                for (l, gp) in self.shared.learners.iter_mut().zip(&mut self.outputs) {
                     l.step(gp);
                 }
             }
@@ -446,15 +343,9 @@ impl Sogp {
             samples: n,
             refused,
             optimisations: (0..self.front.n_out)
-                .map(|j| self.learners.get(j).and_then(|l| l.last_report().cloned()))
+                .map(|j| self.learner(j).and_then(|l| l.last_report().cloned()))
                 .collect(),
         })
-    }
-
-    /// Noise variance of output `j` in raw output units.
-    pub fn noise_variance(&self, j: usize) -> f64 {
-        let s = self.front.norm.norm_out[j];
-        s * s * self.outputs[j].hyperparameters().noise_variance()
     }
 
     /// Statistics.
@@ -468,101 +359,12 @@ impl Sogp {
                     basis_vectors: gp.len(),
                     capacity: gp.capacity(),
                     counters: gp.counters().clone(),
-                    learning_runs: self.learners.get(j).map_or(0, |l| l.runs()),
-                    learning: self.learners.get(j).is_some_and(|l| l.is_running()),
+                    learning_runs: self.learner(j).map_or(0, |l| l.runs()),
+                    learning: self.learner(j).is_some_and(|l| l.is_running()),
                     hyperparameters: gp.hyperparameters().clone(),
                 })
                 .collect(),
             outliers: self.outliers,
-        }
-    }
-
-    /// The model as JSON (everything needed to resume learning, except the prior).
-    /// Refuses ([`GpError::InvalidModel`], naming the field) a model that
-    /// [`Sogp::from_json`] would refuse, e.g. one holding a non-finite number.
-    pub fn to_json(&self) -> Result<String> {
-        self.validate()?;
-        persist::to_json(self)
-    }
-
-    /// A model from JSON (re-attach the prior with [`Sogp::set_prior`]). The model is
-    /// validated whole before anything is allocated for it: sizes against
-    /// [`crate::limits`], every array length consistent with `n_in`, `n_out`, the
-    /// capacity and the window, counts within the capacity, every number finite and
-    /// within its bound, hyperparameters positive, the configuration valid and
-    /// consistent with the outputs, `C` and `Q` symmetric and `Q` positive definite; the
-    /// error ([`GpError::InvalidModel`]) names the field.
-    pub fn from_json(s: &str) -> Result<Self> {
-        let mut m: Self = persist::from_json(s)?;
-        m.validate()?;
-        m.restore();
-        Ok(m)
-    }
-
-    /// Saves the model as JSON (refusing as [`Sogp::to_json`] does).
-    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
-        persist::save_text(&self.to_json()?, path.as_ref())
-    }
-
-    /// Loads a model saved by [`Sogp::save`], validated as by [`Sogp::from_json`].
-    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
-        Self::from_json(&persist::read_text(path.as_ref())?)
-    }
-
-    /// The checks of [`Sogp::from_json`].
-    fn validate(&self) -> Result<()> {
-        let cfg = &self.config;
-        self.front.validate_with_config(cfg)?;
-        crate::limits::check_counts("", &[("outliers", self.outliers)])?;
-        let (n_in, n_out) = (self.front.n_in, self.front.n_out);
-        Self::check_memory(cfg, n_in, n_out).map_err(|e| invalid_model("config", e.to_string()))?;
-        self.front.validate_against(cfg, self.outputs.len())?;
-        let settings = Self::settings(cfg);
-        for (j, gp) in self.outputs.iter().enumerate() {
-            if gp.settings != settings {
-                return Err(invalid_model(
-                    format!("outputs[{j}].settings"),
-                    "do not match the configuration",
-                ));
-            }
-            gp.validate(&format!("outputs[{j}]"), n_in)?;
-        }
-        let expected = if cfg.optimise { n_out } else { 0 };
-        if self.learners.len() != expected {
-            return Err(invalid_model(
-                "learners",
-                format!(
-                    "has {} learners, expected {expected} (optimise = {})",
-                    self.learners.len(),
-                    cfg.optimise
-                ),
-            ));
-        }
-        for (j, (l, gp)) in self.learners.iter().zip(&self.outputs).enumerate() {
-            if l.objective() != cfg.learn_objective {
-                return Err(invalid_model(
-                    format!("learners[{j}].objective"),
-                    "does not match learn_objective of the configuration",
-                ));
-            }
-            l.validate(&format!("learners[{j}]"), gp)?;
-        }
-        if self.next_learner >= self.learners.len().max(1) {
-            return Err(invalid_model(
-                "next_learner",
-                format!("{} is not an output", self.next_learner),
-            ));
-        }
-        Ok(())
-    }
-
-    fn restore(&mut self) {
-        self.scratch.ensure(self.front.n_in + self.front.n_out);
-        for gp in &mut self.outputs {
-            gp.restore();
-        }
-        for (l, gp) in self.learners.iter_mut().zip(&self.outputs) {
-            l.restore(gp);
         }
     }
 }

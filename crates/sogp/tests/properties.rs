@@ -5,8 +5,8 @@
 //! and continues bit-identically.
 
 use invdyn_sogp::{
-    GpConfig, GpError, Gpr, Hyperparameters, KernelKind, Ncg, NcgOptions, NcgStatus, SogpSettings,
-    SparseOnlineGp, Spgp, StepKind,
+    GpConfig, GpError, Gpr, Hyperparameters, KernelKind, SogpSettings, SparseOnlineGp, Spgp,
+    StepKind,
 };
 use proptest::prelude::*;
 
@@ -70,28 +70,6 @@ proptest! {
             prop_assert!(m.is_finite() && v.is_finite() && v >= 0.0, "{m} {v}");
         }
         prop_assert!(g.len() <= capacity);
-    }
-
-    #[test]
-    fn ncg_minimises_random_convex_quadratics(
-        diag in proptest::collection::vec(0.1f64..10.0, 1..8),
-        seed in 0u64..1000,
-    ) {
-        let n = diag.len();
-        let b: Vec<f64> = (0..n).map(|i| ((seed + i as u64) % 7) as f64 - 3.0).collect();
-        let mut f = |x: &[f64], g: &mut [f64]| {
-            let mut v = 0.0;
-            for i in 0..n {
-                g[i] = diag[i] * x[i] - b[i];
-                v += 0.5 * diag[i] * x[i] * x[i] - b[i] * x[i];
-            }
-            v
-        };
-        let mut ncg = Ncg::new(&vec![0.0; n], NcgOptions { tolerance: 1e-10, ..NcgOptions::default() });
-        prop_assert_eq!(ncg.minimise(&mut f), NcgStatus::Converged);
-        for i in 0..n {
-            prop_assert!((ncg.best()[i] - b[i] / diag[i]).abs() < 1e-7);
-        }
     }
 }
 

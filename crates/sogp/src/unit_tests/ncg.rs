@@ -1,6 +1,8 @@
 //! The resumable NCG optimiser on functions with known minima.
 
-use invdyn_sogp::{Ncg, NcgOptions, NcgStatus, Objective};
+use proptest::prelude::*;
+
+use crate::ncg::{Ncg, NcgOptions, NcgStatus, Objective};
 
 /// Counts evaluations so that tests can check "at most one per step".
 struct Counted<F> {
@@ -196,4 +198,28 @@ fn ask_and_tell_is_step_by_step_the_same_optimisation() {
     assert_eq!(stepped.best(), told.best());
     assert_eq!(stepped.evaluations(), told.evaluations());
     assert!(stepped.best_value() < 1e-6, "{}", stepped.best_value());
+}
+
+proptest! {
+    #[test]
+    fn ncg_minimises_random_convex_quadratics(
+        diag in proptest::collection::vec(0.1f64..10.0, 1..8),
+        seed in 0u64..1000,
+    ) {
+        let n = diag.len();
+        let b: Vec<f64> = (0..n).map(|i| ((seed + i as u64) % 7) as f64 - 3.0).collect();
+        let mut f = |x: &[f64], g: &mut [f64]| {
+            let mut v = 0.0;
+            for i in 0..n {
+                g[i] = diag[i] * x[i] - b[i];
+                v += 0.5 * diag[i] * x[i] * x[i] - b[i] * x[i];
+            }
+            v
+        };
+        let mut ncg = Ncg::new(&vec![0.0; n], NcgOptions { tolerance: 1e-10, ..NcgOptions::default() });
+        prop_assert_eq!(ncg.minimise(&mut f), NcgStatus::Converged);
+        for i in 0..n {
+            prop_assert!((ncg.best()[i] - b[i] / diag[i]).abs() < 1e-7);
+        }
+    }
 }
