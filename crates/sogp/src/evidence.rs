@@ -12,6 +12,7 @@
 //!
 //! Everything lives in an [`EvidenceWorkspace`] sized once, so evaluations do not allocate.
 
+use crate::cholesky;
 use crate::error::{GpError, Result};
 use crate::kernel::{Hyperparameters, KernelKind, SeKernel};
 use crate::linalg;
@@ -82,13 +83,13 @@ impl EvidenceWorkspace {
             }
             self.l[j + j * ld] += sn2;
         }
-        if !linalg::cholesky(&mut self.l, ld, n) {
+        if !cholesky::factor(&mut self.l, ld, n) {
             return Err(GpError::NotPositiveDefinite("K + sn^2 I"));
         }
         let alpha = &mut self.alpha[..n];
         alpha.copy_from_slice(&y[..n]);
-        linalg::solve_lower(&self.l, ld, n, alpha);
-        linalg::solve_lower_transpose(&self.l, ld, n, alpha);
+        cholesky::solve_lower(&self.l, ld, n, alpha);
+        cholesky::solve_lower_transpose(&self.l, ld, n, alpha);
         let mut log_det_half = 0.0;
         for i in 0..n {
             log_det_half += self.l[i + i * ld].ln();
@@ -98,7 +99,7 @@ impl EvidenceWorkspace {
         let Some(grad) = grad else {
             return Ok(value);
         };
-        linalg::inverse_from_cholesky(&self.l, ld, n, &mut self.w, ld);
+        cholesky::inverse(&self.l, ld, n, &mut self.w, ld);
         for j in 0..n {
             let aj = self.alpha[j];
             for i in 0..n {

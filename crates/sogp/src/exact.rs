@@ -14,6 +14,7 @@
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+use crate::cholesky;
 use crate::error::{GpError, Result, all_finite, at_most, invalid_model, max_abs};
 use crate::evidence::EvidenceWorkspace;
 use crate::kernel::{Hyperparameters, SeKernel};
@@ -118,7 +119,7 @@ impl ExactGp {
     pub fn precision(&self) -> Vec<f64> {
         let n = self.n;
         let mut out = vec![0.0; n * n];
-        linalg::inverse_from_cholesky(&self.l, self.capacity, n, &mut out, n);
+        cholesky::inverse(&self.l, self.capacity, n, &mut out, n);
         out
     }
 
@@ -183,13 +184,13 @@ impl ExactGp {
                 self.l[i + j * ld] = self.kernel.eval(&self.x[i * d..(i + 1) * d], xj);
             }
         }
-        if !linalg::cholesky(&mut self.l, ld, n) {
+        if !cholesky::factor(&mut self.l, ld, n) {
             return Err(GpError::NotPositiveDefinite("K + sn^2 I"));
         }
         self.z[..n].copy_from_slice(&self.y[..n]);
-        linalg::solve_lower(&self.l, ld, n, &mut self.z[..n]);
+        cholesky::solve_lower(&self.l, ld, n, &mut self.z[..n]);
         self.alpha[..n].copy_from_slice(&self.z[..n]);
-        linalg::solve_lower_transpose(&self.l, ld, n, &mut self.alpha[..n]);
+        cholesky::solve_lower_transpose(&self.l, ld, n, &mut self.alpha[..n]);
         if !self.is_sane() {
             return Err(GpError::NonFiniteUpdate {
                 output: 0,
@@ -214,8 +215,13 @@ impl ExactGp {
         let k = self.scratch.get_mut(self.capacity);
         self.kernel.cross(&self.x, n, x, k);
         // l = L^{-1} k: the new row of L.
-        linalg::solve_lower(&self.l, ld, n, &mut k[..n]);
-        let pivot = self.kernel.diag() + self.hp.noise_variance() - linalg::dot(&k[..n], &k[..n]);
+        let pivot = cholesky::border(
+            &self.l,
+            ld,
+            n,
+            k,
+            self.kernel.diag() + self.hp.noise_variance(),
+        );
         if !(pivot > 0.0 && pivot.is_finite()) {
             return Err(GpError::NotPositiveDefinite("K + sn^2 I (new point)"));
         }
@@ -228,15 +234,12 @@ impl ExactGp {
             });
         }
         // Everything below writes only beyond the first `n` points until `n` grows.
-        for j in 0..n {
-            self.l[n + j * ld] = k[j];
-        }
-        self.l[n + n * ld] = dn;
+        cholesky::append(&mut self.l, ld, n, k, pivot);
         self.z[n] = zn;
         let m = n + 1;
         // The new alpha, in scratch first: committed only if it is finite.
         k[..m].copy_from_slice(&self.z[..m]);
-        linalg::solve_lower_transpose(&self.l, ld, m, &mut k[..m]);
+        cholesky::solve_lower_transpose(&self.l, ld, m, &mut k[..m]);
         if !at_most(max_abs(&k[..m]), MAX_STATE) {
             return Err(GpError::NonFiniteUpdate {
                 output: 0,
@@ -258,7 +261,7 @@ impl ExactGp {
         self.n -= 1;
         let m = self.n;
         self.alpha[..m].copy_from_slice(&self.z[..m]);
-        linalg::solve_lower_transpose(&self.l, self.capacity, m, &mut self.alpha[..m]);
+        cholesky::solve_lower_transpose(&self.l, self.capacity, m, &mut self.alpha[..m]);
     }
 
     /// Posterior mean of the residual at the normalised input `x`: `k*^T alpha`, `O(N D)`.
@@ -277,7 +280,7 @@ impl ExactGp {
         self.scratch.with(self.capacity, |k| {
             self.kernel.cross(&self.x, n, x, k);
             let mu = linalg::dot(&k[..n], &self.alpha[..n]);
-            linalg::solve_lower(&self.l, self.capacity, n, &mut k[..n]);
+            cholesky::solve_lower(&self.l, self.capacity, n, &mut k[..n]);
             let var = self.kernel.diag() - linalg::dot(&k[..n], &k[..n]);
             (mu, var.max(0.0))
         })

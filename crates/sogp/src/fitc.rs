@@ -25,6 +25,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::cholesky;
 use crate::error::{GpError, Result, all_finite, at_most, invalid_model, max_abs};
 use crate::hyperlearn::LearnStatus;
 use crate::kernel::{Hyperparameters, SeKernel};
@@ -91,7 +92,7 @@ impl Posterior {
         self.bw[..m].fill(0.0);
         self.w[..m].fill(0.0);
         self.samples = 0;
-        linalg::cholesky(&mut self.l, ld, m)
+        cholesky::factor(&mut self.l, ld, m)
     }
 
     /// Adds one sample to `B_w` and `b_w` (rank-one Cholesky update); call
@@ -107,7 +108,7 @@ impl Posterior {
         let (m, ld) = (self.m, self.ld);
         let v = &mut self.v[..m];
         kernel.cross(z, m, x, v);
-        linalg::solve_lower(&self.l, ld, m, v);
+        cholesky::solve_lower(&self.l, ld, m, v);
         let qnn = linalg::dot(v, v);
         // (3.14) with k(x_n, x_n): lambda_n = k_nn - q_nn; gamma_n = lambda_n + sn^2.
         (kernel.diag() - qnn).max(0.0) + sn2
@@ -125,7 +126,7 @@ impl Posterior {
         for vi in v.iter_mut() {
             *vi *= s;
         }
-        linalg::cholesky_rank1_update(&mut self.lb, ld, m, v);
+        cholesky::rank1_update(&mut self.lb, ld, m, v);
         self.samples += 1;
     }
 
@@ -148,9 +149,9 @@ impl Posterior {
         let (m, ld) = (self.m, self.ld);
         let w = &mut self.w[..m];
         w.copy_from_slice(&self.bw[..m]);
-        linalg::solve_lower(&self.lb, ld, m, w);
-        linalg::solve_lower_transpose(&self.lb, ld, m, w);
-        linalg::solve_lower_transpose(&self.l, ld, m, w);
+        cholesky::solve_lower(&self.lb, ld, m, w);
+        cholesky::solve_lower_transpose(&self.lb, ld, m, w);
+        cholesky::solve_lower_transpose(&self.l, ld, m, w);
     }
 }
 
@@ -546,7 +547,7 @@ impl FitcGp {
         let (m, ld) = (self.post.m, self.capacity);
         let v = &mut self.post.v[..m];
         self.kernel.cross(&self.z, m, x, v);
-        linalg::solve_lower(&self.post.l, ld, m, v);
+        cholesky::solve_lower(&self.post.l, ld, m, v);
         let gamma = self.kernel.diag() * (1.0 + self.jitter) - linalg::dot(v, v);
         gamma > 1e-4 * self.kernel.diag()
     }
@@ -604,9 +605,9 @@ impl FitcGp {
             let k = &mut k[..m];
             self.kernel.cross(&self.z, m, x, k);
             let mu = linalg::dot(k, &self.post.w[..m]);
-            linalg::solve_lower(&self.post.l, ld, m, k);
+            cholesky::solve_lower(&self.post.l, ld, m, k);
             let a = linalg::dot(k, k);
-            linalg::solve_lower(&self.post.lb, ld, m, k);
+            cholesky::solve_lower(&self.post.lb, ld, m, k);
             let b = linalg::dot(k, k);
             (mu, (self.kernel.diag() - a + b).max(0.0))
         })

@@ -11,8 +11,8 @@
 //!   `O(M^2 + M D)`, prediction `O(M D)` (mean) / `O(M^2)` (variance); neither allocates.
 //!   Hyperparameters are learned online ([`Sogp::learn_step`], each step a bounded
 //!   amount of work, [`GpConfig::learn_step_flops`]) by NCG on the BV set plus
-//!   a bounded window of recent samples, with the sparse model's own likelihood (see
-//!   [`hyperlearn`] for why not the exact evidence), and swapped in with a posterior
+//!   a bounded window of recent samples, with the sparse model's own likelihood (the
+//!   `hyperlearn` module explains why not the exact evidence), and swapped in with a posterior
 //!   rebuild when an optimisation finishes, if they are better than those in use on the
 //!   current data ([`GpConfig::validate_swap`], [`GpConfig::restart_growth`]).
 //! - [`Spgp`]: SPGP / FITC (thesis 3.2.4): pseudo-inputs and hyperparameters learned
@@ -20,14 +20,19 @@
 //!   below; prediction `O(M D)` / `O(M^2)`; an incremental mode (rank-one posterior
 //!   updates plus bounded re-optimisation steps on a buffer of recent samples).
 //! - [`Gpr`]: exact GP regression (3.13), the reference for the sparse models.
-//! - [`kernel`]: the SE-ARD kernel (3.11) in log-hyperparameters (isotropic as a special
-//!   case); [`evidence`] and [`sparse_evidence`]: exact, FITC, DTC and VFE negative log
-//!   likelihoods with gradients (no `n x n x D` tensors, finite-difference tested).
-//! - [`ncg`]: Polak-Ribiere nonlinear conjugate gradients with the secant line search
-//!   (Algorithm 5, corrected) as a resumable state machine, one evaluation per `step`
-//!   (or ask / tell, for evaluations split over several steps:
-//!   [`SparseWorkspace::resume`]); [`pretrain`]: initial hyperparameters from a batch
-//!   (thesis 5.3).
+//!
+//! Inside (private modules): the SE-ARD kernel (3.11) in log-hyperparameters
+//! ([`Hyperparameters`], [`KernelKind`]; isotropic as a special case); exact, FITC, DTC
+//! and VFE negative log likelihoods with gradients (`evidence`, `sparse_evidence`: no
+//! `n x n x D` tensors, finite-difference tested); Polak-Ribiere nonlinear conjugate
+//! gradients with the secant line search (Algorithm 5, corrected) as a resumable state
+//! machine, one evaluation per step or ask / tell for evaluations split over several
+//! steps (`ncg`); initial hyperparameters from a batch (`pretrain`, thesis 5.3); one
+//! Cholesky module (`cholesky`) for every factor of every learner.
+//!
+//! The three models are one generic front end, [`MultiOutput`], over a single-output GP
+//! per output ([`SparseOnlineGp`], [`FitcGp`], [`ExactGp`]): validation, normalisation,
+//! the prior, prediction, the transactional update and persistence are written once.
 //!
 //! Every model has the same interface: `new(config, n_in, n_out)`, `update(x, y)`,
 //! `predict(x, mean_out, var_out)` (latent variance; add `noise_variance(j)` for a new
@@ -84,6 +89,7 @@
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
+mod cholesky;
 pub mod config;
 pub mod error;
 mod evidence;

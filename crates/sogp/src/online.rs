@@ -23,6 +23,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::cholesky;
 use crate::error::{GpError, Result, at_most, invalid_model, max_abs};
 use crate::kernel::{Hyperparameters, KernelKind, SeKernel};
 use crate::limits::{
@@ -761,9 +762,9 @@ impl SparseOnlineGp {
                     a[i + j * ld] = self.kernel.eval(&self.bv[i * d..(i + 1) * d], bj);
                 }
             }
-            if linalg::cholesky(a, ld, n) {
+            if cholesky::factor(a, ld, n) {
                 let qt = &mut self.rebuild_work.qt;
-                linalg::inverse_from_cholesky(a, ld, n, qt, ld);
+                cholesky::inverse(a, ld, n, qt, ld);
                 let mag = block_max_abs(qt, ld, n);
                 if !at_most(mag, MAX_STATE) {
                     return;
@@ -889,7 +890,7 @@ impl SparseOnlineGp {
             for j in 0..n {
                 l[j * n..(j + 1) * n].copy_from_slice(&self.q[j * ld..j * ld + n]);
             }
-            if !linalg::cholesky(&mut l, n, n) {
+            if !cholesky::factor(&mut l, n, n) {
                 return Err(invalid_model(f("q"), "Q = K_B^-1 is not positive definite"));
             }
         }

@@ -16,6 +16,7 @@
 //! given the BVs kept before them) are dropped from the BV set (their samples stay in
 //! `D`). `O(M^2 |D| + M^3)`, allocation-free with a [`RebuildWork`].
 
+use crate::cholesky;
 use crate::error::{all_finite, max_abs};
 use crate::kernel::{Hyperparameters, SeKernel};
 use crate::limits::MAX_STATE;
@@ -186,13 +187,9 @@ impl SparseOnlineGp {
             for (j, &s) in work.sel[..m].iter().enumerate() {
                 work.v[j] = kern.eval(&self.bv[s * d..(s + 1) * d], bi);
             }
-            linalg::solve_lower(&work.lb, ld, m, &mut work.v[..m]);
-            let pivot = sf2 * (1.0 + jitter) - linalg::dot(&work.v[..m], &work.v[..m]);
+            let pivot = cholesky::border(&work.lb, ld, m, &mut work.v, sf2 * (1.0 + jitter));
             if pivot >= threshold || (m == 0 && pivot > 0.0) {
-                for j in 0..m {
-                    work.lb[m + j * ld] = work.v[j];
-                }
-                work.lb[m + m * ld] = pivot.sqrt();
+                cholesky::append(&mut work.lb, ld, m, &work.v, pivot);
                 work.sel[m] = i;
                 m += 1;
             }
@@ -201,7 +198,7 @@ impl SparseOnlineGp {
             return false;
         }
         // Q = K_B^{-1}.
-        linalg::inverse_from_cholesky(&work.lb, ld, m, &mut work.qt, ld);
+        cholesky::inverse(&work.lb, ld, m, &mut work.qt, ld);
         // B_w = I + sn^-2 sum v v^T, b = sn^-2 sum v y.
         for j in 0..m {
             work.lw[j * ld..j * ld + m].fill(0.0);
@@ -213,25 +210,25 @@ impl SparseOnlineGp {
             for (j, &s) in work.sel[..m].iter().enumerate() {
                 work.v[j] = kern.eval(&self.bv[s * d..(s + 1) * d], xt);
             }
-            linalg::solve_lower(&work.lb, ld, m, &mut work.v[..m]);
+            cholesky::solve_lower(&work.lb, ld, m, &mut work.v[..m]);
             linalg::sym_rank1(&mut work.lw, ld, m, 1.0 / sn2, &work.v);
             let c = data_y[t] / sn2;
             for (b, v) in work.b[..m].iter_mut().zip(&work.v[..m]) {
                 *b += c * v;
             }
         }
-        if !linalg::cholesky(&mut work.lw, ld, m) {
+        if !cholesky::factor(&mut work.lw, ld, m) {
             return false;
         }
         // alpha = L_B^{-T} B_w^{-1} b.
-        linalg::solve_lower(&work.lw, ld, m, &mut work.b[..m]);
-        linalg::solve_lower_transpose(&work.lw, ld, m, &mut work.b[..m]);
-        linalg::solve_lower_transpose(&work.lb, ld, m, &mut work.b[..m]);
+        cholesky::solve_lower(&work.lw, ld, m, &mut work.b[..m]);
+        cholesky::solve_lower_transpose(&work.lw, ld, m, &mut work.b[..m]);
+        cholesky::solve_lower_transpose(&work.lb, ld, m, &mut work.b[..m]);
         // C = L_B^{-T} (B_w^{-1} - I) L_B^{-1}: G = L_B^{-T} M1, C = L_B^{-T} G^T.
-        linalg::inverse_from_cholesky(&work.lw, ld, m, &mut work.g, ld);
+        cholesky::inverse(&work.lw, ld, m, &mut work.g, ld);
         for j in 0..m {
             work.g[j + j * ld] -= 1.0;
-            linalg::solve_lower_transpose(&work.lb, ld, m, &mut work.g[j * ld..j * ld + m]);
+            cholesky::solve_lower_transpose(&work.lb, ld, m, &mut work.g[j * ld..j * ld + m]);
         }
         for j in 0..m {
             for i in 0..m {
@@ -239,7 +236,7 @@ impl SparseOnlineGp {
             }
         }
         for j in 0..m {
-            linalg::solve_lower_transpose(&work.lb, ld, m, &mut work.ct[j * ld..j * ld + m]);
+            cholesky::solve_lower_transpose(&work.lb, ld, m, &mut work.ct[j * ld..j * ld + m]);
         }
         linalg::symmetrise(&mut work.ct, ld, m);
         let (mag_c, mag_q) = (

@@ -39,6 +39,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::cholesky;
 use crate::error::{GpError, Result};
 use crate::evidence::LN_2PI;
 use crate::kernel::{Hyperparameters, KernelKind, SeKernel};
@@ -150,7 +151,7 @@ struct Job {
 /// Approximate floating-point operations of one `exp`.
 const EXP_COST: usize = 20;
 /// Points per work unit of the passes with triangular solves (their substitution
-/// chains run side by side, see [`linalg::solve_lower_multi`]).
+/// chains run side by side, see [`cholesky::solve_lower_multi`]).
 const BLOCK: usize = 4;
 
 /// Scratch memory for sparse likelihood evaluations on up to `n_max` points with up to
@@ -394,12 +395,12 @@ impl SparseWorkspace {
                         self.kernel_row(z, k);
                         true
                     }
-                    Stage::FactorL => linalg::cholesky_step(&mut self.l, self.m_max, m, k),
+                    Stage::FactorL => cholesky::factor_step(&mut self.l, self.m_max, m, k),
                     Stage::Pass1 => {
                         self.pass1(x, y, t0, len);
                         true
                     }
-                    Stage::FactorA => linalg::cholesky_step(&mut self.la, self.m_max, m, k),
+                    Stage::FactorA => cholesky::factor_step(&mut self.la, self.m_max, m, k),
                     Stage::Pass2 => {
                         self.pass2(t0, len);
                         true
@@ -536,7 +537,7 @@ impl SparseWorkspace {
             }
         }
         let block = &mut self.v[t0 * ld..(t0 + len - 1) * ld + m];
-        linalg::solve_lower_multi(&self.l, ld, m, &self.inv_l, block, ld, len);
+        cholesky::solve_lower_multi(&self.l, ld, m, &self.inv_l, block, ld, len);
         for t in t0..t0 + len {
             let col = t * ld;
             let qnn = linalg::dot(&self.v[col..col + m], &self.v[col..col + m]);
@@ -568,7 +569,7 @@ impl SparseWorkspace {
     fn pass2(&mut self, t0: usize, len: usize) {
         let (m, ld) = (self.job.m, self.m_max);
         let block = &mut self.wb[t0 * ld..(t0 + len - 1) * ld + m];
-        linalg::solve_lower_multi(&self.la, ld, m, &self.inv_la, block, ld, len);
+        cholesky::solve_lower_multi(&self.la, ld, m, &self.inv_la, block, ld, len);
         for t in t0..t0 + len {
             let col = t * ld;
             let ybt = self.yb[t];
@@ -619,10 +620,10 @@ impl SparseWorkspace {
         }
         let range = t0 * ld..(t0 + len - 1) * ld + m;
         let block = &mut self.p[range.clone()];
-        linalg::solve_lower_transpose_multi(&self.la, ld, m, &self.inv_la, block, ld, len);
-        linalg::solve_lower_transpose_multi(&self.l, ld, m, &self.inv_l, block, ld, len);
+        cholesky::solve_lower_transpose_multi(&self.la, ld, m, &self.inv_la, block, ld, len);
+        cholesky::solve_lower_transpose_multi(&self.l, ld, m, &self.inv_l, block, ld, len);
         let block = &mut self.v[range];
-        linalg::solve_lower_transpose_multi(&self.l, ld, m, &self.inv_l, block, ld, len);
+        cholesky::solve_lower_transpose_multi(&self.l, ld, m, &self.inv_l, block, ld, len);
         for t in t0..t0 + len {
             let col = t * ld;
             let inv_sg = 1.0 / self.g[t].sqrt();
