@@ -497,6 +497,7 @@ macro_rules! gp_class {
     (
         $(#[$doc:meta])*
         $py:literal, $wrapper:ident, $model:ident, $default_capacity:expr, $text_signature:literal,
+        $(learning: $learn_doc:literal, $apply_doc:literal,)?
         { $($extra:tt)* }
     ) => {
         $(#[$doc])*
@@ -658,6 +659,18 @@ macro_rules! gp_class {
                 Self::wrap(m, prior.as_deref(), prior_output)
             }
 
+            $(
+                #[doc = $learn_doc]
+                fn learn_step(&self, py: Python<'_>) -> Option<(usize, String)> {
+                    step_result(self.with(py, |m| m.learn_step()))
+                }
+
+                #[doc = $apply_doc]
+                fn apply_learned_now(&self, py: Python<'_>) {
+                    self.with(py, |m| m.apply_learned_now())
+                }
+            )?
+
             $($extra)*
         }
     };
@@ -678,22 +691,15 @@ gp_class!(
     /// `learn_objective`, `seed`, ...).
     "Sogp", PySogp, Sogp, Some(35),
     "(n_in, n_out, capacity=35, *, prior=None, prior_output='torque', **params)",
+    learning:
+        " One bounded step of online hyperparameter learning (one output, round\n \
+         robin): `None` if `optimise` is off, else `(output, status)`.",
+        " Ends running optimisations and swaps in the best hyperparameters so far.",
     {
         /// Basis vectors in use, per output.
         #[getter]
         fn basis_vectors(&self, py: Python<'_>) -> Vec<usize> {
             self.with(py, |m| m.stats().outputs.iter().map(|o| o.basis_vectors).collect())
-        }
-
-        /// One bounded step of online hyperparameter learning (one output, round
-        /// robin): `None` if `optimise` is off, else `(output, status)`.
-        fn learn_step(&self, py: Python<'_>) -> Option<(usize, String)> {
-            step_result(self.with(py, |m| m.learn_step()))
-        }
-
-        /// Ends running optimisations and swaps in the best hyperparameters so far.
-        fn apply_learned_now(&self, py: Python<'_>) {
-            self.with(py, |m| m.apply_learned_now())
         }
 
         fn __repr__(&self, py: Python<'_>) -> String {
@@ -711,22 +717,15 @@ gp_class!(
     /// Parameters as for `Sogp`.
     "Spgp", PySpgp, Spgp, Some(35),
     "(n_in, n_out, capacity=35, *, prior=None, prior_output='torque', **params)",
+    learning:
+        " One bounded step of incremental re-optimisation: `None` if `optimise` is\n \
+         off, else `(output, status)`.",
+        " Ends running re-optimisations and swaps in the best result so far.",
     {
         /// Pseudo-inputs per output.
         #[getter]
         fn pseudo_inputs(&self, py: Python<'_>) -> Vec<usize> {
             self.with(py, |m| m.stats().outputs.iter().map(|o| o.pseudo_inputs).collect())
-        }
-
-        /// One bounded step of incremental re-optimisation: `None` if `optimise` is
-        /// off, else `(output, status)`.
-        fn learn_step(&self, py: Python<'_>) -> Option<(usize, String)> {
-            step_result(self.with(py, |m| m.learn_step()))
-        }
-
-        /// Ends running re-optimisations and swaps in the best result so far.
-        fn apply_learned_now(&self, py: Python<'_>) {
-            self.with(py, |m| m.apply_learned_now())
         }
 
         fn __repr__(&self, py: Python<'_>) -> String {
