@@ -11,8 +11,8 @@
 //!   `O(M^2 + M D)`, prediction `O(M D)` (mean) / `O(M^2)` (variance); neither allocates.
 //!   Hyperparameters are learned online ([`Sogp::learn_step`], each step a bounded
 //!   amount of work, [`GpConfig::learn_step_flops`]) by NCG on the BV set plus
-//!   a bounded window of recent samples, with the sparse model's own likelihood (see
-//!   [`hyperlearn`] for why not the exact evidence), and swapped in with a posterior
+//!   a bounded window of recent samples, with the sparse model's own likelihood (the
+//!   `hyperlearn` module explains why not the exact evidence), and swapped in with a posterior
 //!   rebuild when an optimisation finishes, if they are better than those in use on the
 //!   current data ([`GpConfig::validate_swap`], [`GpConfig::restart_growth`]).
 //! - [`Spgp`]: SPGP / FITC (thesis 3.2.4): pseudo-inputs and hyperparameters learned
@@ -20,14 +20,19 @@
 //!   below; prediction `O(M D)` / `O(M^2)`; an incremental mode (rank-one posterior
 //!   updates plus bounded re-optimisation steps on a buffer of recent samples).
 //! - [`Gpr`]: exact GP regression (3.13), the reference for the sparse models.
-//! - [`kernel`]: the SE-ARD kernel (3.11) in log-hyperparameters (isotropic as a special
-//!   case); [`evidence`] and [`sparse_evidence`]: exact, FITC, DTC and VFE negative log
-//!   likelihoods with gradients (no `n x n x D` tensors, finite-difference tested).
-//! - [`ncg`]: Polak-Ribiere nonlinear conjugate gradients with the secant line search
-//!   (Algorithm 5, corrected) as a resumable state machine, one evaluation per `step`
-//!   (or ask / tell, for evaluations split over several steps:
-//!   [`SparseWorkspace::resume`]); [`pretrain`]: initial hyperparameters from a batch
-//!   (thesis 5.3).
+//!
+//! Inside (private modules): the SE-ARD kernel (3.11) in log-hyperparameters
+//! ([`Hyperparameters`], [`KernelKind`]; isotropic as a special case); exact, FITC, DTC
+//! and VFE negative log likelihoods with gradients (`evidence`, `sparse_evidence`: no
+//! `n x n x D` tensors, finite-difference tested); Polak-Ribiere nonlinear conjugate
+//! gradients with the secant line search (Algorithm 5, corrected) as a resumable state
+//! machine, one evaluation per step or ask / tell for evaluations split over several
+//! steps (`ncg`); initial hyperparameters from a batch (`pretrain`, thesis 5.3); one
+//! Cholesky module (`cholesky`) for every factor of every learner.
+//!
+//! The three models are one generic front end, [`MultiOutput`], over a single-output GP
+//! per output ([`SparseOnlineGp`], [`FitcGp`], [`ExactGp`]): validation, normalisation,
+//! the prior, prediction, the transactional update and persistence are written once.
 //!
 //! Every model has the same interface: `new(config, n_in, n_out)`, `update(x, y)`,
 //! `predict(x, mean_out, var_out)` (latent variance; add `noise_variance(j)` for a new
@@ -84,49 +89,59 @@
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
+mod cholesky;
 pub mod config;
 pub mod error;
-pub mod evidence;
-pub mod exact;
-pub mod fitc;
+mod evidence;
+mod exact;
+mod fitc;
 mod frontend;
-pub mod gpr;
-pub mod hyperlearn;
-pub mod init;
-pub mod kernel;
+mod gpr;
+mod hyperlearn;
+mod init;
+mod kernel;
 pub mod limits;
-pub mod linalg;
-pub mod ncg;
-pub mod normalise;
-pub mod online;
-pub mod persist;
-pub mod pretrain;
+mod linalg;
+mod multi;
+mod ncg;
+mod normalise;
+mod online;
+mod persist;
+mod pretrain;
 pub mod prior;
-pub mod rebuild;
-pub mod rng;
+mod rebuild;
+mod rng;
 mod scratch;
-pub mod sogp;
-pub mod sparse_evidence;
-pub mod spgp;
+mod sogp;
+mod sparse_evidence;
+mod spgp;
 pub mod stats;
-pub mod window;
+#[cfg(test)]
+mod unit_tests;
+mod window;
 
 pub use config::GpConfig;
 pub use error::{GpError, Result};
-pub use evidence::EvidenceWorkspace;
 pub use exact::ExactGp;
 pub use fitc::FitcGp;
 pub use gpr::{Gpr, GprStats};
 pub use hyperlearn::{HyperLearner, LearnObjective, LearnStatus};
-pub use kernel::{Hyperparameters, KernelKind, SeKernel};
+pub use kernel::{Hyperparameters, KernelKind};
 pub use limits::{
     MAX_CAPACITY, MAX_INPUTS, MAX_MAGNITUDE, MAX_MODEL_BYTES, MAX_OUTPUTS, MAX_STATE, MAX_WINDOW,
 };
-pub use ncg::{Ncg, NcgOptions, NcgStatus, Objective};
+pub use multi::MultiOutput;
+pub use ncg::NcgStatus;
 pub use online::{SogpCounters, SogpSettings, SparseOnlineGp, StepKind};
 pub use prior::{PriorMean, SharedPrior};
-pub use rebuild::RebuildWork;
 pub use sogp::{Sogp, SogpOutputStats, SogpStats};
-pub use sparse_evidence::{Gradients, SparseObjective, SparseWorkspace};
 pub use spgp::{Spgp, SpgpOutputStats, SpgpStats};
 pub use stats::{FitReport, OptimiseReport};
+
+/// Internals re-exported only for this crate's criterion benches
+/// (`benches/hyper_step.rs` times one whole evaluation of the sparse objective, which no
+/// public method runs by itself). Not part of the API: it may change at any time.
+#[doc(hidden)]
+pub mod bench_support {
+    pub use crate::sparse_evidence::{SparseObjective, SparseWorkspace};
+}
