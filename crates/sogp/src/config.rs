@@ -2,7 +2,7 @@
 //!
 //! One [`GpConfig`] serves all three models ([`crate::Sogp`], [`crate::Spgp`],
 //! [`crate::Gpr`]); keys a model does not use are ignored by it. Every key is optional;
-//! unset hyperparameters are chosen from the training data (see [`crate::init`]).
+//! unset hyperparameters are chosen from the training data (see the crate documentation).
 //!
 //! Limits ([`crate::limits`]): `capacity` is `1..=`[`MAX_CAPACITY`], `window`
 //! `0..=`[`MAX_WINDOW`], `max_iterations` `0..=`[`MAX_ITERATIONS`],
@@ -153,7 +153,7 @@ pub struct GpConfig {
     /// 35-BV SOGP with the default window on 18 inputs about 2 million operations, more
     /// than the slack of a 1 kHz control tick. Evaluations are therefore split into work
     /// units (rows, factorisation columns, blocks of points; see
-    /// [`SparseWorkspace::resume`](crate::SparseWorkspace::resume)) and each step runs
+    /// `SparseWorkspace::resume`) and each step runs
     /// units up to this budget: the same split on every machine and in every run, so
     /// that results do not depend on timing. The validation and swap at the end of an
     /// optimisation are steps of their own.

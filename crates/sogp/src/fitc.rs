@@ -791,7 +791,7 @@ impl FitcGp {
 
     /// As [`FitcGp::learn_step`], but with about `budget` floating-point operations of
     /// evaluation at most (at least one work unit, see
-    /// [`SparseWorkspace::resume`](crate::SparseWorkspace::resume)); an evaluation that
+    /// `SparseWorkspace::resume`); an evaluation that
     /// does not fit continues in the next step.
     pub fn learn_step_with_budget(&mut self, budget: u64) -> LearnStatus {
         if !self.running && !self.start_run(None) {

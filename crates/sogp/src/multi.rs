@@ -394,7 +394,7 @@ pub(crate) fn round_robin(next: &mut usize, n: usize) -> Option<usize> {
 impl<G: OutputGp> MultiOutput<G> {
     /// Thesis 5.3's initialisation, shared by SOGP and SPGP: optimises each output's
     /// initial hyperparameters by `objective` on a random subset of the batch
-    /// ([`crate::pretrain`]) and starts output `j` again from them with `restart`. Only
+    /// and starts output `j` again from them with `restart`. Only
     /// for a model that has learned nothing yet (`fresh`). One report per output.
     pub(crate) fn pretrain(
         &mut self,

@@ -274,7 +274,7 @@ impl MultiOutput<SparseOnlineGp> {
     /// Thesis 5.3's initialisation: optimises each output's initial hyperparameters
     /// offline on a batch (rows are samples; e.g. recorded motor babbling), with the
     /// objective online learning uses (`learn_objective`) on a random subset of the
-    /// batch (see [`crate::pretrain`]), and starts the model from them. The model learns
+    /// batch, and starts the model from them. The model learns
     /// nothing else from the batch. Only for a model that has learned nothing yet; rows
     /// are checked as in [`Sogp::fit`]. Returns one report per output.
     pub fn initialise_hyperparameters(

@@ -189,7 +189,7 @@ impl MultiOutput<FitcGp> {
     /// Thesis 5.3's initialisation: optimises each output's initial hyperparameters
     /// offline on a batch (rows are samples; e.g. recorded motor babbling) by the FITC
     /// likelihood on a random subset of the batch, its first `capacity` points as
-    /// pseudo-inputs (see [`crate::pretrain`]), and starts the model from them (no
+    /// pseudo-inputs, and starts the model from them (no
     /// pseudo-inputs or data kept: the first samples of [`Spgp::update`] become the
     /// pseudo-inputs, as without a batch). Only for a model that has learned nothing yet.
     /// Returns one report per output.
