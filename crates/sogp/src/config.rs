@@ -233,6 +233,7 @@ impl GpConfig {
             sigma0: 1e-2,
             max_step: Some(2.0),
             max_evaluations: 100 * self.max_iterations.max(1),
+            curvature: 0.0,
         }
     }
 

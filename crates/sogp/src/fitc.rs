@@ -41,6 +41,10 @@ use crate::window::Window;
 /// Largest magnitude of a log-hyperparameter explored.
 const MAX_LOG: f64 = 15.0;
 
+/// The strong-Wolfe curvature fraction of the line searches of a batch optimisation
+/// ([`FitcGp::optimise_on`]; Rasmussen's `minimize` uses 0.1).
+pub const BATCH_CURVATURE: f64 = 0.1;
+
 /// The FITC posterior in whitened form for up to `ld` pseudo-inputs.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Posterior {
@@ -952,14 +956,27 @@ impl FitcGp {
     /// typically a subset of a batch), swapping the result in if it improved the
     /// likelihood. The posterior is rebuilt from the buffer; call
     /// [`FitcGp::fit_posterior`] afterwards to condition on the whole batch.
+    ///
+    /// The line search is the inexact one ([`NcgOptions::curvature`] =
+    /// [`BATCH_CURVATURE`]) unless the options ask for one: with hundreds of parameters
+    /// (`M D` pseudo-input coordinates) the iterations, not the exactness of each line
+    /// search, decide how close a run gets to an optimum.
     pub fn optimise_on(&mut self, x: &[f64], y: &[f64], n: usize) -> Option<OptimiseReport> {
         if !self.start_run(Some((x, y, n))) {
             return None;
+        }
+        let saved = self.ncg.options().clone();
+        if saved.curvature == 0.0 {
+            self.ncg.set_options(NcgOptions {
+                curvature: BATCH_CURVATURE,
+                ..saved.clone()
+            });
         }
         loop {
             if let Some(s) = self.advance(u64::MAX)
                 && s != NcgStatus::Running
             {
+                self.ncg.set_options(saved);
                 self.finish(s);
                 return self.last.clone();
             }

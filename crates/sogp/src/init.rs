@@ -6,6 +6,8 @@
 //! constant input), `sf^2 = mean(y^2)` (the GP is zero-mean around the prior), and
 //! `sn^2 = sf^2 / 4` (Snelson's initialisation, `docs/algorithms.md`, "SE-ARD kernel"), at least the
 //! noise floor. Without data the defaults are `l = 1`, `sf^2 = 1`, `sn^2 = 0.1`.
+//! SPGP's batch fit starts from `l_d = std(x_d)` instead
+//! ([`initial_batch_hyperparameters`]).
 
 use crate::config::GpConfig;
 use crate::error::Result;
@@ -16,21 +18,23 @@ pub fn needs_data(cfg: &GpConfig) -> bool {
     cfg.lengthscales.is_none() || cfg.signal_variance.is_none() || cfg.noise_variance.is_none()
 }
 
-/// The data-driven lengthscale of input dimension `d` (`1` without spread).
-fn data_lengthscale(x: &[f64], n: usize, n_in: usize, d: usize) -> f64 {
+/// The sample standard deviation of input dimension `d` (`None` without spread).
+fn input_std(x: &[f64], n: usize, n_in: usize, d: usize) -> Option<f64> {
     if n < 2 {
-        return 1.0;
+        return None;
     }
     let mean = (0..n).map(|i| x[i * n_in + d]).sum::<f64>() / n as f64;
     let var = (0..n)
         .map(|i| (x[i * n_in + d] - mean).powi(2))
         .sum::<f64>()
         / (n - 1) as f64;
-    if var > 1e-24 {
-        var.sqrt() * (n_in as f64).sqrt()
-    } else {
-        1.0
-    }
+    (var > 1e-24).then(|| var.sqrt())
+}
+
+/// The data-driven lengthscale of input dimension `d`: `std(x_d) sqrt(D)` (`1` without
+/// spread).
+fn data_lengthscale(x: &[f64], n: usize, n_in: usize, d: usize) -> f64 {
+    input_std(x, n, n_in, d).map_or(1.0, |s| s * (n_in as f64).sqrt())
 }
 
 /// The RMS of the data-driven lengthscales (the isotropic kernel's choice).
@@ -71,6 +75,45 @@ pub fn initial_hyperparameters(
         Some(l) => l.clone(),
         None if cfg.kernel == KernelKind::Se => vec![data_lengthscale_rms(x, n, n_in)],
         None => (0..n_in).map(|d| data_lengthscale(x, n, n_in, d)).collect(),
+    };
+    let (signal, noise) = variances(cfg, y, n);
+    Hyperparameters::new(
+        cfg.kernel,
+        n_in,
+        &lengthscales,
+        signal,
+        noise,
+        cfg.noise_floor,
+    )
+}
+
+/// The start of a batch optimisation of pseudo-inputs and hyperparameters
+/// ([`crate::Spgp::fit`]): as [`initial_hyperparameters`], except that an unset
+/// lengthscale is the input's spread itself, `l_d = std(x_d)` (`1` for a constant
+/// input), not `std(x_d) sqrt(D)`.
+///
+/// Starting NCG from the smooth `sqrt(D)` scale, the lengthscales of many inputs must
+/// all shrink before pseudo-inputs become local: on 21-input arm data
+/// (`tests/spgp_gpy_parity.rs`, M = 35, 200 iterations) the FITC likelihood reached
+/// `-1097` from `std sqrt(D)`, `-1167` from `2 std`, `-1206` from `std / 2` and
+/// `-1326` from `std` (GPy's default `l = 1` on standardised inputs; GPy reaches `-1417`
+/// in 1000 evaluations). In few dimensions the two starts differ little
+/// (`sqrt(2)` in 2-D).
+pub fn initial_batch_hyperparameters(
+    cfg: &GpConfig,
+    x: &[f64],
+    y: &[f64],
+    n: usize,
+    n_in: usize,
+) -> Result<Hyperparameters> {
+    let spread = |d| input_std(x, n, n_in, d).unwrap_or(1.0);
+    let lengthscales = match &cfg.lengthscales {
+        Some(l) => l.clone(),
+        None if cfg.kernel == KernelKind::Se => {
+            let ss: f64 = (0..n_in).map(|d| spread(d).powi(2)).sum();
+            vec![(ss / n_in as f64).sqrt()]
+        }
+        None => (0..n_in).map(spread).collect(),
     };
     let (signal, noise) = variances(cfg, y, n);
     Hyperparameters::new(

@@ -60,6 +60,11 @@ pub struct NcgOptions {
     pub max_step: Option<f64>,
     /// Hard bound on objective evaluations.
     pub max_evaluations: usize,
+    /// Inexact line search: a secant step whose point has a lower objective than the
+    /// line search's start and a slope `|f'(chi)^T d|` at most this fraction of the
+    /// start's (the strong Wolfe curvature condition) ends the line search there
+    /// (`0`: off, the line search runs until `eps_LS` or `j_max`; in `0..1`).
+    pub curvature: f64,
 }
 
 impl Default for NcgOptions {
@@ -72,6 +77,7 @@ impl Default for NcgOptions {
             sigma0: 1e-2,
             max_step: None,
             max_evaluations: 100_000,
+            curvature: 0.0,
         }
     }
 }
@@ -134,6 +140,23 @@ pub struct Ncg {
     eta_prev: f64,
     /// Probe scale of the current line search.
     sigma: f64,
+    /// Objective at `chi` when last evaluated there, and objective and slope
+    /// `f'(chi)^T d` where the current line search started.
+    #[serde(default)]
+    f_x: f64,
+    #[serde(default)]
+    ls_f0: f64,
+    #[serde(default)]
+    ls_slope0: f64,
+    /// Distance moved along `d` in the current line search (in units of `d`), and the
+    /// distance the last line search moved along its direction (`0` before the first).
+    #[serde(default)]
+    ls_alpha: f64,
+    #[serde(default)]
+    last_alpha: f64,
+    /// `f'^T d` at the start of the last line search.
+    #[serde(default)]
+    last_slope0: f64,
     /// Iterations `i`, secant steps `j`, iterations since restart `k`.
     iterations: usize,
     ls_steps: usize,
@@ -163,6 +186,12 @@ impl Ncg {
             step: 0.0,
             eta_prev: 0.0,
             sigma: 0.0,
+            f_x: 0.0,
+            ls_f0: 0.0,
+            ls_slope0: 0.0,
+            ls_alpha: 0.0,
+            last_alpha: 0.0,
+            last_slope0: 0.0,
             iterations: 0,
             ls_steps: 0,
             since_restart: 0,
@@ -219,6 +248,12 @@ impl Ncg {
             ("step", self.step),
             ("eta_prev", self.eta_prev),
             ("sigma", self.sigma),
+            ("f_x", self.f_x),
+            ("ls_f0", self.ls_f0),
+            ("ls_slope0", self.ls_slope0),
+            ("ls_alpha", self.ls_alpha),
+            ("last_alpha", self.last_alpha),
+            ("last_slope0", self.last_slope0),
             ("best_f", self.best_f.unwrap_or(0.0)),
             ("initial_f", self.initial_f.unwrap_or(0.0)),
         ] {
@@ -243,6 +278,7 @@ impl Ncg {
             && o.line_search_tolerance >= 0.0
             && o.sigma0.is_finite()
             && o.sigma0 > 0.0
+            && (0.0..1.0).contains(&o.curvature)
             && o.max_step.is_none_or(|m| m.is_finite() && m > 0.0)
             && o.max_iterations <= crate::limits::MAX_ITERATIONS
             && o.line_search_iterations <= crate::limits::MAX_LINE_SEARCH_ITERATIONS
@@ -376,7 +412,24 @@ impl Ncg {
                     self.since_restart = 0;
                 }
                 self.delta_d = dot(&self.d, &self.d);
-                self.sigma = self.options.sigma0 / self.delta_d.sqrt();
+                let dnorm = self.delta_d.sqrt();
+                self.sigma = self.options.sigma0 / dnorm;
+                // With the inexact line search, the probe is the step that would give
+                // the decrease the last line search predicted, `a_prev zeta0_prev /
+                // zeta0` (Rasmussen's `minimize`, at most 10 times the last step and
+                // within `max_step`), so that it can be accepted as the step.
+                let slope0 = -dot(&self.r, &self.d);
+                if self.options.curvature > 0.0 && self.last_alpha > 0.0 && slope0 < 0.0 {
+                    let ratio = (self.last_slope0 / slope0).min(10.0);
+                    let mut a = self.last_alpha * ratio;
+                    if let Some(max_step) = self.options.max_step {
+                        a = a.min(max_step / dnorm);
+                    }
+                    if a.is_finite() && a > self.sigma {
+                        self.sigma = a;
+                    }
+                }
+                self.ls_alpha = 0.0;
             }
             for ((p, x), d) in self.xp.iter_mut().zip(&self.x).zip(&self.d) {
                 *p = x + self.sigma * d;
@@ -420,6 +473,9 @@ impl Ncg {
             return self.finish(NcgStatus::Failed);
         }
         self.initial_f = Some(f);
+        self.f_x = f;
+        self.ls_f0 = f;
+        self.last_alpha = 0.0;
         self.record(f, false);
         for ((r, d), g) in self.r.iter_mut().zip(&mut self.d).zip(&self.g) {
             *r = -g;
@@ -463,6 +519,16 @@ impl Ncg {
         self.eta_prev = dot(&self.g, &self.d);
         self.ls_steps = 0;
         let eta = -dot(&self.r, &self.d);
+        self.ls_slope0 = eta;
+        let c = self.options.curvature;
+        if c > 0.0 && f < self.ls_f0 && self.eta_prev.abs() <= c * eta.abs() {
+            // The probe satisfies the inexact line search: it is the step.
+            self.x.copy_from_slice(&self.xp);
+            self.f_x = f;
+            self.ls_alpha = self.sigma;
+            self.end_iteration();
+            return self.status();
+        }
         // The previous point is chi + sigma d, i.e. a = -sigma.
         self.step = -self.sigma;
         self.secant_step(eta);
@@ -499,6 +565,7 @@ impl Ncg {
             *x += t * d;
         }
         self.step = t;
+        self.ls_alpha += t;
         self.eta_prev = eta;
         let more = self.ls_steps < self.options.line_search_iterations && !small;
         self.phase = Phase::Eval { line_search: more };
@@ -523,13 +590,21 @@ impl Ncg {
                 *x -= half * d;
             }
             self.step = half;
+            self.ls_alpha -= half;
             return NcgStatus::Running;
         }
         self.backoffs = 0;
+        self.f_x = f;
         self.record(f, false);
         if line_search {
             let eta = dot(&self.g, &self.d);
-            self.secant_step(eta);
+            let c = self.options.curvature;
+            if c > 0.0 && f < self.ls_f0 && eta.abs() <= c * self.ls_slope0.abs() {
+                // Inexact line search: enough decrease and a flat enough slope.
+                self.end_iteration();
+            } else {
+                self.secant_step(eta);
+            }
         } else {
             self.end_iteration();
         }
@@ -561,6 +636,9 @@ impl Ncg {
         }
         self.iterations += 1;
         self.sigma = 0.0;
+        self.ls_f0 = self.f_x;
+        self.last_alpha = self.ls_alpha;
+        self.last_slope0 = self.ls_slope0;
         let tol = self.options.tolerance;
         self.phase = if delta_new <= tol * tol * self.delta0 {
             Phase::Done(NcgStatus::Converged)

@@ -11,7 +11,7 @@ use crate::error::{GpError, Result, at_most, invalid_model};
 use crate::fitc::FitcGp;
 use crate::frontend::Frontend;
 use crate::hyperlearn::LearnStatus;
-use crate::init::initial_hyperparameters;
+use crate::init::{initial_batch_hyperparameters, initial_hyperparameters};
 use crate::limits::{Model, check_memory};
 use crate::persist;
 use crate::pretrain::optimise_initial;
@@ -217,7 +217,7 @@ impl Spgp {
         let mut reports = Vec::with_capacity(self.front.n_out);
         for (j, r) in res.iter().enumerate() {
             let seed = self.config.seed.wrapping_add(j as u64);
-            let hp = initial_hyperparameters(&self.config, &xs, r, n, d)?;
+            let hp = initial_batch_hyperparameters(&self.config, &xs, r, n, d)?;
             let mut gp = Self::make(&self.config, hp);
             if !gp.init_pseudo_inputs(&xs, n, seed) {
                 return Err(GpError::NotPositiveDefinite(
