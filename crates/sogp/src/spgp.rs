@@ -9,7 +9,7 @@ use crate::error::{GpError, Result, invalid_model};
 use crate::fitc::FitcGp;
 use crate::frontend::Frontend;
 use crate::hyperlearn::LearnStatus;
-use crate::init::initial_hyperparameters;
+use crate::init::initial_batch_hyperparameters;
 use crate::kernel::Hyperparameters;
 use crate::limits::{Model, check_memory};
 use crate::multi::{MultiOutput, OutputGp, round_robin};
@@ -217,7 +217,7 @@ impl MultiOutput<FitcGp> {
         let mut reports = Vec::with_capacity(self.front.n_out);
         for (j, r) in res.iter().enumerate() {
             let seed = self.config.seed.wrapping_add(j as u64);
-            let hp = initial_hyperparameters(&self.config, &xs, r, n, d)?;
+            let hp = initial_batch_hyperparameters(&self.config, &xs, r, n, d)?;
             let mut gp = make(&self.config, hp);
             if !gp.init_pseudo_inputs(&xs, n, seed) {
                 return Err(GpError::NotPositiveDefinite(
