@@ -642,6 +642,10 @@ impl SparseOnlineGp {
             self.since_rebuild += 1;
             if self.settings.rebuild_every > 0 && self.since_rebuild >= self.settings.rebuild_every
             {
+                // Only the periodic rebuild restarts the count: the outputs' rebuilds
+                // are spread over the period (`Sogp::new`), and a recovery or a swap in
+                // between must not move one onto another's tick.
+                self.since_rebuild = 0;
                 self.rebuild_q();
             }
         }
@@ -746,21 +750,27 @@ impl SparseOnlineGp {
     /// tenfold up to four times if the factorisation fails, else keeping the old `Q`;
     /// the old `Q` is also kept if the new one is not finite or exceeds [`MAX_STATE`]).
     pub fn rebuild_q(&mut self) {
-        self.since_rebuild = 0;
         let (n, ld, d) = (self.n, self.ld, self.hp.n_in);
         if !self.rebuild_work.fits(ld, self.settings.window) {
             self.rebuild_work = RebuildWork::new(ld, self.settings.window, d);
         }
         let sf2 = self.kernel.diag();
         let mut jitter = self.settings.jitter;
+        // The lower triangle of K_B once into `qt` (overwritten by the inverse only after
+        // a factorisation succeeded), so that a retry with more jitter costs one
+        // factorisation, not `M^2 / 2` kernel evaluations again.
+        let kb = &mut self.rebuild_work.qt;
+        for j in 0..n {
+            let bj = &self.bv[j * d..(j + 1) * d];
+            for i in j + 1..n {
+                kb[i + j * ld] = self.kernel.eval(&self.bv[i * d..(i + 1) * d], bj);
+            }
+        }
         for _ in 0..5 {
-            let a = &mut self.work_matrix;
+            let (a, kb) = (&mut self.work_matrix, &self.rebuild_work.qt);
             for j in 0..n {
-                let bj = &self.bv[j * d..(j + 1) * d];
                 a[j + j * ld] = sf2 * (1.0 + jitter);
-                for i in j + 1..n {
-                    a[i + j * ld] = self.kernel.eval(&self.bv[i * d..(i + 1) * d], bj);
-                }
+                a[j * ld + j + 1..j * ld + n].copy_from_slice(&kb[j * ld + j + 1..j * ld + n]);
             }
             if cholesky::factor(a, ld, n) {
                 let qt = &mut self.rebuild_work.qt;

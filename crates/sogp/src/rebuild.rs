@@ -265,7 +265,6 @@ impl SparseOnlineGp {
             self.kernel.set_from(hp);
             self.counters.swaps += 1;
         }
-        self.since_rebuild = 0;
         self.mag_c = mag_c;
         self.mag_q = mag_q;
         true
