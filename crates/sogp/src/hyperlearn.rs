@@ -41,9 +41,9 @@
 //! [`GpConfig::learn_step_flops`] for [`crate::Sogp::learn_step`]): the sparse objectives
 //! are evaluated in resumable work units ([`SparseWorkspace::resume`]), NCG is driven by
 //! [`Ncg::ask`] and [`Ncg::tell`], and an evaluation that does not fit one step
-//! continues in the next. The two validation evaluations are split the same way; the
-//! swap (a posterior rebuild) is a step of its own. The exact objective is always
-//! evaluated whole.
+//! continues in the next. The two validation evaluations are split the same way, and
+//! so is the swap, a posterior rebuild ([`SparseOnlineGp::swap_resume`]). The exact
+//! objective is always evaluated whole.
 
 use serde::{Deserialize, Serialize};
 
@@ -419,7 +419,7 @@ impl HyperLearner {
                 return LearnStatus::Running;
             }
             Check::Current => return self.decide(gp, budget),
-            Check::Swap => return self.swap(gp),
+            Check::Swap => return self.swap(gp, budget),
             Check::Idle => {}
         }
         if self.running && self.restart_growth > 0.0 {
@@ -481,7 +481,7 @@ impl HyperLearner {
             self.decide(gp, u64::MAX);
         }
         match self.check {
-            Check::Swap => self.swap(gp),
+            Check::Swap => self.swap(gp, u64::MAX),
             _ => LearnStatus::Kept,
         }
     }
@@ -522,14 +522,20 @@ impl HyperLearner {
         }
     }
 
-    /// Swaps the validated hyperparameters in.
-    fn swap(&mut self, gp: &mut SparseOnlineGp) -> LearnStatus {
-        self.check = Check::Idle;
-        if gp.swap_hyperparameters(&self.trial) {
-            self.swaps += 1;
-            LearnStatus::Swapped
-        } else {
-            LearnStatus::Kept
+    /// Swaps the validated hyperparameters in, in resumable units of about `budget`
+    /// flops per step ([`SparseOnlineGp::swap_resume`]); `Running` until it is done.
+    fn swap(&mut self, gp: &mut SparseOnlineGp, budget: u64) -> LearnStatus {
+        match gp.swap_resume(&self.trial, budget) {
+            None => LearnStatus::Running,
+            Some(swapped) => {
+                self.check = Check::Idle;
+                if swapped {
+                    self.swaps += 1;
+                    LearnStatus::Swapped
+                } else {
+                    LearnStatus::Kept
+                }
+            }
         }
     }
 

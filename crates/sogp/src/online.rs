@@ -167,6 +167,11 @@ pub struct SparseOnlineGp {
     /// The prepared update.
     #[serde(skip)]
     pub(crate) plan: Plan,
+    /// The id of the sample a resumable swap learns again (see
+    /// [`SparseOnlineGp::swap_resume`]) while it does: that sample is neither counted
+    /// nor added to the window a second time.
+    #[serde(skip)]
+    pub(crate) replay_id: Option<u64>,
 }
 
 impl SparseOnlineGp {
@@ -201,6 +206,7 @@ impl SparseOnlineGp {
             mag_c: 0.0,
             mag_q: 0.0,
             plan: Plan::default(),
+            replay_id: None,
         }
     }
 
@@ -590,9 +596,15 @@ impl SparseOnlineGp {
         let (e_hat, rest) = rest.split_at_mut(ld);
         let (s, _) = rest.split_at_mut(ld);
         let (qn, rn) = (plan.qn, plan.rn);
-        self.counters.updates += 1;
-        let id = self.counters.updates;
-        self.window.push(x, y, id);
+        let id = match self.replay_id {
+            Some(id) => id,
+            None => {
+                self.counters.updates += 1;
+                let id = self.counters.updates;
+                self.window.push(x, y, id);
+                id
+            }
+        };
         let kind = if plan.full {
             // (3.19): s = [C k; 1], alpha = [alpha; 0] + q s, C = [C 0; 0 0] + r s s^T.
             let m = n + 1;

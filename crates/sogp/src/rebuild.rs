@@ -15,6 +15,15 @@
 //! Before that, BVs that the new kernel makes redundant (novelty below the threshold
 //! given the BVs kept before them) are dropped from the BV set (their samples stay in
 //! `D`). `O(M^2 |D| + M^3)`, allocation-free with a [`RebuildWork`].
+//!
+//! A swap can also run as resumable work units ([`SparseOnlineGp::swap_resume`], as the
+//! hyperparameter learner runs it inside a control loop): a snapshot of the BVs and
+//! window is taken first; then the selection of one BV, `Q`, one data point, the
+//! factorisation of `B_w` with `alpha`, its inverse, and each half of `C` are units;
+//! the result replaces the posterior, and the samples the model learned meanwhile are
+//! then learned again, one per unit, on the new posterior (in their order), so that
+//! the outcome is the rebuild at the snapshot followed by online updates with the
+//! later samples. The model predicts and learns as usual while the work is pending.
 
 use crate::cholesky;
 use crate::error::{all_finite, max_abs};
@@ -39,6 +48,46 @@ pub struct RebuildWork {
     v: Vec<f64>,
     b: Vec<f64>,
     sel: Vec<usize>,
+    /// Resumable swap: `Q` of the selected BVs, the snapshot's BV ids, one replayed
+    /// input, and where the job stands.
+    job_q: Vec<f64>,
+    ids: Vec<u64>,
+    xr: Vec<f64>,
+    job: Job,
+    snapshot: Snapshot,
+}
+
+/// Where a resumable swap stands ([`SparseOnlineGp::swap_resume`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum Job {
+    /// No swap in progress.
+    #[default]
+    Idle,
+    /// Selecting the BVs: the next candidate (of the snapshot's first `n_bv` rows).
+    Select { next: usize, m: usize },
+    /// `Q = K_B^{-1}`.
+    Inverse { m: usize },
+    /// Accumulating `B_w` and `b`: the next data point.
+    Data { next: usize, m: usize },
+    /// Factor `B_w`, solve for `alpha`.
+    Factor { m: usize },
+    /// `B_w^{-1}`, then `G = L_B^{-T} (B_w^{-1} - I)`.
+    Correct { m: usize },
+    /// `C = L_B^{-T} G^T`, bounds, and the new posterior replaces the old.
+    Commit { m: usize },
+    /// Learning again the samples with ids in `next..=end`.
+    Replay { next: u64, end: u64 },
+    /// The new posterior is in use and a full rebuild has since learned the samples
+    /// that were to be replayed.
+    Done,
+}
+
+/// The snapshot a resumable swap works on: sizes and the last sample id it includes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Snapshot {
+    n_data: usize,
+    n_bv: usize,
+    last_id: u64,
 }
 
 impl RebuildWork {
@@ -61,6 +110,11 @@ impl RebuildWork {
             v: vec![0.0; ld],
             b: vec![0.0; ld],
             sel: vec![0; ld],
+            job_q: vec![0.0; ld * ld],
+            ids: vec![0; ld],
+            xr: vec![0.0; n_in],
+            job: Job::Idle,
+            snapshot: Snapshot::default(),
         }
     }
 
@@ -172,6 +226,12 @@ impl SparseOnlineGp {
         n_data: usize,
         work: &mut RebuildWork,
     ) -> bool {
+        // A resumable swap in progress shares this scratch: it starts again (or, if
+        // only its replay was left, ends: this rebuild has learned those samples).
+        work.job = match work.job {
+            Job::Replay { .. } => Job::Done,
+            _ => Job::Idle,
+        };
         let ld = self.ld;
         let d = self.hp.n_in;
         let sn2 = hp.unwrap_or(&self.hp).noise_variance();
@@ -268,5 +328,254 @@ impl SparseOnlineGp {
         self.mag_c = mag_c;
         self.mag_q = mag_q;
         true
+    }
+}
+
+impl SparseOnlineGp {
+    /// Swaps `hp` in as [`SparseOnlineGp::swap_hyperparameters`] does, in resumable work
+    /// units of about `budget` floating-point operations per call (at least one unit;
+    /// `u64::MAX`: all of them now; see the module documentation). Returns `None` while
+    /// work is pending (call again with the same `hp`), `Some(true)` once `hp` is in use
+    /// and the samples learned meanwhile have been learned again, `Some(false)` if the
+    /// swap was refused (a factorisation failed or a quantity would exceed
+    /// [`MAX_STATE`]; the model is as it would have been without the swap). The model
+    /// may be updated and used between calls. Allocation-free.
+    pub fn swap_resume(&mut self, hp: &Hyperparameters, budget: u64) -> Option<bool> {
+        let mut spent = 0u64;
+        loop {
+            match self.rebuild_work.job {
+                Job::Done => {
+                    self.rebuild_work.job = Job::Idle;
+                    return Some(true);
+                }
+                Job::Replay { next, end } => {
+                    if next > end {
+                        self.rebuild_work.job = Job::Idle;
+                        return Some(true);
+                    }
+                    let cost = self.replay_cost();
+                    if spent > 0 && spent.saturating_add(cost) > budget {
+                        return None;
+                    }
+                    spent = spent.saturating_add(cost);
+                    self.rebuild_work.job = Job::Replay {
+                        next: next + 1,
+                        end,
+                    };
+                    self.replay(next);
+                }
+                _ => {
+                    let mut work = std::mem::take(&mut self.rebuild_work);
+                    if !work.fits(self.ld, self.settings.window) {
+                        work = RebuildWork::new(self.ld, self.settings.window, self.hp.n_in);
+                    }
+                    let r = self.swap_units(hp, budget, &mut spent, &mut work);
+                    self.rebuild_work = work;
+                    match r {
+                        Some(false) => return Some(false),
+                        // Paused within the budget.
+                        None => return None,
+                        // Committed: the replay follows (in this call if it fits).
+                        Some(true) => {}
+                    }
+                }
+            }
+        }
+    }
+
+    /// Work of replaying one sample (an update), in floating-point operations.
+    fn replay_cost(&self) -> u64 {
+        let (m, d) = (self.n as u64 + 1, self.hp.n_in as u64);
+        6 * m * m + 3 * m * d
+    }
+
+    /// Learns the window sample with id `id` again (if the window still holds it),
+    /// without counting it or adding it to the window a second time.
+    fn replay(&mut self, id: u64) {
+        let w = &self.window;
+        let Some(t) = (0..w.len()).find(|&t| w.get(t).2 == id) else {
+            return;
+        };
+        let mut xr = std::mem::take(&mut self.rebuild_work.xr);
+        let (x, y, _) = self.window.get(t);
+        xr.copy_from_slice(x);
+        self.replay_id = Some(id);
+        if self.prepare(&xr, y, None).is_ok() {
+            self.commit(&xr, y);
+        }
+        self.replay_id = None;
+        self.rebuild_work.xr = xr;
+    }
+
+    /// Runs the units before the replay, within `budget` (at least one per call).
+    /// `Some(true)`: committed, `None`: paused, `Some(false)`: refused.
+    fn swap_units(
+        &mut self,
+        hp: &Hyperparameters,
+        budget: u64,
+        spent: &mut u64,
+        w: &mut RebuildWork,
+    ) -> Option<bool> {
+        let (ld, d) = (self.ld, self.hp.n_in);
+        let (dd, m_cap) = (d as u64, (self.n as u64).max(1));
+        loop {
+            let cost = match w.job {
+                Job::Idle => 3 * (ld as u64 + w.data_y.len() as u64) * (dd + m_cap),
+                Job::Select { m, .. } => 3 * m as u64 * dd + (m * m) as u64 + dd,
+                Job::Inverse { m } => (m * m * m) as u64,
+                Job::Data { m, .. } => 3 * m as u64 * dd + 3 * (m * m) as u64,
+                Job::Factor { m } => (m * m * m) as u64 / 3 + 4 * (m * m) as u64,
+                Job::Correct { m } => 2 * (m * m * m) as u64,
+                Job::Commit { m } => (m * m * m) as u64 + 4 * (m * m) as u64,
+                Job::Replay { .. } | Job::Done => return Some(true),
+            };
+            if *spent > 0 && spent.saturating_add(cost) > budget {
+                return None;
+            }
+            *spent = spent.saturating_add(cost);
+            let sn2 = hp.noise_variance();
+            match w.job {
+                Job::Idle => {
+                    if !self.accepts(hp) {
+                        return Some(false);
+                    }
+                    w.kernel.set_from(hp);
+                    let (mut dx, mut dy) =
+                        (std::mem::take(&mut w.data_x), std::mem::take(&mut w.data_y));
+                    let n_data = collect_data(self, &mut dx, &mut dy);
+                    w.data_x = dx;
+                    w.data_y = dy;
+                    w.ids[..self.n].copy_from_slice(&self.bv_id[..self.n]);
+                    w.snapshot = Snapshot {
+                        n_data,
+                        n_bv: self.n,
+                        last_id: self.counters.updates,
+                    };
+                    w.job = if self.n == 0 {
+                        return Some(false);
+                    } else {
+                        Job::Select { next: 0, m: 0 }
+                    };
+                }
+                Job::Select { next, mut m } => {
+                    let sf2 = w.kernel.diag();
+                    let threshold = novelty_threshold(self.settings.novelty, sf2, sn2);
+                    let bi = &w.data_x[next * d..(next + 1) * d];
+                    for (j, &s) in w.sel[..m].iter().enumerate() {
+                        w.v[j] = w.kernel.eval(&w.data_x[s * d..(s + 1) * d], bi);
+                    }
+                    let diag = sf2 * (1.0 + self.settings.jitter);
+                    let pivot = cholesky::border(&w.lb, ld, m, &mut w.v, diag);
+                    if pivot >= threshold || (m == 0 && pivot > 0.0) {
+                        cholesky::append(&mut w.lb, ld, m, &w.v, pivot);
+                        w.sel[m] = next;
+                        m += 1;
+                    }
+                    w.job = if next + 1 < w.snapshot.n_bv {
+                        Job::Select { next: next + 1, m }
+                    } else if m == 0 {
+                        w.job = Job::Idle;
+                        return Some(false);
+                    } else {
+                        Job::Inverse { m }
+                    };
+                }
+                Job::Inverse { m } => {
+                    cholesky::inverse(&w.lb, ld, m, &mut w.job_q, ld);
+                    for j in 0..m {
+                        w.lw[j * ld..j * ld + m].fill(0.0);
+                        w.lw[j + j * ld] = 1.0;
+                    }
+                    w.b[..m].fill(0.0);
+                    w.job = Job::Data { next: 0, m };
+                }
+                Job::Data { next, m } => {
+                    let xt = &w.data_x[next * d..(next + 1) * d];
+                    for j in 0..m {
+                        let s = w.sel[j];
+                        w.v[j] = w.kernel.eval(&w.data_x[s * d..(s + 1) * d], xt);
+                    }
+                    cholesky::solve_lower(&w.lb, ld, m, &mut w.v[..m]);
+                    linalg::sym_rank1(&mut w.lw, ld, m, 1.0 / sn2, &w.v);
+                    let c = w.data_y[next] / sn2;
+                    for (b, v) in w.b[..m].iter_mut().zip(&w.v[..m]) {
+                        *b += c * v;
+                    }
+                    w.job = if next + 1 < w.snapshot.n_data {
+                        Job::Data { next: next + 1, m }
+                    } else {
+                        Job::Factor { m }
+                    };
+                }
+                Job::Factor { m } => {
+                    if !cholesky::factor(&mut w.lw, ld, m) {
+                        w.job = Job::Idle;
+                        return Some(false);
+                    }
+                    // alpha = L_B^{-T} B_w^{-1} b.
+                    cholesky::solve_lower(&w.lw, ld, m, &mut w.b[..m]);
+                    cholesky::solve_lower_transpose(&w.lw, ld, m, &mut w.b[..m]);
+                    cholesky::solve_lower_transpose(&w.lb, ld, m, &mut w.b[..m]);
+                    w.job = Job::Correct { m };
+                }
+                Job::Correct { m } => {
+                    // G = L_B^{-T} (B_w^{-1} - I).
+                    cholesky::inverse(&w.lw, ld, m, &mut w.g, ld);
+                    for j in 0..m {
+                        w.g[j + j * ld] -= 1.0;
+                        cholesky::solve_lower_transpose(&w.lb, ld, m, &mut w.g[j * ld..j * ld + m]);
+                    }
+                    w.job = Job::Commit { m };
+                }
+                Job::Commit { m } => {
+                    // C = L_B^{-T} G^T.
+                    for j in 0..m {
+                        for i in 0..m {
+                            w.ct[i + j * ld] = w.g[j + i * ld];
+                        }
+                    }
+                    for j in 0..m {
+                        cholesky::solve_lower_transpose(
+                            &w.lb,
+                            ld,
+                            m,
+                            &mut w.ct[j * ld..j * ld + m],
+                        );
+                    }
+                    linalg::symmetrise(&mut w.ct, ld, m);
+                    let (mag_c, mag_q) =
+                        (block_max_abs(&w.ct, ld, m), block_max_abs(&w.job_q, ld, m));
+                    if !(max_abs(&w.b[..m]) <= MAX_STATE
+                        && mag_c <= MAX_STATE
+                        && mag_q <= MAX_STATE)
+                    {
+                        w.job = Job::Idle;
+                        return Some(false);
+                    }
+                    for (j, &s) in w.sel[..m].iter().enumerate() {
+                        self.bv[j * d..(j + 1) * d].copy_from_slice(&w.data_x[s * d..(s + 1) * d]);
+                        self.bv_target[j] = w.data_y[s];
+                        self.bv_id[j] = w.ids[s];
+                    }
+                    self.n = m;
+                    self.alpha[..m].copy_from_slice(&w.b[..m]);
+                    for j in 0..m {
+                        self.c[j * ld..j * ld + m].copy_from_slice(&w.ct[j * ld..j * ld + m]);
+                        self.q[j * ld..j * ld + m].copy_from_slice(&w.job_q[j * ld..j * ld + m]);
+                    }
+                    self.hp.assign(hp);
+                    self.kernel.set_from(hp);
+                    self.counters.swaps += 1;
+                    self.mag_c = mag_c;
+                    self.mag_q = mag_q;
+                    w.job = Job::Replay {
+                        next: w.snapshot.last_id + 1,
+                        end: self.counters.updates,
+                    };
+                    return Some(true);
+                }
+                Job::Replay { .. } | Job::Done => return Some(true),
+            }
+        }
     }
 }

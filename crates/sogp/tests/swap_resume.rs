@@ -1,0 +1,140 @@
+//! A hyperparameter swap in resumable work units ([`SparseOnlineGp::swap_resume`]) gives
+//! the posterior of the whole swap ([`SparseOnlineGp::swap_hyperparameters`]), bit for
+//! bit, however it is split; samples learned while it is pending are learned again on
+//! the new posterior, as if they had come after the swap; a refused swap changes
+//! nothing.
+
+use invdyn_sogp::{GpConfig, Hyperparameters, Sogp, SparseOnlineGp};
+
+const D: usize = 6;
+
+fn sample(i: usize) -> ([f64; D], f64) {
+    let t = i as f64 * 0.037;
+    let x: [f64; D] = std::array::from_fn(|d| (t * (1.0 + 0.3 * d as f64) + d as f64).sin());
+    let y = x[0].sin() + 0.5 * x[1] * x[2] + 0.1 * (7.0 * t).cos();
+    (x, y)
+}
+
+/// A single-output SOGP (35 BVs, window 60, no learning) after `n` samples.
+fn trained(n: usize) -> SparseOnlineGp {
+    let cfg = GpConfig {
+        capacity: Some(35),
+        window: Some(60),
+        optimise: false,
+        ..GpConfig::default()
+    };
+    let mut gp = Sogp::new(cfg, D, 1).unwrap();
+    for i in 0..n {
+        let (x, y) = sample(i);
+        gp.update(&x, &[y]).unwrap();
+    }
+    gp.output(0).clone()
+}
+
+/// Other hyperparameters: shorter lengthscales, more signal, less noise.
+fn other(gp: &SparseOnlineGp) -> Hyperparameters {
+    let mut hp = gp.hyperparameters().clone();
+    for l in &mut hp.log_lengthscales {
+        *l -= 0.4;
+    }
+    hp.log_signal += 0.3;
+    hp.log_noise_excess -= 1.0;
+    hp
+}
+
+/// The posterior as bits: predictions (mean and variance) at probe inputs, BV count,
+/// update counters.
+fn fingerprint(gp: &SparseOnlineGp) -> (Vec<(u64, u64)>, usize, u64, u64) {
+    let probes = (0..40).map(|i| {
+        let (x, _) = sample(1000 + 7 * i);
+        let (m, v) = gp.predict(&x);
+        (m.to_bits(), v.to_bits())
+    });
+    (
+        probes.collect(),
+        gp.len(),
+        gp.counters().updates,
+        gp.counters().swaps,
+    )
+}
+
+#[test]
+fn a_split_swap_is_the_whole_swap_bit_for_bit() {
+    let base = trained(400);
+    let hp = other(&base);
+    let mut whole = base.clone();
+    assert!(whole.swap_hyperparameters(&hp));
+    for budget in [1u64, 5_000, 50_000, u64::MAX] {
+        let mut split = base.clone();
+        let mut calls = 0;
+        let done = loop {
+            calls += 1;
+            if let Some(done) = split.swap_resume(&hp, budget) {
+                break done;
+            }
+            assert!(calls < 100_000, "budget {budget}: never finishes");
+        };
+        assert!(done, "budget {budget}");
+        assert_eq!(fingerprint(&split), fingerprint(&whole), "budget {budget}");
+        assert_eq!(split.hyperparameters(), &hp);
+        if budget <= 50_000 {
+            assert!(
+                calls > 5,
+                "budget {budget}: {calls} calls; the work was not split"
+            );
+        } else {
+            assert_eq!(calls, 1);
+        }
+    }
+}
+
+#[test]
+fn samples_learned_during_a_swap_are_learned_again_on_the_new_posterior() {
+    let base = trained(400);
+    let hp = other(&base);
+    // Reference: the whole swap on the snapshot, then the later samples online.
+    let mut reference = base.clone();
+    assert!(reference.swap_hyperparameters(&hp));
+    // Split: a few units, a sample, a few units, ..., then the rest at once.
+    let mut split = base.clone();
+    let mut next = 400;
+    for _ in 0..12 {
+        assert_eq!(split.swap_resume(&hp, 20_000), None);
+        let (x, y) = sample(next);
+        split.update(&x, y);
+        reference.update(&x, y);
+        next += 1;
+    }
+    assert_eq!(split.swap_resume(&hp, u64::MAX), Some(true));
+    assert_eq!(fingerprint(&split), fingerprint(&reference));
+    assert_eq!(split.counters().updates, 412);
+    assert_eq!(split.window().len(), 60);
+    // Learning goes on as usual afterwards.
+    for i in next..next + 50 {
+        let (x, y) = sample(i);
+        split.update(&x, y);
+        reference.update(&x, y);
+    }
+    assert_eq!(fingerprint(&split), fingerprint(&reference));
+}
+
+#[test]
+fn a_refused_swap_leaves_the_model_as_it_was() {
+    let base = trained(300);
+    // A noise variance of 1e-300 makes B_w overflow: the swap is refused.
+    let mut hp = other(&base);
+    hp.log_noise_excess = -690.0;
+    hp.noise_floor = 0.0;
+    let mut split = base.clone();
+    let before = fingerprint(&split);
+    let result = loop {
+        if let Some(r) = split.swap_resume(&hp, 10_000) {
+            break r;
+        }
+    };
+    let mut whole = base.clone();
+    assert_eq!(result, whole.swap_hyperparameters(&hp));
+    if !result {
+        assert_eq!(fingerprint(&split), before);
+    }
+}
