@@ -42,6 +42,9 @@ const S2_MIN: f64 = 1e-12;
 /// A predictive variance below `-BREAKDOWN k(x, x)` is impossible in exact arithmetic:
 /// the posterior has been corrupted by round-off and is rebuilt from the BVs and window.
 const BREAKDOWN: f64 = 1e-6;
+/// Work of the slice of a posterior recovery that each update runs, in approximate
+/// floating-point operations (about the default hyperparameter step).
+pub(crate) const RECOVERY_STEP_FLOPS: u64 = 100_000;
 
 /// A share of the noise variance: a point whose novelty exceeds it is always informative.
 const NOISE_SHARE: f64 = 1e-2;
@@ -64,6 +67,10 @@ pub enum StepKind {
     /// The point was refused: it would have made `alpha`, `C` or `Q` non-finite or
     /// larger than [`MAX_STATE`]; nothing changed.
     Refused,
+    /// The posterior is being rebuilt after a numerical breakdown (see
+    /// [`SparseOnlineGp::update`]): the point joined the window and is learned on the
+    /// rebuilt posterior.
+    Deferred,
 }
 
 /// Settings of a [`SparseOnlineGp`].
@@ -121,6 +128,10 @@ pub(crate) struct Plan {
     /// Upper bounds of `max |C_ij|` and `max |Q_ij|` after the update (and deletion).
     mag_c: f64,
     mag_q: f64,
+    /// The posterior is broken or being rebuilt: the sample only joins the window.
+    deferred: bool,
+    /// ... and this sample found the breakdown: its commit starts the recovery.
+    start_recovery: bool,
 }
 
 /// One output of a sparse online GP on normalised inputs (targets minus the prior mean).
@@ -375,9 +386,29 @@ impl SparseOnlineGp {
         let kss = self.kernel.diag();
         let (mut mu, mut s2_raw) = self.project(x);
         // A negative predictive variance is impossible in exact arithmetic: the posterior
-        // has been corrupted by round-off. Rebuild it from the BVs and window.
-        if self.n > 0 && !(s2_raw >= -BREAKDOWN * kss && mu.is_finite()) && self.rebuild_posterior()
-        {
+        // has been corrupted by round-off. It is rebuilt from the BVs and window, in
+        // bounded slices that this and the following updates run (their samples join
+        // the window and are learned again on the rebuilt posterior); forced steps and
+        // samples learned again by a rebuild rebuild it at once.
+        let breakdown = self.n > 0 && !(s2_raw >= -BREAKDOWN * kss && mu.is_finite());
+        let recovering = self.rebuild_work.recovering();
+        if forced.is_none() && self.replay_id.is_none() && (breakdown || recovering) {
+            let var = if s2_raw.is_finite() {
+                s2_raw.max(0.0)
+            } else {
+                0.0
+            };
+            self.plan = Plan {
+                ready: true,
+                deferred: true,
+                start_recovery: !recovering,
+                mu: if mu.is_finite() { mu } else { 0.0 },
+                var,
+                ..Plan::default()
+            };
+            return Ok(());
+        }
+        if breakdown && self.rebuild_posterior() {
             self.counters.recoveries += 1;
             (mu, s2_raw) = self.project(x);
         }
@@ -408,7 +439,7 @@ impl SparseOnlineGp {
         let full = match forced {
             Some(StepKind::Full) => gamma > 0.0,
             Some(StepKind::Projected) => n == 0,
-            Some(StepKind::Refused) => return Err("alpha"),
+            Some(StepKind::Refused | StepKind::Deferred) => return Err("alpha"),
             None => gamma >= threshold || n == 0,
         };
         if !(gamma.is_finite() && qn.is_finite() && rn.is_finite()) {
@@ -420,6 +451,8 @@ impl SparseOnlineGp {
         }
         let mut plan = Plan {
             ready: true,
+            deferred: false,
+            start_recovery: false,
             forced: forced.is_some(),
             full,
             qn,
@@ -596,6 +629,16 @@ impl SparseOnlineGp {
         let (e_hat, rest) = rest.split_at_mut(ld);
         let (s, _) = rest.split_at_mut(ld);
         let (qn, rn) = (plan.qn, plan.rn);
+        if plan.deferred {
+            self.counters.updates += 1;
+            let id = self.counters.updates;
+            self.window.push(x, y, id);
+            if plan.start_recovery {
+                self.rebuild_work.start_recovery(&self.hp);
+            }
+            self.advance_job(None, RECOVERY_STEP_FLOPS);
+            return StepKind::Deferred;
+        }
         let id = match self.replay_id {
             Some(id) => id,
             None => {
@@ -660,6 +703,11 @@ impl SparseOnlineGp {
                 self.since_rebuild = 0;
                 self.rebuild_q();
             }
+        }
+        if self.replay_id.is_none() && self.rebuild_work.replay_pending() {
+            // A rebuild replaced the posterior: learn the samples that came meanwhile
+            // again, a slice per update.
+            self.advance_job(None, RECOVERY_STEP_FLOPS);
         }
         kind
     }

@@ -55,6 +55,20 @@ pub struct RebuildWork {
     xr: Vec<f64>,
     job: Job,
     snapshot: Snapshot,
+    /// What the job is for, and (recovery) the hyperparameters it rebuilds with.
+    kind: JobKind,
+    hp: Option<Hyperparameters>,
+}
+
+/// What a resumable rebuild is for.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum JobKind {
+    /// New hyperparameters ([`SparseOnlineGp::swap_resume`]).
+    #[default]
+    Swap,
+    /// The posterior broke down (round-off); rebuilt with the hyperparameters in use,
+    /// in slices run by the updates.
+    Recovery,
 }
 
 /// Where a resumable swap stands ([`SparseOnlineGp::swap_resume`]).
@@ -63,6 +77,8 @@ enum Job {
     /// No swap in progress.
     #[default]
     Idle,
+    /// To start: the snapshot is the next unit.
+    Begin,
     /// Selecting the BVs: the next candidate (of the snapshot's first `n_bv` rows).
     Select { next: usize, m: usize },
     /// `Q = K_B^{-1}`.
@@ -115,7 +131,39 @@ impl RebuildWork {
             xr: vec![0.0; n_in],
             job: Job::Idle,
             snapshot: Snapshot::default(),
+            kind: JobKind::Swap,
+            hp: Some(Hyperparameters {
+                kind: crate::kernel::KernelKind::SeArd,
+                n_in,
+                log_signal: 0.0,
+                log_lengthscales: vec![0.0; n_in],
+                log_noise_excess: 0.0,
+                noise_floor: 0.0,
+            }),
         }
+    }
+
+    /// Whether a recovery of a broken posterior is in progress and the posterior not
+    /// yet replaced (samples wait in the window meanwhile).
+    pub(crate) fn recovering(&self) -> bool {
+        self.kind == JobKind::Recovery
+            && !matches!(self.job, Job::Idle | Job::Replay { .. } | Job::Done)
+    }
+
+    /// Whether samples learned during a rebuild are still to be learned again.
+    pub(crate) fn replay_pending(&self) -> bool {
+        matches!(self.job, Job::Replay { .. })
+    }
+
+    /// Starts a recovery with the hyperparameters in use `hp` (ending any swap in
+    /// progress: it starts again afterwards). Allocation-free.
+    pub(crate) fn start_recovery(&mut self, hp: &Hyperparameters) {
+        match &mut self.hp {
+            Some(own) => own.assign(hp),
+            None => self.hp = Some(hp.clone()),
+        }
+        self.kind = JobKind::Recovery;
+        self.job = Job::Begin;
     }
 
     /// Whether this work fits a SOGP with leading dimension `ld`, window `window`.
@@ -341,16 +389,44 @@ impl SparseOnlineGp {
     /// [`MAX_STATE`]; the model is as it would have been without the swap). The model
     /// may be updated and used between calls. Allocation-free.
     pub fn swap_resume(&mut self, hp: &Hyperparameters, budget: u64) -> Option<bool> {
+        if self.rebuild_work.kind == JobKind::Recovery && self.rebuild_work.job != Job::Idle {
+            // A broken posterior is being rebuilt: that comes first (the swap starts
+            // once it is done).
+            self.advance_job(None, budget);
+            return None;
+        }
+        if self.rebuild_work.job == Job::Idle {
+            self.rebuild_work.kind = JobKind::Swap;
+            self.rebuild_work.job = Job::Begin;
+        }
+        self.advance_job(Some(hp), budget)
+    }
+
+    /// Runs the job in progress (a swap to `hp`, or with `None` a recovery) for about
+    /// `budget` flops (at least one unit); as [`SparseOnlineGp::swap_resume`].
+    pub(crate) fn advance_job(
+        &mut self,
+        hp: Option<&Hyperparameters>,
+        budget: u64,
+    ) -> Option<bool> {
         let mut spent = 0u64;
         loop {
             match self.rebuild_work.job {
+                Job::Idle => return Some(false),
                 Job::Done => {
                     self.rebuild_work.job = Job::Idle;
                     return Some(true);
                 }
                 Job::Replay { next, end } => {
                     if next > end {
-                        self.rebuild_work.job = Job::Idle;
+                        // A swap's replay finished by the updates: its end is reported
+                        // to the next `swap_resume`.
+                        let swap = self.rebuild_work.kind == JobKind::Swap;
+                        self.rebuild_work.job = if swap && hp.is_none() {
+                            Job::Done
+                        } else {
+                            Job::Idle
+                        };
                         return Some(true);
                     }
                     let cost = self.replay_cost();
@@ -369,14 +445,23 @@ impl SparseOnlineGp {
                     if !work.fits(self.ld, self.settings.window) {
                         work = RebuildWork::new(self.ld, self.settings.window, self.hp.n_in);
                     }
-                    let r = self.swap_units(hp, budget, &mut spent, &mut work);
+                    let own = work.hp.take();
+                    let r = match (work.kind, hp) {
+                        (JobKind::Swap, Some(hp)) => {
+                            self.swap_units(hp, budget, &mut spent, &mut work)
+                        }
+                        (JobKind::Recovery, _) => match &own {
+                            Some(own) => self.swap_units(own, budget, &mut spent, &mut work),
+                            None => Some(false),
+                        },
+                        // A swap without its hyperparameters: not this caller's job.
+                        (JobKind::Swap, None) => None,
+                    };
+                    work.hp = own;
+                    let stop = r != Some(true) || work.job == Job::Idle;
                     self.rebuild_work = work;
-                    match r {
-                        Some(false) => return Some(false),
-                        // Paused within the budget.
-                        None => return None,
-                        // Committed: the replay follows (in this call if it fits).
-                        Some(true) => {}
+                    if stop {
+                        return r;
                     }
                 }
             }
@@ -420,7 +505,7 @@ impl SparseOnlineGp {
         let (dd, m_cap) = (d as u64, (self.n as u64).max(1));
         loop {
             let cost = match w.job {
-                Job::Idle => 3 * (ld as u64 + w.data_y.len() as u64) * (dd + m_cap),
+                Job::Begin => 3 * (ld as u64 + w.data_y.len() as u64) * (dd + m_cap),
                 Job::Select { m, .. } => 3 * m as u64 * dd + (m * m) as u64 + dd,
                 Job::Inverse { m } => (m * m * m) as u64,
                 Job::Data { m, .. } => 3 * m as u64 * dd + 3 * (m * m) as u64,
@@ -428,6 +513,7 @@ impl SparseOnlineGp {
                 Job::Correct { m } => 2 * (m * m * m) as u64,
                 Job::Commit { m } => (m * m * m) as u64 + 4 * (m * m) as u64,
                 Job::Replay { .. } | Job::Done => return Some(true),
+                Job::Idle => return Some(false),
             };
             if *spent > 0 && spent.saturating_add(cost) > budget {
                 return None;
@@ -435,8 +521,9 @@ impl SparseOnlineGp {
             *spent = spent.saturating_add(cost);
             let sn2 = hp.noise_variance();
             match w.job {
-                Job::Idle => {
+                Job::Begin => {
                     if !self.accepts(hp) {
+                        w.job = Job::Idle;
                         return Some(false);
                     }
                     w.kernel.set_from(hp);
@@ -451,11 +538,11 @@ impl SparseOnlineGp {
                         n_bv: self.n,
                         last_id: self.counters.updates,
                     };
-                    w.job = if self.n == 0 {
+                    if self.n == 0 {
+                        w.job = Job::Idle;
                         return Some(false);
-                    } else {
-                        Job::Select { next: 0, m: 0 }
-                    };
+                    }
+                    w.job = Job::Select { next: 0, m: 0 };
                 }
                 Job::Select { next, mut m } => {
                     let sf2 = w.kernel.diag();
@@ -563,9 +650,13 @@ impl SparseOnlineGp {
                         self.c[j * ld..j * ld + m].copy_from_slice(&w.ct[j * ld..j * ld + m]);
                         self.q[j * ld..j * ld + m].copy_from_slice(&w.job_q[j * ld..j * ld + m]);
                     }
-                    self.hp.assign(hp);
-                    self.kernel.set_from(hp);
-                    self.counters.swaps += 1;
+                    if w.kind == JobKind::Swap {
+                        self.hp.assign(hp);
+                        self.kernel.set_from(hp);
+                        self.counters.swaps += 1;
+                    } else {
+                        self.counters.recoveries += 1;
+                    }
                     self.mag_c = mag_c;
                     self.mag_q = mag_q;
                     w.job = Job::Replay {
@@ -575,6 +666,7 @@ impl SparseOnlineGp {
                     return Some(true);
                 }
                 Job::Replay { .. } | Job::Done => return Some(true),
+                Job::Idle => return Some(false),
             }
         }
     }

@@ -2,7 +2,8 @@
 //! the posterior of the whole swap ([`SparseOnlineGp::swap_hyperparameters`]), bit for
 //! bit, however it is split; samples learned while it is pending are learned again on
 //! the new posterior, as if they had come after the swap; a refused swap changes
-//! nothing.
+//! nothing. A posterior broken by round-off is rebuilt the same way, in slices run by
+//! the following updates, and ends as sound as one that never broke.
 
 use invdyn_sogp::{GpConfig, Hyperparameters, Sogp, SparseOnlineGp};
 
@@ -137,4 +138,65 @@ fn a_refused_swap_leaves_the_model_as_it_was() {
     if !result {
         assert_eq!(fingerprint(&split), before);
     }
+}
+
+#[test]
+fn a_broken_posterior_is_rebuilt_in_slices_by_the_following_updates() {
+    let cfg = GpConfig {
+        capacity: Some(35),
+        window: Some(60),
+        optimise: false,
+        ..GpConfig::default()
+    };
+    let mut sound = Sogp::new(cfg, D, 1).unwrap();
+    for i in 0..400 {
+        let (x, y) = sample(i);
+        sound.update(&x, &[y]).unwrap();
+    }
+    // Break it as round-off would: C far too negative, so that predictive variances
+    // come out negative.
+    let mut json: serde_json::Value = serde_json::from_str(&sound.to_json().unwrap()).unwrap();
+    let c = json["outputs"][0]["c"].as_array_mut().unwrap();
+    for v in c.iter_mut() {
+        *v = serde_json::json!(v.as_f64().unwrap() * 40.0);
+    }
+    let mut broken = Sogp::from_json(&json.to_string()).unwrap();
+    let (x, _) = sample(400);
+    assert!(
+        broken.output(0).predict(&x).1 == 0.0,
+        "the variance is clamped from below"
+    );
+    // Reference: the whole rebuild at once, then the samples.
+    let mut whole = broken.output(0).clone();
+    assert!(whole.rebuild_posterior());
+    for i in 400..460 {
+        let (x, y) = sample(i);
+        broken.update(&x, &[y]).unwrap();
+        sound.update(&x, &[y]).unwrap();
+        whole.update(&x, y);
+    }
+    let (b, s) = (broken.output(0), sound.output(0));
+    assert_eq!(b.counters().recoveries, 1, "{:?}", b.counters());
+    assert_eq!(b.counters().updates, 460);
+    assert_eq!(b.window().len(), 60);
+    // Sound again: no negative variance, predictions finite.
+    let (mut err, mut err_whole, mut scale) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 0..40 {
+        let (x, y) = sample(2000 + 13 * i);
+        let ((mb, vb), (ms, _), (mw, _)) = (b.predict(&x), s.predict(&x), whole.predict(&x));
+        assert!(mb.is_finite() && vb >= 0.0);
+        err = err.max((mb - ms).abs());
+        err_whole = err_whole.max((mw - ms).abs());
+        scale = scale.max(y.abs());
+    }
+    eprintln!(
+        "largest difference to the sound model {err} (the whole rebuild: {err_whole}; targets up to {scale})"
+    );
+    // A rebuild keeps only the BVs and window, so neither matches the model that never
+    // broke (here 0.17 for both, targets up to 1.2): the slices must be as good as the
+    // whole rebuild.
+    assert!(
+        err <= 1.25 * err_whole && err < 0.25 * scale,
+        "largest difference {err}, whole rebuild {err_whole} (targets up to {scale})"
+    );
 }
