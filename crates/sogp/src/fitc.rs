@@ -198,9 +198,31 @@ pub struct FitcGp {
     /// What the last [`FitcGp::commit`] changed, to undo it.
     #[serde(skip)]
     undo: Undo,
+    /// A swap in progress: the posterior of the candidate (`trial_hp`, pseudo-inputs in
+    /// `params`) built from the buffer beside the one in use, a sample per unit
+    /// ([`FitcGp::learn_step_with_budget`]); with its kernel, and the samples pushed
+    /// into the buffer so far (to find the ones that came during the build).
+    #[serde(skip)]
+    shadow: Option<Shadow>,
+    #[serde(skip)]
+    shadow_post: Option<Posterior>,
+    #[serde(skip)]
+    shadow_kernel: Option<SeKernel>,
+    #[serde(skip)]
+    pushes: u64,
     /// The prepared update.
     #[serde(skip)]
     plan: AddPlan,
+}
+
+/// Where a resumable swap stands.
+#[derive(Debug, Clone, Copy)]
+enum Shadow {
+    /// Factorise `K_M` of the candidate pseudo-inputs (`m` of them).
+    Reset { m: usize },
+    /// Absorb the buffered sample with push number `next` (0-based), or the oldest
+    /// still buffered if it was overwritten; then those that came meanwhile.
+    Absorb { next: u64 },
 }
 
 /// What [`FitcGp::prepare`] decided.
@@ -289,6 +311,13 @@ impl FitcGp {
             scratch: Scratch::new(capacity),
             undo: Undo::new(capacity, d),
             plan: AddPlan::default(),
+            shadow: None,
+            shadow_post: Some(Posterior::new(capacity)),
+            shadow_kernel: Some(SeKernel {
+                signal_variance: 1.0,
+                inv_sq_lengthscales: vec![1.0; d],
+            }),
+            pushes: 0,
         }
     }
 
@@ -301,6 +330,17 @@ impl FitcGp {
         }
         self.plan = AddPlan::default();
         self.pending = false;
+        self.shadow = None;
+        if self
+            .shadow_post
+            .as_ref()
+            .is_none_or(|p| p.ld != self.capacity)
+        {
+            self.shadow_post = Some(Posterior::new(self.capacity));
+        }
+        if self.shadow_kernel.is_none() {
+            self.shadow_kernel = Some(self.hp.kernel());
+        }
         self.eval_z.resize(self.capacity * self.hp.n_in, 0.0);
         self.grad.resize(self.params.len(), 0.0);
         if self.sparse.is_none() {
@@ -488,6 +528,9 @@ impl FitcGp {
             u.bw[..m].copy_from_slice(&self.post.bw[..m]);
             u.w[..m].copy_from_slice(&self.post.w[..m]);
         }
+        if u.slot.is_some() {
+            self.pushes += 1;
+        }
         self.data.push(x, y, self.post.samples + 1);
         if plan.novel {
             self.z[m * d..(m + 1) * d].copy_from_slice(x);
@@ -523,6 +566,7 @@ impl FitcGp {
         let (ld, d, m) = (self.capacity, self.hp.n_in, u.m);
         if let Some((y, id, head, len)) = u.slot {
             self.data.undo_push(&u.slot_x, y, id, head, len);
+            self.pushes -= 1;
         }
         if u.full {
             let mm = m + 1;
@@ -753,35 +797,99 @@ impl FitcGp {
             // Never swap in non-finite hyperparameters or pseudo-inputs.
             return LearnStatus::Kept;
         }
-        self.hp.set_params(&self.params[..np]);
-        self.kernel.set_from(&self.hp);
-        // Swap Z with the candidate (params[np..] receives the old Z).
-        for (a, b) in self.z.iter_mut().zip(&mut self.params[np..]) {
-            std::mem::swap(a, b);
+        // The candidate: hyperparameters in `trial_hp`, pseudo-inputs in
+        // `params[np..]`; its posterior is built from the buffer beside the one in use.
+        self.trial_hp.set_params(&self.params[..np]);
+        self.shadow = Some(Shadow::Reset { m: self.post.m });
+        LearnStatus::Running
+    }
+
+    /// Advances a swap in progress by about `budget` flops (at least one unit):
+    /// `Swapped` when the candidate's posterior is complete and replaces the one in
+    /// use (with its hyperparameters and pseudo-inputs), `Kept` if it cannot be built
+    /// (singular `K_M`, or not finite), `Running` until then. The result is the
+    /// posterior [`FitcGp::rebuild_from_buffer`] would give from the samples buffered
+    /// when the last unit runs (bit for bit, if none came meanwhile). Allocation-free.
+    fn advance_swap(&mut self, budget: u64) -> LearnStatus {
+        let (Some(post), Some(kernel)) = (self.shadow_post.as_mut(), self.shadow_kernel.as_mut())
+        else {
+            self.shadow = None;
+            return LearnStatus::Kept;
+        };
+        let (np, d) = (self.hp.n_params(), self.hp.n_in);
+        let sn2 = self.trial_hp.noise_variance();
+        let mut spent = 0u64;
+        loop {
+            let Some(stage) = self.shadow else {
+                return LearnStatus::Kept;
+            };
+            let m = match stage {
+                Shadow::Reset { m } => m,
+                Shadow::Absorb { .. } => post.m,
+            } as u64;
+            let cost = match stage {
+                Shadow::Reset { .. } => m * m * m / 3 + 3 * m * m * d as u64,
+                Shadow::Absorb { .. } => 3 * m * d as u64 + 3 * m * m,
+            };
+            if spent > 0 && spent.saturating_add(cost) > budget {
+                return LearnStatus::Running;
+            }
+            spent = spent.saturating_add(cost);
+            let z = &self.params[np..];
+            match stage {
+                Shadow::Reset { m } => {
+                    kernel.set_from(&self.trial_hp);
+                    if !post.reset(kernel, self.jitter, z, m) {
+                        self.shadow = None;
+                        return LearnStatus::Kept;
+                    }
+                    let oldest = self.pushes - self.data.len() as u64;
+                    self.shadow = Some(Shadow::Absorb { next: oldest });
+                }
+                Shadow::Absorb { next } => {
+                    let oldest = self.pushes - self.data.len() as u64;
+                    let next = next.max(oldest);
+                    if next < self.pushes {
+                        let (x, y, _) = self.data.get((next - oldest) as usize);
+                        post.absorb(kernel, sn2, z, x, y);
+                        self.shadow = Some(Shadow::Absorb { next: next + 1 });
+                        continue;
+                    }
+                    // Every buffered sample is in: solve, check, and swap.
+                    self.shadow = None;
+                    post.solve();
+                    if !post.is_sane() {
+                        return LearnStatus::Kept;
+                    }
+                    std::mem::swap(&mut self.post, post);
+                    self.hp.assign(&self.trial_hp);
+                    self.kernel.set_from(&self.hp);
+                    // Z takes the candidate (params[np..] receives the old Z).
+                    for (a, b) in self.z.iter_mut().zip(&mut self.params[np..]) {
+                        std::mem::swap(a, b);
+                    }
+                    self.swaps += 1;
+                    return LearnStatus::Swapped;
+                }
+            }
         }
-        if self.rebuild_from_buffer() {
-            self.swaps += 1;
-            return LearnStatus::Swapped;
-        }
-        // Revert.
-        self.hp.assign(&self.trial_hp);
-        self.kernel.set_from(&self.hp);
-        for (a, b) in self.z.iter_mut().zip(&mut self.params[np..]) {
-            std::mem::swap(a, b);
-        }
-        self.rebuild_from_buffer();
-        LearnStatus::Kept
     }
 
     /// Ends the running optimisation now and swaps its best point in if it improved the
     /// likelihood (the explicit call; otherwise new values wait for the end of the run).
     pub fn apply_now(&mut self) -> LearnStatus {
-        if !self.running {
-            return LearnStatus::Kept;
+        if self.shadow.is_none() {
+            if !self.running {
+                return LearnStatus::Kept;
+            }
+            self.pending = false;
+            let status = self.ncg.status();
+            let s = self.finish(status);
+            if s != LearnStatus::Running {
+                return s;
+            }
         }
-        self.pending = false;
-        let status = self.ncg.status();
-        self.finish(status)
+        self.advance_swap(u64::MAX)
     }
 
     /// One step of incremental re-optimisation on the buffered samples with an
@@ -798,12 +906,20 @@ impl FitcGp {
     /// `SparseWorkspace::resume`); an evaluation that
     /// does not fit continues in the next step.
     pub fn learn_step_with_budget(&mut self, budget: u64) -> LearnStatus {
+        if self.shadow.is_some() {
+            return self.advance_swap(budget);
+        }
         if !self.running && !self.start_run(None) {
             return LearnStatus::NotEnoughData;
         }
         match self.advance(budget) {
             None | Some(NcgStatus::Running) => LearnStatus::Running,
-            Some(s) => self.finish(s),
+            Some(s) => match self.finish(s) {
+                // The swap's first units run in this step if the budget allows (all of
+                // them with an unlimited budget).
+                LearnStatus::Running if budget == u64::MAX => self.advance_swap(budget),
+                other => other,
+            },
         }
     }
 
@@ -978,7 +1094,9 @@ impl FitcGp {
                 && s != NcgStatus::Running
             {
                 self.ncg.set_options(saved);
-                self.finish(s);
+                if self.finish(s) == LearnStatus::Running {
+                    self.advance_swap(u64::MAX);
+                }
                 return self.last.clone();
             }
         }

@@ -3,9 +3,10 @@
 //! bit, however it is split; samples learned while it is pending are learned again on
 //! the new posterior, as if they had come after the swap; a refused swap changes
 //! nothing. A posterior broken by round-off is rebuilt the same way, in slices run by
-//! the following updates, and ends as sound as one that never broke.
+//! the following updates, and ends as sound as one that never broke. SPGP's swap
+//! (a posterior rebuilt from its buffer of recent samples) is split likewise.
 
-use invdyn_sogp::{GpConfig, Hyperparameters, Sogp, SparseOnlineGp};
+use invdyn_sogp::{GpConfig, Hyperparameters, Sogp, SparseOnlineGp, Spgp};
 
 const D: usize = 6;
 
@@ -199,4 +200,81 @@ fn a_broken_posterior_is_rebuilt_in_slices_by_the_following_updates() {
         err <= 1.25 * err_whole && err < 0.25 * scale,
         "largest difference {err}, whole rebuild {err_whole} (targets up to {scale})"
     );
+}
+
+/// An SPGP (10 pseudo-inputs, a buffer that holds every sample, 5 NCG iterations per
+/// run) after 300 samples, stepping with `flops` per hyperparameter step (0: whole
+/// evaluations and swaps).
+fn spgp(flops: u64) -> Spgp {
+    let cfg = GpConfig {
+        capacity: Some(10),
+        window: Some(1000),
+        max_iterations: 5,
+        learn_step_flops: flops,
+        ..GpConfig::default()
+    };
+    let mut gp = Spgp::new(cfg, D, 1).unwrap();
+    for i in 0..300 {
+        let (x, y) = sample(i);
+        gp.update(&x, &[y]).unwrap();
+    }
+    gp
+}
+
+fn spgp_bits(gp: &Spgp) -> Vec<(u64, u64)> {
+    (0..40)
+        .map(|i| {
+            let (x, _) = sample(1000 + 7 * i);
+            let (m, v) = gp.output(0).predict(&x);
+            (m.to_bits(), v.to_bits())
+        })
+        .collect()
+}
+
+/// Steps until the first optimisation has finished and its swap is under way (or
+/// done); returns the steps taken.
+fn until_finished(gp: &mut Spgp) -> usize {
+    let mut steps = 0;
+    while gp.stats().outputs[0].learning_runs == 0 {
+        gp.learn_step();
+        steps += 1;
+        assert!(steps < 1_000_000, "never finishes");
+    }
+    steps
+}
+
+#[test]
+fn a_split_spgp_swap_is_the_whole_swap_and_absorbs_the_samples_of_meanwhile() {
+    // Whole: the optimisation finishes and swaps in the same step.
+    let mut whole = spgp(0);
+    until_finished(&mut whole);
+    assert_eq!(whole.stats().outputs[0].swaps, 1, "the test needs a swap");
+    // Split, nothing learned meanwhile: the same posterior, bit for bit, over several
+    // steps.
+    let mut split = spgp(20_000);
+    until_finished(&mut split);
+    let mut steps = 0;
+    while split.stats().outputs[0].swaps == 0 {
+        split.learn_step();
+        steps += 1;
+        assert!(steps < 10_000);
+    }
+    assert!(steps >= 3, "{steps} steps: the swap was not split");
+    assert_eq!(spgp_bits(&split), spgp_bits(&whole));
+    // Split with a sample learned before every step of the swap: as the whole swap
+    // followed by those samples.
+    let mut reference = spgp(0);
+    until_finished(&mut reference);
+    let mut interleaved = spgp(20_000);
+    until_finished(&mut interleaved);
+    let mut next = 300;
+    while interleaved.stats().outputs[0].swaps == 0 {
+        let (x, y) = sample(next);
+        interleaved.update(&x, &[y]).unwrap();
+        reference.update(&x, &[y]).unwrap();
+        next += 1;
+        interleaved.learn_step();
+    }
+    assert!(next > 302);
+    assert_eq!(spgp_bits(&interleaved), spgp_bits(&reference));
 }
