@@ -5,7 +5,8 @@
 //! unset hyperparameters are chosen from the training data (see the crate documentation).
 //!
 //! Limits ([`crate::limits`]): `capacity` is `1..=`[`MAX_CAPACITY`], `window`
-//! `0..=`[`MAX_WINDOW`], `max_iterations` `0..=`[`MAX_ITERATIONS`],
+//! `0..=`[`MAX_WINDOW`], `max_iterations` and `fit_max_iterations`
+//! `0..=`[`MAX_ITERATIONS`],
 //! `line_search_iterations` `0..=`[`MAX_LINE_SEARCH_ITERATIONS`], and the buffers the
 //! model needs for `capacity`, `window`, `n_in` (at most
 //! [`MAX_INPUTS`](crate::limits::MAX_INPUTS)) and `n_out` (at most
@@ -40,6 +41,12 @@ use crate::limits::{
 };
 use crate::ncg::NcgOptions;
 
+/// Default [`GpConfig::fit_max_iterations`]. On 21-input arm data with 35 pseudo-inputs
+/// (`tests/spgp_gpy_parity.rs`) the test nMSE of `Spgp::fit` fell from 0.037 / 0.060 /
+/// 0.0098 (three torques) after 50 iterations to 0.0097 / 0.024 / 0.0096 after 500, at
+/// FITC likelihoods equal to or better than GPy's after 1000 L-BFGS-B evaluations.
+pub const DEFAULT_FIT_MAX_ITERATIONS: usize = 500;
+
 /// Default [`GpConfig::learn_step_flops`].
 pub const DEFAULT_LEARN_STEP_FLOPS: u64 = 100_000;
 
@@ -71,8 +78,19 @@ pub struct GpConfig {
     pub noise_floor: f64,
     /// Learn the hyperparameters (default `true`).
     pub optimise: bool,
-    /// NCG iterations per optimisation (default 50; at most [`MAX_ITERATIONS`]).
+    /// NCG iterations per optimisation of online learning and of the batch
+    /// initialisations that use its options (SOGP's and SPGP's `learn_step` and
+    /// `initialise_hyperparameters`, [`crate::Gpr::fit`]'s `D + 2` hyperparameters;
+    /// default 50; at most [`MAX_ITERATIONS`]). [`crate::Spgp::fit`] uses
+    /// [`GpConfig::fit_max_iterations`].
     pub max_iterations: usize,
+    /// NCG iterations of the batch optimisation of [`crate::Spgp::fit`] (default
+    /// [`DEFAULT_FIT_MAX_ITERATIONS`]; at most [`MAX_ITERATIONS`]; at most 100 times as
+    /// many evaluations). It optimises the `M D` pseudo-input coordinates with the
+    /// hyperparameters (`35 x 21 + 23 = 758` parameters for 35 pseudo-inputs on 21
+    /// inputs), which 50 iterations leave far from an optimum; the optimisation still
+    /// ends earlier when the gradient norm falls below `tolerance` times its initial one.
+    pub fit_max_iterations: usize,
     /// NCG stop: gradient norm relative to the initial one (default `1e-4`).
     pub tolerance: f64,
     /// Secant steps per line search, `j_max` (default 10; the thesis uses 25; at most
@@ -182,6 +200,7 @@ impl Default for GpConfig {
             noise_floor: 1e-6,
             optimise: true,
             max_iterations: 50,
+            fit_max_iterations: DEFAULT_FIT_MAX_ITERATIONS,
             tolerance: 1e-4,
             line_search_iterations: 10,
             window: None,
@@ -237,6 +256,17 @@ impl GpConfig {
         }
     }
 
+    /// The options of [`crate::Spgp::fit`]'s batch optimisation: [`GpConfig::ncg_options`]
+    /// with [`GpConfig::fit_max_iterations`] iterations (and at most 100 times as many
+    /// evaluations).
+    pub fn fit_ncg_options(&self) -> NcgOptions {
+        NcgOptions {
+            max_iterations: self.fit_max_iterations,
+            max_evaluations: 100 * self.fit_max_iterations.max(1),
+            ..self.ncg_options()
+        }
+    }
+
     /// Checks the values that do not depend on the data dimensions: sizes against
     /// [`MAX_CAPACITY`], [`MAX_WINDOW`], [`MAX_ITERATIONS`] and
     /// [`MAX_LINE_SEARCH_ITERATIONS`] (the memory budget [`MAX_MODEL_BYTES`] needs the
@@ -276,6 +306,12 @@ impl GpConfig {
         check_size(
             "max_iterations",
             self.max_iterations,
+            MAX_ITERATIONS,
+            "MAX_ITERATIONS",
+        )?;
+        check_size(
+            "fit_max_iterations",
+            self.fit_max_iterations,
             MAX_ITERATIONS,
             "MAX_ITERATIONS",
         )?;
@@ -379,6 +415,7 @@ mod tests {
             noise_floor = 1e-5
             optimise = false
             max_iterations = 20
+            fit_max_iterations = 300
             tolerance = 1e-3
             window = 50
             norm_in = [1.0, 2.0]
@@ -388,6 +425,9 @@ mod tests {
         .unwrap();
         assert_eq!(cfg.kernel, KernelKind::Se);
         assert_eq!(cfg.window, Some(50));
+        assert_eq!((cfg.max_iterations, cfg.fit_max_iterations), (20, 300));
+        assert_eq!(cfg.fit_ncg_options().max_iterations, 300);
+        assert_eq!(cfg.ncg_options().max_iterations, 20);
         assert!(!cfg.optimise);
         assert!(cfg.validate().is_ok());
         assert!(GpConfig::from_toml_str("kernel = \"rbf\"").is_err());
@@ -417,6 +457,14 @@ mod tests {
                 Err(GpError::InvalidConfig { field, .. }) => assert_eq!(field, "restart_growth"),
                 other => panic!("{bad}: {other:?}"),
             }
+        }
+        let cfg = GpConfig {
+            fit_max_iterations: crate::limits::MAX_ITERATIONS + 1,
+            ..GpConfig::default()
+        };
+        match cfg.validate() {
+            Err(GpError::InvalidConfig { field, .. }) => assert_eq!(field, "fit_max_iterations"),
+            other => panic!("{other:?}"),
         }
         let cfg = GpConfig::from_toml_str("validate_swap = false\nrestart_growth = 0.0").unwrap();
         assert!(!cfg.validate_swap && cfg.restart_growth == 0.0 && cfg.validate().is_ok());

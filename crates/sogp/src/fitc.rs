@@ -963,15 +963,29 @@ impl FitcGp {
     /// (`M D` pseudo-input coordinates) the iterations, not the exactness of each line
     /// search, decide how close a run gets to an optimum.
     pub fn optimise_on(&mut self, x: &[f64], y: &[f64], n: usize) -> Option<OptimiseReport> {
-        if !self.start_run(Some((x, y, n))) {
-            return None;
-        }
+        let options = self.ncg.options().clone();
+        self.optimise_on_with(x, y, n, &options)
+    }
+
+    /// [`FitcGp::optimise_on`] with other optimiser settings for this one optimisation
+    /// (`Spgp::fit`'s [`GpConfig::fit_ncg_options`](crate::GpConfig::fit_ncg_options));
+    /// the model's own settings, used by [`FitcGp::learn_step`], are kept.
+    pub fn optimise_on_with(
+        &mut self,
+        x: &[f64],
+        y: &[f64],
+        n: usize,
+        options: &NcgOptions,
+    ) -> Option<OptimiseReport> {
         let saved = self.ncg.options().clone();
-        if saved.curvature == 0.0 {
-            self.ncg.set_options(NcgOptions {
-                curvature: BATCH_CURVATURE,
-                ..saved.clone()
-            });
+        let mut run = options.clone();
+        if run.curvature == 0.0 {
+            run.curvature = BATCH_CURVATURE;
+        }
+        self.ncg.set_options(run);
+        if !self.start_run(Some((x, y, n))) {
+            self.ncg.set_options(saved);
+            return None;
         }
         loop {
             if let Some(s) = self.advance(u64::MAX)

@@ -206,7 +206,9 @@ impl MultiOutput<FitcGp> {
 
     /// Batch training: hyperparameters from the configuration or the data, pseudo-inputs
     /// a seeded random subset of the inputs; if `optimise`, both learned jointly by NCG
-    /// on the FITC likelihood of a seeded subset of at most `window` samples; finally
+    /// (at most [`GpConfig::fit_max_iterations`] iterations; later `learn_step`s use
+    /// `max_iterations`) on the FITC likelihood of a seeded subset of at most `window`
+    /// samples; finally
     /// the posterior of the whole batch (`O(N M^2)`). On error the model is unchanged.
     pub fn fit(&mut self, x: &DMatrix<f64>, y: &DMatrix<f64>) -> Result<FitReport> {
         let (xs, res) = self.front.batch(x, y)?;
@@ -215,6 +217,7 @@ impl MultiOutput<FitcGp> {
         let window = self.config.window.unwrap_or(DEFAULT_WINDOW).max(1);
         let mut outputs = Vec::with_capacity(self.front.n_out);
         let mut reports = Vec::with_capacity(self.front.n_out);
+        let fit_options = self.config.fit_ncg_options();
         for (j, r) in res.iter().enumerate() {
             let seed = self.config.seed.wrapping_add(j as u64);
             let hp = initial_batch_hyperparameters(&self.config, &xs, r, n, d)?;
@@ -237,7 +240,7 @@ impl MultiOutput<FitcGp> {
                 } else {
                     (xs.clone(), r.clone())
                 };
-                gp.optimise_on(&sx, &sy, sy.len())
+                gp.optimise_on_with(&sx, &sy, sy.len(), &fit_options)
             } else {
                 None
             };
