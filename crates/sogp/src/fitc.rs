@@ -42,6 +42,17 @@ use crate::window::Window;
 /// Largest magnitude of a log-hyperparameter explored.
 const MAX_LOG: f64 = 15.0;
 
+/// Clamps every log-hyperparameter of `hp` to `[-MAX_LOG, MAX_LOG]` (a NaN stays NaN).
+fn clamp_log_params(hp: &mut Hyperparameters) {
+    for v in hp
+        .log_lengthscales
+        .iter_mut()
+        .chain([&mut hp.log_signal, &mut hp.log_noise_excess])
+    {
+        *v = v.clamp(-MAX_LOG, MAX_LOG);
+    }
+}
+
 /// The strong-Wolfe curvature fraction of the line searches of a batch optimisation
 /// ([`FitcGp::optimise_on`]; Rasmussen's `minimize` uses 0.1).
 pub const BATCH_CURVATURE: f64 = 0.1;
@@ -692,9 +703,17 @@ impl FitcGp {
             let Some(p) = self.ncg.ask() else {
                 return Some(self.ncg.status());
             };
-            let ok = p[..np].iter().all(|v| at_most(v.abs(), MAX_LOG)) && all_finite(&p[np..]);
+            // The objective is evaluated at the log-hyperparameters clamped to the box
+            // `|theta| <= MAX_LOG` (their gradient is zero outside it, below). Refusing
+            // points outside instead made NCG fail: the noise's log-excess `t_n` runs
+            // into `-MAX_LOG` when the noise reaches its floor (the likelihood still
+            // falls, negligibly, as `t_n -> -inf`), and every step along a direction
+            // that keeps pushing it was refused until the back-off gave up (on 21-input
+            // arm data after 6 to 90 of 500 iterations, at nMSE 2 to 50 times GPy's).
+            let ok = all_finite(p);
             if ok {
                 self.trial_hp.set_params(&p[..np]);
+                clamp_log_params(&mut self.trial_hp);
                 self.eval_z.copy_from_slice(&p[np..]);
             }
             let sparse = self.sparse.as_mut().expect("workspace");
@@ -720,6 +739,14 @@ impl FitcGp {
         self.pending = false;
         self.grad.fill(0.0);
         self.grad[..np].copy_from_slice(sparse.grad_theta());
+        if let Some(p) = self.ncg.ask() {
+            // f(clamp(theta)) is flat in a coordinate outside the box.
+            for (g, v) in self.grad[..np].iter_mut().zip(&p[..np]) {
+                if v.abs() > MAX_LOG {
+                    *g = 0.0;
+                }
+            }
+        }
         // The pseudo-inputs the evaluation began with (more may have been added since).
         let gz = sparse.grad_z();
         self.grad[np..np + gz.len()].copy_from_slice(gz);
@@ -747,6 +774,9 @@ impl FitcGp {
         self.params.copy_from_slice(best);
         self.trial_hp.assign(&self.hp); // backup
         self.trial_hp.set_params(&self.params[..np]);
+        // The value at the best point is that of its clamped hyperparameters.
+        clamp_log_params(&mut self.trial_hp);
+        self.trial_hp.to_params(&mut self.params[..np]);
         let ok = hyperparameters_ok(&self.trial_hp, self.hp.n_in) && all_finite(&self.params);
         self.trial_hp.assign(&self.hp);
         if !ok {
