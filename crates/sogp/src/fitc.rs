@@ -709,7 +709,7 @@ impl FitcGp {
             // into `-MAX_LOG` when the noise reaches its floor (the likelihood still
             // falls, negligibly, as `t_n -> -inf`), and every step along a direction
             // that keeps pushing it was refused until the back-off gave up (on 21-input
-            // arm data after 6 to 90 of 500 iterations, at nMSE 2 to 50 times GPy's).
+            // arm data after 6 to 90 of 500 iterations, at nMSE 1.2 to 85 times GPy's).
             let ok = all_finite(p);
             if ok {
                 self.trial_hp.set_params(&p[..np]);
