@@ -42,9 +42,12 @@ use crate::limits::{
 use crate::ncg::NcgOptions;
 
 /// Default [`GpConfig::fit_max_iterations`]. On 21-input arm data with 35 pseudo-inputs
-/// (`tests/spgp_gpy_parity.rs`) the test nMSE of `Spgp::fit` fell from 0.037 / 0.060 /
-/// 0.0098 (three torques) after 50 iterations to 0.0097 / 0.024 / 0.0096 after 500, at
-/// FITC likelihoods equal to or better than GPy's after 1000 L-BFGS-B evaluations.
+/// (`tests/spgp_gpy_parity.rs`, 800 rows, 7 torques) the mean test nMSE of `Spgp::fit`
+/// is 0.0137 after 50 iterations, 0.0087 after 200, 0.0094 after 500 and 0.0098 after
+/// 1000 (GPy's FITC: 0.0133 after 1000 L-BFGS-B evaluations). The likelihood still
+/// improves from 200 to 500 iterations while the test error is level, and 500 NCG
+/// iterations (about 930 evaluations, 2 s per output there) match GPy's evaluation
+/// budget.
 pub const DEFAULT_FIT_MAX_ITERATIONS: usize = 500;
 
 /// Default [`GpConfig::learn_step_flops`].
