@@ -988,8 +988,8 @@ impl FitcGp {
     /// likelihood. The posterior is rebuilt from the buffer; call
     /// [`FitcGp::fit_posterior`] afterwards to condition on the whole batch.
     ///
-    /// The line search is the inexact one ([`NcgOptions::curvature`] =
-    /// [`BATCH_CURVATURE`]) unless the options ask for one: with hundreds of parameters
+    /// The line search is the inexact one (`NcgOptions::curvature` =
+    /// `BATCH_CURVATURE`) unless the options ask for one: with hundreds of parameters
     /// (`M D` pseudo-input coordinates) the iterations, not the exactness of each line
     /// search, decide how close a run gets to an optimum.
     pub fn optimise_on(&mut self, x: &[f64], y: &[f64], n: usize) -> Option<OptimiseReport> {
