@@ -342,6 +342,8 @@ impl FitcGp {
         self.plan = AddPlan::default();
         self.pending = false;
         self.shadow = None;
+        // Push numbers restart at a load: every buffered sample counts as pushed.
+        self.pushes = self.pushes.max(self.data.len() as u64);
         if self
             .shadow_post
             .as_ref()
@@ -577,7 +579,7 @@ impl FitcGp {
         let (ld, d, m) = (self.capacity, self.hp.n_in, u.m);
         if let Some((y, id, head, len)) = u.slot {
             self.data.undo_push(&u.slot_x, y, id, head, len);
-            self.pushes -= 1;
+            self.pushes = self.pushes.saturating_sub(1);
         }
         if u.full {
             let mm = m + 1;
@@ -873,11 +875,11 @@ impl FitcGp {
                         self.shadow = None;
                         return LearnStatus::Kept;
                     }
-                    let oldest = self.pushes - self.data.len() as u64;
+                    let oldest = self.pushes.saturating_sub(self.data.len() as u64);
                     self.shadow = Some(Shadow::Absorb { next: oldest });
                 }
                 Shadow::Absorb { next } => {
-                    let oldest = self.pushes - self.data.len() as u64;
+                    let oldest = self.pushes.saturating_sub(self.data.len() as u64);
                     let next = next.max(oldest);
                     if next < self.pushes {
                         let (x, y, _) = self.data.get((next - oldest) as usize);

@@ -434,9 +434,14 @@ impl SparseOnlineGp {
                         return None;
                     }
                     spent = spent.saturating_add(cost);
-                    self.rebuild_work.job = Job::Replay {
-                        next: next + 1,
-                        end,
+                    // (`next > end` marks the end, also at `u64::MAX`.)
+                    self.rebuild_work.job = if next < end {
+                        Job::Replay {
+                            next: next + 1,
+                            end,
+                        }
+                    } else {
+                        Job::Replay { next: 1, end: 0 }
                     };
                     self.replay(next);
                 }
@@ -659,9 +664,12 @@ impl SparseOnlineGp {
                     }
                     self.mag_c = mag_c;
                     self.mag_q = mag_q;
-                    w.job = Job::Replay {
-                        next: w.snapshot.last_id + 1,
-                        end: self.counters.updates,
+                    w.job = match w.snapshot.last_id.checked_add(1) {
+                        Some(next) => Job::Replay {
+                            next,
+                            end: self.counters.updates,
+                        },
+                        None => Job::Replay { next: 1, end: 0 },
                     };
                     return Some(true);
                 }
