@@ -76,11 +76,23 @@ pub fn initial_hyperparameters(
         None if cfg.kernel == KernelKind::Se => vec![data_lengthscale_rms(x, n, n_in)],
         None => (0..n_in).map(|d| data_lengthscale(x, n, n_in, d)).collect(),
     };
+    with_lengthscales(cfg, y, n, n_in, &lengthscales)
+}
+
+/// The hyperparameters with `lengthscales` and the variances chosen from the targets
+/// `y` (or set in `cfg`).
+fn with_lengthscales(
+    cfg: &GpConfig,
+    y: &[f64],
+    n: usize,
+    n_in: usize,
+    lengthscales: &[f64],
+) -> Result<Hyperparameters> {
     let (signal, noise) = variances(cfg, y, n);
     Hyperparameters::new(
         cfg.kernel,
         n_in,
-        &lengthscales,
+        lengthscales,
         signal,
         noise,
         cfg.noise_floor,
@@ -115,15 +127,7 @@ pub fn initial_batch_hyperparameters(
         }
         None => (0..n_in).map(spread).collect(),
     };
-    let (signal, noise) = variances(cfg, y, n);
-    Hyperparameters::new(
-        cfg.kernel,
-        n_in,
-        &lengthscales,
-        signal,
-        noise,
-        cfg.noise_floor,
-    )
+    with_lengthscales(cfg, y, n, n_in, &lengthscales)
 }
 
 /// [`initial_hyperparameters`] written into `out`, without allocating, for

@@ -166,6 +166,39 @@ impl RebuildWork {
         self.job = Job::Begin;
     }
 
+    /// After `B_w = L_W L_W^T` is factorised: `alpha = L_B^{-T} B_w^{-1} b` into `b`.
+    fn solve_alpha(&mut self, m: usize) {
+        let ld = self.ld;
+        cholesky::solve_lower(&self.lw, ld, m, &mut self.b[..m]);
+        cholesky::solve_lower_transpose(&self.lw, ld, m, &mut self.b[..m]);
+        cholesky::solve_lower_transpose(&self.lb, ld, m, &mut self.b[..m]);
+    }
+
+    /// First half of `C = L_B^{-T} (B_w^{-1} - I) L_B^{-1}`: `G = L_B^{-T} (B_w^{-1} - I)`.
+    fn correction_g(&mut self, m: usize) {
+        let ld = self.ld;
+        cholesky::inverse(&self.lw, ld, m, &mut self.g, ld);
+        for j in 0..m {
+            self.g[j + j * ld] -= 1.0;
+            cholesky::solve_lower_transpose(&self.lb, ld, m, &mut self.g[j * ld..j * ld + m]);
+        }
+    }
+
+    /// Second half: `C = L_B^{-T} G^T` into `ct` (symmetrised); returns `max |C_ij|`.
+    fn correction_c(&mut self, m: usize) -> f64 {
+        let ld = self.ld;
+        for j in 0..m {
+            for i in 0..m {
+                self.ct[i + j * ld] = self.g[j + i * ld];
+            }
+        }
+        for j in 0..m {
+            cholesky::solve_lower_transpose(&self.lb, ld, m, &mut self.ct[j * ld..j * ld + m]);
+        }
+        linalg::symmetrise(&mut self.ct, ld, m);
+        block_max_abs(&self.ct, ld, m)
+    }
+
     /// Whether this work fits a SOGP with leading dimension `ld`, window `window`.
     pub(crate) fn fits(&self, ld: usize, window: usize) -> bool {
         self.ld == ld && self.data_y.len() == ld + window
@@ -328,29 +361,9 @@ impl SparseOnlineGp {
         if !cholesky::factor(&mut work.lw, ld, m) {
             return false;
         }
-        // alpha = L_B^{-T} B_w^{-1} b.
-        cholesky::solve_lower(&work.lw, ld, m, &mut work.b[..m]);
-        cholesky::solve_lower_transpose(&work.lw, ld, m, &mut work.b[..m]);
-        cholesky::solve_lower_transpose(&work.lb, ld, m, &mut work.b[..m]);
-        // C = L_B^{-T} (B_w^{-1} - I) L_B^{-1}: G = L_B^{-T} M1, C = L_B^{-T} G^T.
-        cholesky::inverse(&work.lw, ld, m, &mut work.g, ld);
-        for j in 0..m {
-            work.g[j + j * ld] -= 1.0;
-            cholesky::solve_lower_transpose(&work.lb, ld, m, &mut work.g[j * ld..j * ld + m]);
-        }
-        for j in 0..m {
-            for i in 0..m {
-                work.ct[i + j * ld] = work.g[j + i * ld];
-            }
-        }
-        for j in 0..m {
-            cholesky::solve_lower_transpose(&work.lb, ld, m, &mut work.ct[j * ld..j * ld + m]);
-        }
-        linalg::symmetrise(&mut work.ct, ld, m);
-        let (mag_c, mag_q) = (
-            block_max_abs(&work.ct, ld, m),
-            block_max_abs(&work.qt, ld, m),
-        );
+        work.solve_alpha(m);
+        work.correction_g(m);
+        let (mag_c, mag_q) = (work.correction_c(m), block_max_abs(&work.qt, ld, m));
         if !(max_abs(&work.b[..m]) <= MAX_STATE && mag_c <= MAX_STATE && mag_q <= MAX_STATE) {
             return false;
         }
@@ -604,39 +617,15 @@ impl SparseOnlineGp {
                         w.job = Job::Idle;
                         return Some(false);
                     }
-                    // alpha = L_B^{-T} B_w^{-1} b.
-                    cholesky::solve_lower(&w.lw, ld, m, &mut w.b[..m]);
-                    cholesky::solve_lower_transpose(&w.lw, ld, m, &mut w.b[..m]);
-                    cholesky::solve_lower_transpose(&w.lb, ld, m, &mut w.b[..m]);
+                    w.solve_alpha(m);
                     w.job = Job::Correct { m };
                 }
                 Job::Correct { m } => {
-                    // G = L_B^{-T} (B_w^{-1} - I).
-                    cholesky::inverse(&w.lw, ld, m, &mut w.g, ld);
-                    for j in 0..m {
-                        w.g[j + j * ld] -= 1.0;
-                        cholesky::solve_lower_transpose(&w.lb, ld, m, &mut w.g[j * ld..j * ld + m]);
-                    }
+                    w.correction_g(m);
                     w.job = Job::Commit { m };
                 }
                 Job::Commit { m } => {
-                    // C = L_B^{-T} G^T.
-                    for j in 0..m {
-                        for i in 0..m {
-                            w.ct[i + j * ld] = w.g[j + i * ld];
-                        }
-                    }
-                    for j in 0..m {
-                        cholesky::solve_lower_transpose(
-                            &w.lb,
-                            ld,
-                            m,
-                            &mut w.ct[j * ld..j * ld + m],
-                        );
-                    }
-                    linalg::symmetrise(&mut w.ct, ld, m);
-                    let (mag_c, mag_q) =
-                        (block_max_abs(&w.ct, ld, m), block_max_abs(&w.job_q, ld, m));
+                    let (mag_c, mag_q) = (w.correction_c(m), block_max_abs(&w.job_q, ld, m));
                     if !(max_abs(&w.b[..m]) <= MAX_STATE
                         && mag_c <= MAX_STATE
                         && mag_q <= MAX_STATE)
