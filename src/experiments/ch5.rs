@@ -92,6 +92,10 @@ pub struct Ch5Config {
     /// The motor-babbling batch of `hyper_init = "babbling"`.
     #[serde(default)]
     pub babbling: Option<BabblingBatch>,
+    /// Trust region of the GPs' online hyperparameter learning
+    /// (`invdyn_sogp::GpConfig::hyper_trust`; absent: unconstrained, as the thesis).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hyper_trust: Option<f64>,
 }
 
 struct Run {
@@ -171,8 +175,8 @@ impl Ch5Config {
             _ => {}
         }
         let gp = self.gp_config();
-        invdyn_sogp::Sogp::new(gp.clone(), 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
-        invdyn_sogp::Spgp::new(gp, 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
+        invdyn_sogp::Sogp::new(gp.clone(), 3 * n, n).map_err(|e| bad(e.to_string()))?;
+        invdyn_sogp::Spgp::new(gp, 3 * n, n).map_err(|e| bad(e.to_string()))?;
         // The asterisk lasts 16 strokes; every run is its first cycle, the training time
         // and one more cycle.
         let len = limits::trajectory("stroke_time", 16.0 * self.stroke_time)?;
@@ -188,6 +192,7 @@ impl Ch5Config {
     fn gp_config(&self) -> invdyn_sogp::GpConfig {
         invdyn_sogp::GpConfig {
             capacity: Some(self.capacity),
+            hyper_trust: self.hyper_trust,
             ..invdyn_sogp::GpConfig::default()
         }
     }
@@ -537,6 +542,11 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         notes.push(
             "LWPR (alt): the [lwpr_alt] settings (shipped: inputs divided by the desired trajectory's standard deviations, init_D = 5); with the thesis' init_D = 0.05 on raw inputs every receptive field spans most of the trajectory (qdd dominates the distance), so its linear models are used far from their centres".into(),
         );
+    }
+    if let Some(r) = cfg.hyper_trust {
+        notes.push(format!(
+            "SOGP and SPGP rows: online hyperparameter learning within a trust region of {r} (in log units) about the initial hyperparameters (hyper_trust; without it the SOGP's learned noise falls to its floor and the wrist joint runs away)"
+        ));
     }
     if opts.quick {
         notes.push(format!(

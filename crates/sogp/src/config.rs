@@ -16,7 +16,8 @@
 //! `noise_variance` in [`MIN_HYPERPARAMETER`]`..=`[`MAX_HYPERPARAMETER`], `noise_floor`
 //! in `0..=`[`MAX_HYPERPARAMETER`], `norm_in` and `norm_out` in
 //! [`MIN_NORM`]`..=`[`MAX_NORM`], `jitter` in `0..=`[`MAX_JITTER`], `novelty` in
-//! `0..=`[`MAX_NOVELTY`], `tolerance` non-negative, `outlier_gate` positive.
+//! `0..=`[`MAX_NOVELTY`], `tolerance` non-negative, `outlier_gate` positive, `hyper_trust` in
+//! `0 < r <=`[`MAX_HYPER_TRUST`].
 //!
 //! ```
 //! let cfg = invdyn_sogp::GpConfig::from_toml_str(r#"
@@ -190,7 +191,32 @@ pub struct GpConfig {
     /// too small) it refuses more. Positive.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub outlier_gate: Option<f64>,
+    /// Optional trust region of online hyperparameter learning (SOGP's and SPGP's
+    /// `learn_step`; off by default:
+    /// unconstrained maximum likelihood, as the thesis): every log-hyperparameter (`log
+    /// sf`, each `log l_d`, and the noise's `t_n` of `sn^2 = noise_floor + exp(2 t_n)`)
+    /// stays within this distance of the value the model started from. That start is
+    /// the batch optimum of `initialise_hyperparameters` (thesis 5.3's motor babbling),
+    /// else the configured values, or those chosen from the data of the first
+    /// optimisation. NCG runs on the objective at the parameters clamped to the box
+    /// (flat outside it).
+    ///
+    /// Why: online learning optimises on the BVs and a window of recent samples. In a
+    /// control loop the window holds a second or less of one smooth trajectory, which
+    /// maximum likelihood explains best with no noise at all; the noise then falls to
+    /// its floor, the SOGP interpolates, its posterior becomes ill-conditioned, and the
+    /// feedforward it gives can destabilise the loop (see `docs/algorithms.md`, "Trust
+    /// region"). `2` lets each lengthscale and `sf` move by a factor of `e^2 ~ 7.4` and
+    /// the noise variance by `e^4 ~ 55` in either direction. Positive and at most
+    /// [`MAX_HYPER_TRUST`]. Batch fits (`fit`, `initialise_hyperparameters`) and exact
+    /// GPR ignore it; SPGP's pseudo-inputs are not confined.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hyper_trust: Option<f64>,
 }
+
+/// Largest [`GpConfig::hyper_trust`]: the width of the whole box `|theta| <= 15` that
+/// online learning explores anyway.
+pub const MAX_HYPER_TRUST: f64 = 30.0;
 
 impl Default for GpConfig {
     fn default() -> Self {
@@ -220,6 +246,7 @@ impl Default for GpConfig {
             seed: 0,
             learn_step_flops: DEFAULT_LEARN_STEP_FLOPS,
             outlier_gate: None,
+            hyper_trust: None,
         }
     }
 }
@@ -397,6 +424,15 @@ impl GpConfig {
         }
         if let Some(k) = self.outlier_gate {
             range("outlier_gate", k, f64::MIN_POSITIVE, f64::MAX, "positive")?;
+        }
+        if let Some(r) = self.hyper_trust {
+            range(
+                "hyper_trust",
+                r,
+                f64::MIN_POSITIVE,
+                MAX_HYPER_TRUST,
+                "positive, at most MAX_HYPER_TRUST",
+            )?;
         }
         Ok(())
     }

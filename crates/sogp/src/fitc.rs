@@ -37,21 +37,8 @@ use crate::rng::SplitMix64;
 use crate::scratch::Scratch;
 use crate::sparse_evidence::{Gradients, SparseObjective, SparseWorkspace};
 use crate::stats::{OptimiseReport, finite_or_max};
+use crate::trust::{clamp_into, flatten};
 use crate::window::Window;
-
-/// Largest magnitude of a log-hyperparameter explored.
-const MAX_LOG: f64 = 15.0;
-
-/// Clamps every log-hyperparameter of `hp` to `[-MAX_LOG, MAX_LOG]` (a NaN stays NaN).
-fn clamp_log_params(hp: &mut Hyperparameters) {
-    for v in hp
-        .log_lengthscales
-        .iter_mut()
-        .chain([&mut hp.log_signal, &mut hp.log_noise_excess])
-    {
-        *v = v.clamp(-MAX_LOG, MAX_LOG);
-    }
-}
 
 /// The strong-Wolfe curvature fraction of the line searches of a batch optimisation
 /// ([`FitcGp::optimise_on`]; Rasmussen's `minimize` uses 0.1).
@@ -193,6 +180,24 @@ pub struct FitcGp {
     runs: u64,
     swaps: u64,
     last: Option<OptimiseReport>,
+    /// Trust region of online learning ([`crate::GpConfig::hyper_trust`]; `None`: the
+    /// box `|theta| <= 15` only), its centre (the hyperparameters when online learning
+    /// first started; set once `anchored`), and whether the running optimisation is an
+    /// online one (batch fits, [`FitcGp::optimise_on`], ignore the region).
+    #[serde(default)]
+    trust: Option<f64>,
+    #[serde(default)]
+    anchor: Vec<f64>,
+    #[serde(default)]
+    anchored: bool,
+    #[serde(default)]
+    online: bool,
+    /// The hyperparameters of the point under evaluation, clamped onto the box, and
+    /// which of them were clamped.
+    #[serde(skip)]
+    point: Vec<f64>,
+    #[serde(skip)]
+    clamped: Vec<bool>,
     #[serde(skip)]
     sparse: Option<SparseWorkspace>,
     /// A FITC evaluation is under way in `sparse` at `eval_z` and `trial_hp` (not
@@ -296,7 +301,8 @@ impl FitcGp {
         options: NcgOptions,
     ) -> Self {
         let d = hp.n_in;
-        let np = hp.n_params() + capacity * d;
+        let nh = hp.n_params();
+        let np = nh + capacity * d;
         Self {
             kernel: hp.kernel(),
             trial_hp: hp.clone(),
@@ -315,6 +321,12 @@ impl FitcGp {
             runs: 0,
             swaps: 0,
             last: None,
+            trust: None,
+            anchor: vec![0.0; nh],
+            anchored: false,
+            online: false,
+            point: vec![0.0; nh],
+            clamped: vec![false; nh],
             sparse: Some(SparseWorkspace::new(window, capacity, d)),
             pending: false,
             eval_z: vec![0.0; capacity * d],
@@ -356,6 +368,13 @@ impl FitcGp {
         }
         self.eval_z.resize(self.capacity * self.hp.n_in, 0.0);
         self.grad.resize(self.params.len(), 0.0);
+        let nh = self.hp.n_params();
+        if self.anchor.len() != nh {
+            self.anchor = vec![0.0; nh];
+            self.anchored = false;
+        }
+        self.point.resize(nh, 0.0);
+        self.clamped.resize(nh, false);
         if self.sparse.is_none() {
             self.sparse = Some(SparseWorkspace::new(
                 self.data.capacity(),
@@ -702,6 +721,29 @@ impl FitcGp {
             .ok()
     }
 
+    /// Confines online learning to a trust region of half-width `trust` about the
+    /// hyperparameters it starts from ([`crate::GpConfig::hyper_trust`]; `None`: off).
+    pub fn with_trust(mut self, trust: Option<f64>) -> Self {
+        self.trust = trust;
+        self
+    }
+
+    /// The trust region's half-width, if one is set.
+    pub fn trust(&self) -> Option<f64> {
+        self.trust
+    }
+
+    /// Where the trust region is centred (the log-hyperparameters when online learning
+    /// first started), once it has.
+    pub fn anchor(&self) -> Option<&[f64]> {
+        self.anchored.then_some(&self.anchor[..])
+    }
+
+    /// The trust region in force for the running optimisation (online ones only).
+    fn region(&self) -> Option<f64> {
+        if self.online { self.trust } else { None }
+    }
+
     /// Starts an optimisation on the `n` row-major samples (at most the window size).
     fn start_run(&mut self, x: Option<(&[f64], &[f64], usize)>) -> bool {
         let d = self.hp.n_in;
@@ -728,6 +770,12 @@ impl FitcGp {
         self.n_snap = n;
         let np = self.hp.n_params();
         self.hp.to_params(&mut self.params[..np]);
+        self.online = x.is_none();
+        if self.online && !self.anchored {
+            // The trust region is centred where online learning starts.
+            self.anchor.copy_from_slice(&self.params[..np]);
+            self.anchored = true;
+        }
         self.params[np..].copy_from_slice(&self.z);
         self.ncg.reset(&self.params);
         self.running = true;
@@ -746,11 +794,13 @@ impl FitcGp {
             self.sparse = Some(SparseWorkspace::new(self.data.capacity(), self.capacity, d));
         }
         if !self.pending {
+            let trust = self.region();
             let Some(p) = self.ncg.ask() else {
                 return Some(self.ncg.status());
             };
             // The objective is evaluated at the log-hyperparameters clamped to the box
-            // `|theta| <= MAX_LOG` (their gradient is zero outside it, below). Refusing
+            // `|theta| <= MAX_LOG` (and, online, the trust region; `crate::trust`;
+            // their gradient is zero outside it, below). Refusing
             // points outside instead made NCG fail: the noise's log-excess `t_n` runs
             // into `-MAX_LOG` when the noise reaches its floor (the likelihood still
             // falls, negligibly, as `t_n -> -inf`), and every step along a direction
@@ -758,8 +808,14 @@ impl FitcGp {
             // arm data after 6 to 90 of 500 iterations, at nMSE 1.2 to 85 times GPy's).
             let ok = all_finite(p);
             if ok {
-                self.trial_hp.set_params(&p[..np]);
-                clamp_log_params(&mut self.trial_hp);
+                clamp_into(
+                    &p[..np],
+                    &self.anchor,
+                    trust,
+                    &mut self.point,
+                    &mut self.clamped,
+                );
+                self.trial_hp.set_params(&self.point);
                 self.eval_z.copy_from_slice(&p[np..]);
             }
             let sparse = self.sparse.as_mut().expect("workspace");
@@ -785,14 +841,8 @@ impl FitcGp {
         self.pending = false;
         self.grad.fill(0.0);
         self.grad[..np].copy_from_slice(sparse.grad_theta());
-        if let Some(p) = self.ncg.ask() {
-            // f(clamp(theta)) is flat in a coordinate outside the box.
-            for (g, v) in self.grad[..np].iter_mut().zip(&p[..np]) {
-                if v.abs() > MAX_LOG {
-                    *g = 0.0;
-                }
-            }
-        }
+        // f(clamp(theta)) is flat in a coordinate outside the box.
+        flatten(&mut self.grad[..np], &self.clamped);
         // The pseudo-inputs the evaluation began with (more may have been added since).
         let gz = sparse.grad_z();
         self.grad[np..np + gz.len()].copy_from_slice(gz);
@@ -816,22 +866,25 @@ impl FitcGp {
             return LearnStatus::Kept;
         }
         let np = self.hp.n_params();
-        let best = self.ncg.best();
-        self.params.copy_from_slice(best);
-        self.trial_hp.assign(&self.hp); // backup
-        self.trial_hp.set_params(&self.params[..np]);
+        self.params.copy_from_slice(self.ncg.best());
         // The value at the best point is that of its clamped hyperparameters.
-        clamp_log_params(&mut self.trial_hp);
-        self.trial_hp.to_params(&mut self.params[..np]);
-        let ok = hyperparameters_ok(&self.trial_hp, self.hp.n_in) && all_finite(&self.params);
+        let trust = self.region();
+        clamp_into(
+            &self.params[..np],
+            &self.anchor,
+            trust,
+            &mut self.point,
+            &mut self.clamped,
+        );
+        self.params[..np].copy_from_slice(&self.point);
+        // The candidate: hyperparameters in `trial_hp`, pseudo-inputs in
+        // `params[np..]`; its posterior is built from the buffer beside the one in use.
         self.trial_hp.assign(&self.hp);
-        if !ok {
+        self.trial_hp.set_params(&self.params[..np]);
+        if !(hyperparameters_ok(&self.trial_hp, self.hp.n_in) && all_finite(&self.params)) {
             // Never swap in non-finite hyperparameters or pseudo-inputs.
             return LearnStatus::Kept;
         }
-        // The candidate: hyperparameters in `trial_hp`, pseudo-inputs in
-        // `params[np..]`; its posterior is built from the buffer beside the one in use.
-        self.trial_hp.set_params(&self.params[..np]);
         self.shadow = Some(Shadow::Reset { m: self.post.m });
         LearnStatus::Running
     }
@@ -970,6 +1023,7 @@ impl FitcGp {
             ));
         }
         check_hyperparameters(&f("trial_hp"), &self.trial_hp, n_in)?;
+        crate::trust::check_loaded(path, self.trust, &self.anchor, self.hp.n_params())?;
         if self.trial_hp.kind != self.hp.kind {
             return Err(invalid_model(
                 f("trial_hp.kind"),

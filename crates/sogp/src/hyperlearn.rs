@@ -34,7 +34,11 @@
 //!   (old) snapshot, which says nothing about the data the model has now.
 //!
 //! Log-hyperparameters are confined to `|theta| <= 15` (outside, the objective reports
-//! "not evaluable" and NCG backs off). Everything is preallocated: steps do not allocate.
+//! "not evaluable" and NCG backs off). With a trust region ([`GpConfig::hyper_trust`]
+//! `= r`) they are confined instead to `theta_0 +- r` around the values the model started
+//! from (and `|theta| <= 15`): NCG minimises `f(clamp(theta))`, which is flat in the
+//! coordinates outside the box, so a direction that keeps pushing against it stops
+//! there instead of being refused. Everything is preallocated: steps do not allocate.
 //!
 //! **Bounded steps.** A step does a bounded amount of work
 //! ([`HyperLearner::step_with_budget`], in approximate floating-point operations;
@@ -58,6 +62,7 @@ use crate::online::check_hyperparameters;
 use crate::rebuild::collect_data;
 use crate::sparse_evidence::{Gradients, SparseObjective, SparseWorkspace};
 use crate::stats::{OptimiseReport, finite_or_max};
+use crate::trust::{MAX_LOG, clamp_into, flatten};
 
 /// The objective online hyperparameter learning minimises (config key `learn_objective`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -91,8 +96,6 @@ impl LearnObjective {
 /// Smallest jitter for `K_B` inside the sparse objectives.
 const SPARSE_JITTER: f64 = 1e-6;
 
-/// Largest magnitude of a log-hyperparameter the learner explores.
-const MAX_LOG: f64 = 15.0;
 /// Smallest data set worth optimising on.
 const MIN_POINTS: usize = 8;
 
@@ -151,6 +154,13 @@ pub struct HyperLearner {
     running: bool,
     trial: Hyperparameters,
     params: Vec<f64>,
+    /// See [`GpConfig::hyper_trust`] (`None`: the box `|theta| <= 15` only).
+    #[serde(default)]
+    trust: Option<f64>,
+    /// The log-hyperparameters the trust region is centred on: the start of the first
+    /// optimisation (the hyperparameters in use, or the data-driven start).
+    #[serde(default)]
+    anchor: Vec<f64>,
     data_x: Vec<f64>,
     data_y: Vec<f64>,
     n_data: usize,
@@ -187,6 +197,12 @@ pub struct HyperLearner {
     /// The gradient of the last finished evaluation.
     #[serde(skip)]
     grad: Vec<f64>,
+    /// The point under evaluation, confined to the box, and which coordinates were
+    /// clamped (their gradient is zero).
+    #[serde(skip)]
+    point: Vec<f64>,
+    #[serde(skip)]
+    clamped: Vec<bool>,
     #[serde(skip)]
     evidence: Option<EvidenceWorkspace>,
     #[serde(skip)]
@@ -216,6 +232,8 @@ impl HyperLearner {
             ncg: Ncg::new(&params, options),
             running: false,
             trial: hp,
+            trust: None,
+            anchor: params.clone(),
             params,
             data_x: vec![0.0; cap * d],
             data_y: vec![0.0; cap],
@@ -233,6 +251,8 @@ impl HyperLearner {
             last_check: None,
             pending: Pending::Idle,
             grad: vec![0.0; np],
+            point: vec![0.0; np],
+            clamped: vec![false; np],
             evidence,
             sparse,
         }
@@ -245,6 +265,24 @@ impl HyperLearner {
         self.validate_swap = validate_swap;
         self.restart_growth = restart_growth;
         self
+    }
+
+    /// Confines online learning to a trust region of half-width `trust` about the
+    /// hyperparameters the model starts from ([`GpConfig::hyper_trust`]; `None`: off).
+    pub fn with_trust(mut self, trust: Option<f64>) -> Self {
+        self.trust = trust;
+        self
+    }
+
+    /// The trust region's half-width, if one is set ([`GpConfig::hyper_trust`]).
+    pub fn trust(&self) -> Option<f64> {
+        self.trust
+    }
+
+    /// The log-hyperparameters the trust region is centred on (the order of
+    /// [`Hyperparameters::to_params`]).
+    pub fn anchor(&self) -> &[f64] {
+        &self.anchor
     }
 
     /// The last validated swap decision: the objective of the new and of the
@@ -275,7 +313,15 @@ impl HyperLearner {
     /// Recreates the workspaces that are not serialised.
     pub(crate) fn restore(&mut self, gp: &SparseOnlineGp) {
         let d = gp.hyperparameters().n_in;
-        self.grad.resize(self.params.len(), 0.0);
+        let np = self.params.len();
+        self.grad.resize(np, 0.0);
+        self.point.resize(np, 0.0);
+        self.clamped.resize(np, false);
+        if self.anchor.is_empty() {
+            // Saved before trust regions existed: centred on the hyperparameters in use.
+            self.anchor.resize(np, 0.0);
+            gp.hyperparameters().to_params(&mut self.anchor);
+        }
         let cap = self.data_y.len();
         if self.evidence.is_none() && self.sparse.is_none() {
             (self.evidence, self.sparse) =
@@ -325,6 +371,7 @@ impl HyperLearner {
                 ),
             ));
         }
+        crate::trust::check_loaded(path, self.trust, &self.anchor, np)?;
         for (field, v) in [
             ("data_x", &self.data_x),
             ("data_y", &self.data_y),
@@ -448,6 +495,10 @@ impl HyperLearner {
                 initial_hyperparameters_into(cfg, x, y, n, d, &mut self.trial);
             }
             self.trial.to_params(&mut self.params);
+            if self.runs == 0 {
+                // The trust region is centred on where learning starts.
+                self.anchor.copy_from_slice(&self.params);
+            }
             self.ncg.reset(&self.params);
             self.running = true;
         }
@@ -614,14 +665,21 @@ impl HyperLearner {
             let Some(p) = self.ncg.ask() else {
                 return Some(self.ncg.status());
             };
-            if p.iter().any(|v| !at_most(v.abs(), MAX_LOG)) {
+            if !confine(
+                p,
+                &self.anchor,
+                self.trust,
+                &mut self.point,
+                &mut self.clamped,
+            ) {
                 self.grad.fill(0.0);
                 return Some(self.ncg.tell(f64::NAN, &self.grad));
             }
-            self.trial.set_params(p);
+            self.trial.set_params(&self.point);
             self.begin_eval(None, Gradients::THETA);
         }
         let f = self.continue_eval(budget)?;
+        flatten(&mut self.grad, &self.clamped);
         Some(self.ncg.tell(f, &self.grad))
     }
 
@@ -643,7 +701,18 @@ impl HyperLearner {
         if !self.ncg.best_value().is_finite() {
             return LearnStatus::Kept;
         }
-        self.trial.set_params(self.ncg.best());
+        // The value at the best point is that of its clamped hyperparameters.
+        let best = self.ncg.best();
+        if !confine(
+            best,
+            &self.anchor,
+            self.trust,
+            &mut self.point,
+            &mut self.clamped,
+        ) {
+            return LearnStatus::Kept;
+        }
+        self.trial.set_params(&self.point);
         if !self.trial.is_finite() {
             return LearnStatus::Kept;
         }
@@ -662,4 +731,24 @@ impl HyperLearner {
             LearnStatus::Kept
         }
     }
+}
+
+/// The point to evaluate for NCG's `p`, into `point` (`clamped`: the coordinates
+/// moved); `false` if `p` cannot be evaluated. Without a trust region a point outside
+/// `|theta| <= MAX_LOG` is refused (NCG backs off); with one it is clamped onto the
+/// region's box (`crate::trust`).
+fn confine(
+    p: &[f64],
+    anchor: &[f64],
+    trust: Option<f64>,
+    point: &mut [f64],
+    clamped: &mut [bool],
+) -> bool {
+    if !p.iter().all(|v| v.is_finite())
+        || trust.is_none() && p.iter().any(|v| !at_most(v.abs(), MAX_LOG))
+    {
+        return false;
+    }
+    clamp_into(p, anchor, trust, point, clamped);
+    true
 }

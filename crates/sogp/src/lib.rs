@@ -116,6 +116,7 @@ mod sogp;
 mod sparse_evidence;
 mod spgp;
 pub mod stats;
+mod trust;
 #[cfg(test)]
 mod unit_tests;
 mod window;

@@ -104,6 +104,7 @@ fn settings(config: &GpConfig) -> SogpSettings {
 fn learner(config: &GpConfig, gp: &SparseOnlineGp, auto: Option<GpConfig>) -> HyperLearner {
     HyperLearner::new(gp, config.learn_objective, config.ncg_options(), auto)
         .with_safeguards(config.validate_swap, config.restart_growth)
+        .with_trust(config.hyper_trust)
 }
 
 impl OutputGp for SparseOnlineGp {

@@ -86,6 +86,7 @@ fn make(config: &GpConfig, hp: Hyperparameters) -> FitcGp {
         config.jitter.unwrap_or(DEFAULT_JITTER),
         config.ncg_options(),
     )
+    .with_trust(config.hyper_trust)
 }
 
 impl OutputGp for FitcGp {

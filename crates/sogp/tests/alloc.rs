@@ -137,6 +137,32 @@ fn hot_paths_do_not_allocate() {
         swapped >= 2,
         "the learning steps swapped hyperparameters in {swapped} times"
     );
+    // The same with a trust region (`hyper_trust`): clamping the points is in place.
+    let mut held = Sogp::new(
+        GpConfig {
+            hyper_trust: Some(0.5),
+            ..cfg.clone()
+        },
+        2,
+        2,
+    )
+    .unwrap();
+    for p in &pts[..50] {
+        held.update(p, &[f2(p), 1.0]).unwrap();
+    }
+    let mut held_swaps = 0;
+    checks.push((
+        "sogp learn_step with a trust region",
+        allocations(|| {
+            for p in &pts[50..250] {
+                held.update(p, &[f2(p), 1.0]).unwrap();
+                if let Some((_, LearnStatus::Swapped)) = held.learn_step() {
+                    held_swaps += 1;
+                }
+            }
+        }),
+    ));
+    assert!(held_swaps >= 1, "with a trust region: {held_swaps} swaps");
 
     // Exact GP: update up to its capacity, predict.
     let mut rng = Rng::new(2);

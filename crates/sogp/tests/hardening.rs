@@ -278,6 +278,11 @@ fn every_number_of_the_configuration_is_range_checked() {
             &[0.0, -3.0, f64::NAN, f64::INFINITY],
         ),
         (
+            "hyper_trust",
+            |c, v| c.hyper_trust = Some(v),
+            &[0.0, -1.0, 30.5, f64::NAN, f64::INFINITY],
+        ),
+        (
             "max_iterations",
             |c, v| c.max_iterations = v as usize,
             &[1e5, 1e19],
