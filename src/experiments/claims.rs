@@ -235,6 +235,31 @@ pub fn evaluate(o: &Outcomes) -> Vec<Claim> {
         ],
     );
     b.less(
+        "5.4c",
+        "5.4, Table 5.2",
+        "after 150 s with the gravity prior, the learners have compensated for friction and clearly outperform CT with the erroneous model",
+        &[
+            (
+                "LWPR 150 s",
+                avg(o, g, "LWPR, 150s (4"),
+                "CT",
+                avg(o, g, "CT"),
+            ),
+            (
+                "SPGP 150 s",
+                avg(o, g, "SPGP, 150s (1"),
+                "CT",
+                avg(o, g, "CT"),
+            ),
+            (
+                "SOGP 150 s",
+                avg(o, g, "SOGP, 150s (1"),
+                "CT",
+                avg(o, g, "CT"),
+            ),
+        ],
+    );
+    b.less(
         "5.4b",
         "5.4 (our second LWPR setting)",
         "after training, LWPR with std-normalised inputs (init_D = 5) outperforms CT with the erroneous model (full prior)",
