@@ -21,6 +21,15 @@
 //! each run's tick latencies, overruns and samples learned are printed with the
 //! optimisations each output finished and swapped in, and the bench panics if in some
 //! run an output finished none within its 5 s, or samples went unlearned.
+//!
+//! `tick_worst_case/*` measures the worst tick of the learning benches apart from the
+//! machine: on a shared VM the CPU time of the same work varies several-fold from one
+//! run to the next, so the maximum of one pass is the machine's. Each learning
+//! controller runs on the deterministic cost clock, so that every replay of the same
+//! 20000 states does the same work tick by tick; the bench prints the largest over
+//! ticks of each tick's smallest CPU time over the replays, beside the single-pass
+//! maximum, and `calibration_fixed_workload` shows what the same method and the
+//! single pass give for a fixed arithmetic workload.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use invdyn_controller::*;
@@ -35,6 +44,15 @@ fn controller_with(
     schedule: Schedule,
     fallback: Option<Box<dyn InverseModel>>,
 ) -> Controller {
+    controller_on(law, schedule, fallback, Box::new(WallClock::default()))
+}
+
+fn controller_on(
+    law: Law,
+    schedule: Schedule,
+    fallback: Option<Box<dyn InverseModel>>,
+    clock: Box<dyn Clock>,
+) -> Controller {
     let cfg = ControllerConfig {
         period_s: 1e-3,
         gains: Gains::from_natural_frequency(6, 20.0, 1.0),
@@ -43,7 +61,7 @@ fn controller_with(
         max_model_output: None,
         schedule,
     };
-    Controller::new(cfg, law, fallback, Box::new(WallClock::default())).unwrap()
+    Controller::new(cfg, law, fallback, clock).unwrap()
 }
 
 /// CPU time of the calling thread, ns.
@@ -176,66 +194,9 @@ fn bench(c: &mut Criterion) {
 
     // Learning every tick on a moving (PE-like) state: LWPR with the RBD prior, SOGP
     // (35 basis vectors, gravity prior) with hyperparameter steps as the budget allows.
-    let prior = RbdPrior::new(model.clone(), Output::Torque).unwrap();
-    let gprior = RbdPrior::new(model.gravity_only(), Output::Torque).unwrap();
-    let mut lwpr = invdyn_lwpr::Lwpr::new(invdyn_lwpr::LwprConfig::default(), 18, 6).unwrap();
-    lwpr.set_shared_prior(lwpr_prior(&prior));
-    let mut sogp = invdyn_sogp::Sogp::new(
-        invdyn_sogp::GpConfig {
-            capacity: Some(35),
-            ..Default::default()
-        },
-        18,
-        6,
-    )
-    .unwrap();
-    sogp.set_prior(Some(gp_prior(&gprior)));
-    let states: Vec<[f64; 18]> = (0..4000)
-        .map(|k| {
-            let t = k as f64 * 1e-3;
-            std::array::from_fn(|i| {
-                let j = (i % 6) as f64;
-                match i / 6 {
-                    0 => [0.0, 0.8, -2.0, 0.0, 0.5, 0.0][i % 6] + 0.3 * (t * (1.0 + 0.2 * j)).sin(),
-                    1 => 0.3 * (1.0 + 0.2 * j) * (t * (1.0 + 0.2 * j)).cos(),
-                    _ => -0.3 * (1.0 + 0.2 * j).powi(2) * (t * (1.0 + 0.2 * j)).sin(),
-                }
-            })
-        })
-        .collect();
+    let states = learning_states();
     let mut g = c.benchmark_group("tick_learning");
-    // Every tick's sample is due at once (1 kHz updates).
-    let every_tick = Schedule {
-        update_hz: Some(1000.0),
-        ..Schedule::default()
-    };
-    let blended = Schedule {
-        blend: Some(Blend {
-            scale: vec![5.0, 5.0, 5.0, 0.5, 0.5, 0.5],
-        }),
-        ..every_tick.clone()
-    };
-    type Prior = Option<Box<dyn InverseModel>>;
-    let runs: Vec<(&str, Law, Schedule, Prior)> = vec![
-        (
-            "lwpr_rbd_prior_update_every_tick",
-            Law::Feedforward(Box::new(LwprModel::new(lwpr.clone()))),
-            every_tick.clone(),
-            None,
-        ),
-        (
-            "lwpr_rbd_prior_update_every_tick_blended",
-            Law::Feedforward(Box::new(LwprModel::new(lwpr))),
-            blended,
-            Some(rbd()),
-        ),
-        (
-            "sogp35_gravity_prior_update_every_tick_plus_ncg",
-            Law::Feedforward(Box::new(SogpModel::new(sogp))),
-            every_tick,
-            None,
-        ),
-    ];
+    let runs = learning_setups(&model);
     let mut failures = Vec::new();
     for (name, law, schedule, fallback) in runs {
         let mut ctl = controller_with(law, schedule, fallback);
@@ -449,5 +410,211 @@ fn closed_loop(c: &mut Criterion) {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-criterion_group!(benches, bench, closed_loop);
+criterion_group!(benches, bench, closed_loop, worst_case);
 criterion_main!(benches);
+
+/// The moving (PE-like) states the learning benches feed, 4 s at 1 kHz: measured =
+/// reference, `[q, qd, qdd]`.
+fn learning_states() -> Vec<[f64; 18]> {
+    (0..4000)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            std::array::from_fn(|i| {
+                let j = (i % 6) as f64;
+                match i / 6 {
+                    0 => [0.0, 0.8, -2.0, 0.0, 0.5, 0.0][i % 6] + 0.3 * (t * (1.0 + 0.2 * j)).sin(),
+                    1 => 0.3 * (1.0 + 0.2 * j) * (t * (1.0 + 0.2 * j)).cos(),
+                    _ => -0.3 * (1.0 + 0.2 * j).powi(2) * (t * (1.0 + 0.2 * j)).sin(),
+                }
+            })
+        })
+        .collect()
+}
+
+type Prior = Option<Box<dyn InverseModel>>;
+
+/// The learning benches, fresh: name, law, schedule and fallback model. LWPR with the
+/// RBD prior (also with the confidence blend), SOGP (35 basis vectors, gravity prior)
+/// with hyperparameter steps as the budget allows; every tick's sample is due at once
+/// (1 kHz updates).
+fn learning_setups(model: &Model) -> Vec<(&'static str, Law, Schedule, Prior)> {
+    let rbd = || Box::new(RbdModel::new(model.clone(), Output::Torque).unwrap());
+    let prior = RbdPrior::new(model.clone(), Output::Torque).unwrap();
+    let gprior = RbdPrior::new(model.gravity_only(), Output::Torque).unwrap();
+    let lwpr = || {
+        let mut l = invdyn_lwpr::Lwpr::new(invdyn_lwpr::LwprConfig::default(), 18, 6).unwrap();
+        l.set_shared_prior(lwpr_prior(&prior));
+        l
+    };
+    let mut sogp = invdyn_sogp::Sogp::new(
+        invdyn_sogp::GpConfig {
+            capacity: Some(35),
+            ..Default::default()
+        },
+        18,
+        6,
+    )
+    .unwrap();
+    sogp.set_prior(Some(gp_prior(&gprior)));
+    let every_tick = Schedule {
+        update_hz: Some(1000.0),
+        ..Schedule::default()
+    };
+    let blended = Schedule {
+        blend: Some(Blend {
+            scale: vec![5.0, 5.0, 5.0, 0.5, 0.5, 0.5],
+        }),
+        ..every_tick.clone()
+    };
+    vec![
+        (
+            "lwpr_rbd_prior_update_every_tick",
+            Law::Feedforward(Box::new(LwprModel::new(lwpr()))),
+            every_tick.clone(),
+            None,
+        ),
+        (
+            "lwpr_rbd_prior_update_every_tick_blended",
+            Law::Feedforward(Box::new(LwprModel::new(lwpr()))),
+            blended,
+            Some(rbd()),
+        ),
+        (
+            "sogp35_gravity_prior_update_every_tick_plus_ncg",
+            Law::Feedforward(Box::new(SogpModel::new(sogp))),
+            every_tick,
+            None,
+        ),
+    ]
+}
+
+/// Ticks of one replay of the worst-case bench.
+const REPLAY_TICKS: usize = 20_000;
+
+/// One tick of a learning controller on state `s` (measured = reference).
+fn learning_tick(ctl: &mut Controller, s: &[f64; 18], u: &mut [f64; 6]) {
+    let r = Reference {
+        q: &s[..6],
+        qd: &s[6..12],
+        qdd: &s[12..],
+    };
+    let m = Measured {
+        q: &s[..6],
+        qd: &s[6..12],
+        qdd: &s[12..],
+    };
+    ctl.tick(r, m, std::hint::black_box(u)).unwrap();
+}
+
+/// The work of the learning ticks apart from the machine's jitter. On a shared VM the
+/// CPU time of one tick varies several-fold for the same work (the calibration below:
+/// a fixed arithmetic workload), so the maximum of one pass measures the machine. Here
+/// each learning controller runs on the deterministic cost clock, which makes its
+/// schedule, and so every tick's work, the same in every replay of the same
+/// `REPLAY_TICKS` states; the replays are repeated for criterion's measurement time,
+/// and the printed worst case is the largest over ticks of each tick's smallest CPU
+/// time over the replays (the tick's work with the least interference), beside the
+/// single-pass maximum. The cost clock charges the default `Costs` (20 us control,
+/// 50 us per update and background step) against the 800 us budget, so every tick
+/// learns its sample and takes a hyperparameter step: at least the work the wall-clock
+/// benches do.
+fn worst_case(c: &mut Criterion) {
+    let model = Model::load("puma560").unwrap();
+    let states = learning_states();
+    let mut g = c.benchmark_group("tick_worst_case");
+    let n_setups = learning_setups(&model).len();
+    for index in 0..=n_setups {
+        let name = if index < n_setups {
+            learning_setups(&model)[index].0
+        } else {
+            "calibration_fixed_workload"
+        };
+        let fresh = || {
+            let (_, law, schedule, fallback) = learning_setups(&model).swap_remove(index);
+            controller_on(
+                law,
+                schedule,
+                fallback,
+                Box::new(CostClock::new(Costs::default())),
+            )
+        };
+        // times[r][k]: CPU time of tick k in replay r (ns).
+        let mut times: Vec<Vec<u64>> = Vec::new();
+        let mut current: Vec<u64> = Vec::with_capacity(REPLAY_TICKS);
+        let mut ctl = (index < n_setups).then(fresh);
+        // What the last whole replay learned.
+        let mut learned = String::new();
+        let mut u = [0.0; 6];
+        let mut work = [1.0f64; 256];
+        g.bench_function(name, |b| {
+            b.iter_custom(|iters| {
+                let mut total = std::time::Duration::ZERO;
+                for _ in 0..iters {
+                    let k = current.len();
+                    let t0 = std::time::Instant::now();
+                    let c0 = thread_cpu_ns();
+                    match ctl.as_mut() {
+                        Some(ctl) => learning_tick(ctl, &states[k % states.len()], &mut u),
+                        None => fixed_workload(&mut work),
+                    }
+                    current.push(thread_cpu_ns() - c0);
+                    total += t0.elapsed();
+                    if current.len() == REPLAY_TICKS {
+                        times.push(std::mem::replace(
+                            &mut current,
+                            Vec::with_capacity(REPLAY_TICKS),
+                        ));
+                        if let Some(done) = ctl.is_some().then(|| ctl.replace(fresh())).flatten() {
+                            let c = done.counters();
+                            learned = format!(
+                                "; a replay learned {} of {} samples ({} deferred, {} dropped), {} hyperparameter steps, {} overruns",
+                                c.samples_learned,
+                                c.samples_enqueued,
+                                c.samples_deferred,
+                                c.samples_dropped,
+                                c.background_steps,
+                                c.overruns,
+                            );
+                        }
+                    }
+                }
+                total
+            })
+        });
+        if times.is_empty() {
+            // Left out by a criterion filter, or too short a measurement for a replay.
+            continue;
+        }
+        let mut min = times[0].clone();
+        for t in &times[1..] {
+            for (m, &v) in min.iter_mut().zip(t) {
+                *m = (*m).min(v);
+            }
+        }
+        let (at, worst) = min
+            .iter()
+            .enumerate()
+            .max_by_key(|&(_, v)| *v)
+            .map(|(k, &v)| (k, v))
+            .unwrap();
+        let single = times.iter().flatten().max().copied().unwrap_or(0);
+        eprintln!(
+            "{name}: worst case over {} replays of {REPLAY_TICKS} ticks (largest per-tick minimum CPU time) {:.1} us at tick {at}{}; single-pass max {:.1} us{learned}",
+            times.len(),
+            worst as f64 * 1e-3,
+            CpuTimes(min).summary(),
+            single as f64 * 1e-3,
+        );
+    }
+    g.finish();
+}
+
+/// A fixed arithmetic workload of about 40 us: what the machine's jitter does to the
+/// same work every time.
+fn fixed_workload(a: &mut [f64; 256]) {
+    for k in 0..40_000 {
+        let i = k % a.len();
+        a[i] = a[i] * 0.999_999 + 1e-9 * k as f64;
+    }
+    std::hint::black_box(a);
+}
