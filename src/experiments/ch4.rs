@@ -45,7 +45,7 @@ use serde_json::json;
 use serde_json::{Map, Value};
 
 use super::closed_loop::{Errors, Loop};
-use super::setup::{resolve_lwpr_norm, torque_gains, with_inertial_error};
+use super::setup::{resolve_lwpr_norm, torque_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The TOML definition of a chapter-4 experiment.
@@ -643,7 +643,9 @@ fn plant_model(
     if !friction {
         m = m.without_friction();
     }
-    m = with_inertial_error(&m, error)?;
+    m = m
+        .with_parameter_error(error, invdyn_dynamics::ParameterError::INERTIAL)
+        .map_err(ExperimentError::dynamics)?;
     if payload != 0.0 {
         m = m
             .with_point_payload(payload, Vector3::zeros())
@@ -1418,6 +1420,8 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         format!("ACT, full friction, {}s", d.act),
         format!("LWPR, {train}s"),
         format!("LWPR, motor babbling, {after_babbling}s"),
+        // Ours, beside the thesis' rows: the other half of the friction model.
+        format!("ACT, Coulomb friction only (ours), {}s", d.act),
     ];
     // The babbling trajectory (the same for both conditions), tabulated before anything
     // is simulated.
@@ -1448,7 +1452,8 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         keep(ctx, 0);
         let ct = ctx.ct(&plant, &traj)?;
         keep(ctx, 1);
-        let act_partial = ctx.act(&plant, &traj, AdaptiveFriction::CoulombOnly)?;
+        // Thesis 4.4: "only partial knowledge ... (in this case only viscous friction)".
+        let act_partial = ctx.act(&plant, &traj, AdaptiveFriction::ViscousOnly)?;
         keep(ctx, 2);
         let act_full = ctx.act(&plant, &traj, AdaptiveFriction::Full)?;
         keep(ctx, 3);
@@ -1478,7 +1483,14 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
                 ctx.cfg.control.update_hz
             ));
         }
-        cols.push([pd, ct, act_partial, act_full, lwpr, lwpr_mb]);
+        let act_coulomb = ctx.act(&plant, &traj, AdaptiveFriction::CoulombOnly)?;
+        keep(ctx, 6);
+        if ci == 0 {
+            notes.push(
+                "ACT, partial friction: the adaptive model has viscous friction only, as thesis 4.4 says; on the PUMA 560 with the Robotics Toolbox's friction the Coulomb levels dominate at these speeds, so it tracks far worse than with the full model. The row 'Coulomb friction only (ours)' has the other half of the friction model".into(),
+            );
+        }
+        cols.push([pd, ct, act_partial, act_full, lwpr, lwpr_mb, act_coulomb]);
     }
     let thesis = [
         [4.12, 0.95, 4.12, 0.95],
@@ -1491,11 +1503,13 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
     Ok(Table {
         caption: "Table 4.4: Parameter Error and Friction - RMS position error [mm], orientation error [deg]".into(),
         columns: vec!["+1% [mm]".into(), "+1% [deg]".into(), "+5% [mm]".into(), "+5% [deg]".into()],
-        rows: (0..6)
+        rows: (0..labels.len())
             .map(|r| Row {
                 label: labels[r].clone(),
                 ours: cols.iter().flat_map(|c| pair(&c[r])).collect(),
-                thesis: thesis[r].iter().map(|v| Some(*v)).collect(),
+                thesis: thesis
+                    .get(r)
+                    .map_or(vec![None; 4], |t| t.iter().map(|v| Some(*v)).collect()),
                 sd: Vec::new(),
             })
             .collect(),

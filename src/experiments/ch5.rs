@@ -32,9 +32,7 @@ use serde_json::json;
 use super::ch4::{CycleErrors, CycleTrace, trace_signals};
 use super::closed_loop::Loop;
 use super::hyper_init::{BabblingBatch, HyperInit};
-use super::setup::{
-    check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains, with_parameter_error,
-};
+use super::setup::{check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The control period, s (1 kHz).
@@ -121,7 +119,12 @@ pub(crate) fn prior_model(
     error: f64,
     gravity: bool,
 ) -> Result<Model, ExperimentError> {
-    let m = with_parameter_error(nominal, error, false)?;
+    let m = nominal
+        .with_parameter_error(
+            error,
+            invdyn_dynamics::ParameterError::INERTIAL_AND_FRICTION,
+        )
+        .map_err(ExperimentError::dynamics)?;
     Ok(if gravity { m.gravity_only() } else { m })
 }
 

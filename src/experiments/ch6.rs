@@ -49,7 +49,7 @@ use serde_json::{Value, json};
 use super::ch6_runs::{
     Bench, Ctl, DT, Init, Learner, Phase, RunResult, RunSpec, Samples, tool_path,
 };
-use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains, with_parameter_error};
+use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// Motor-babbling settings of chapter 6.
@@ -461,7 +461,9 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let flange = (plant.tool().inverse() * flange_tool.tool())
         .translation
         .vector;
-    let model = with_parameter_error(&plant, cfg.model_error, true)?;
+    let model = plant
+        .with_parameter_error(cfg.model_error, invdyn_dynamics::ParameterError::ALL)
+        .map_err(ExperimentError::dynamics)?;
     let conv = IkConversion::default();
     let slow_traj = to_joint_space(
         &plant,

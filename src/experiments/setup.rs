@@ -1,26 +1,11 @@
-//! Pieces of experiment set-up shared by the chapters: parameter errors and gains.
+//! Pieces of experiment set-up shared by the chapters: gains, LWPR normalisation, the
+//! learning clock and the training envelope. (Parameter errors are
+//! `invdyn_dynamics::Model::with_parameter_error`.)
 
 use invdyn_controller::Gains;
-use invdyn_dynamics::{Inertial, Model, Workspace, mass_matrix_full};
+use invdyn_dynamics::{Model, Workspace, mass_matrix_full};
 
 use super::ExperimentError;
-
-/// `model` with every link mass, centre of mass and inertia multiplied by `1 + error`.
-pub fn with_inertial_error(model: &Model, error: f64) -> Result<Model, ExperimentError> {
-    if error == 0.0 {
-        return Ok(model.clone());
-    }
-    let mut spec = model.clone().into_spec();
-    for j in &mut spec.joints {
-        let i = j.inertial;
-        j.inertial = Inertial {
-            mass: i.mass * (1.0 + error),
-            com: i.com * (1.0 + error),
-            inertia: i.inertia * (1.0 + error),
-        };
-    }
-    Model::from_spec(spec).map_err(ExperimentError::dynamics)
-}
 
 /// Torque gains giving each joint the error dynamics of natural frequency `omega` and
 /// damping `zeta` for its own inertia at `q` (the diagonal of the full `M(q)`):
@@ -39,30 +24,6 @@ pub fn torque_gains(
         kp: (0..n).map(|i| m[(i, i)] * omega * omega).collect(),
         kd: (0..n).map(|i| m[(i, i)] * 2.0 * zeta * omega).collect(),
     })
-}
-
-/// `model` with every inertial parameter (as [`with_inertial_error`]), every friction
-/// coefficient (viscous and both Coulomb levels) and, with `rotor_inertia`, every rotor
-/// inertia multiplied by `1 + error`: the erroneous models of chapter 5 (rotor inertias
-/// kept) and chapter 6 (rotor inertias too). Motor electrical constants are kept (they
-/// come from the manufacturer's sheet in the thesis).
-pub fn with_parameter_error(
-    model: &Model,
-    error: f64,
-    rotor_inertia: bool,
-) -> Result<Model, ExperimentError> {
-    let mut spec = with_inertial_error(model, error)?.into_spec();
-    for j in &mut spec.joints {
-        j.drive.viscous *= 1.0 + error;
-        if rotor_inertia {
-            j.drive.motor_inertia *= 1.0 + error;
-        }
-        j.drive.coulomb = [
-            j.drive.coulomb[0] * (1.0 + error),
-            j.drive.coulomb[1] * (1.0 + error),
-        ];
-    }
-    Model::from_spec(spec).map_err(ExperimentError::dynamics)
 }
 
 /// Voltage gains for a motor-driven arm: the torque gains of [`torque_gains`] divided by

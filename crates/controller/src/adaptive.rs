@@ -14,7 +14,8 @@
 //! per-parameter bounds (the a-priori bounds Craig et al. need so that `M_hat^-1` stays
 //! bounded), and refused if the projected estimate is not physically valid (counted).
 //! Which drive terms the adaptive model contains is a choice ([`AdaptiveFriction`]):
-//! the thesis' Simulation IV compares the full friction model with Coulomb only.
+//! the thesis' Simulation IV compares the full friction model with "only partial
+//! knowledge ... (in this case only viscous friction)" (4.4), [`AdaptiveFriction::ViscousOnly`].
 
 use invdyn_dynamics::regressor::{
     DRIVE_PARAMS_PER_JOINT, PARAMS_PER_LINK, drive_parameters_valid, link_parameters_valid,
@@ -33,6 +34,9 @@ pub enum AdaptiveFriction {
     /// Viscous and Coulomb friction, both adapted.
     #[default]
     Full,
+    /// Viscous friction only (adapted); Coulomb friction absent from the model: the
+    /// thesis' "partial knowledge" of Simulation IV (4.4).
+    ViscousOnly,
     /// Coulomb friction only (adapted); viscous friction absent from the model.
     CoulombOnly,
     /// No friction in the model.
@@ -112,6 +116,13 @@ impl Adaptive {
         }
         let mut estimate = match config.friction {
             AdaptiveFriction::Full => initial,
+            AdaptiveFriction::ViscousOnly => {
+                let mut spec = initial.into_spec();
+                for j in &mut spec.joints {
+                    j.drive.coulomb = [0.0, 0.0];
+                }
+                Model::from_spec(spec)?
+            }
             AdaptiveFriction::CoulombOnly => {
                 let mut spec = initial.into_spec();
                 for j in &mut spec.joints {
@@ -131,6 +142,7 @@ impl Adaptive {
             adapted[d] = config.adapt_armature;
             let (visc, coul) = match config.friction {
                 AdaptiveFriction::Full => (true, true),
+                AdaptiveFriction::ViscousOnly => (true, false),
                 AdaptiveFriction::CoulombOnly => (false, true),
                 AdaptiveFriction::None => (false, false),
             };

@@ -1,5 +1,7 @@
-//! Model edits used by the experiments: payloads, inertial-parameter errors, friction
-//! removal and the gravity-only prior. Each returns a new, re-validated model.
+//! Model edits used by the experiments: payloads, parameter errors
+//! ([`Model::with_parameter_error`], the one edit every "+x % error" model is made
+//! with), friction removal and the gravity-only prior. Each returns a new, re-validated
+//! model.
 
 use nalgebra::{Isometry3, Vector3};
 
@@ -29,7 +31,101 @@ fn rebuild(spec: ModelSpec) -> Model {
     }
 }
 
+/// Which parameters [`Model::with_parameter_error`] multiplies by `1 + error`. Each
+/// target is explicit; the constants name the combinations the experiments use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ParameterError {
+    /// Every link mass.
+    pub masses: bool,
+    /// Every link's centre of mass (its coordinates in the link frame; with `masses`
+    /// the first moments `m c` scale by `(1 + error)^2`).
+    pub centres_of_mass: bool,
+    /// Every link's inertia tensor about its centre of mass.
+    pub inertias: bool,
+    /// Every joint's viscous coefficient and both Coulomb levels.
+    pub friction: bool,
+    /// Every joint's rotor (motor armature) inertia `J_m`.
+    pub rotor_inertia: bool,
+}
+
+impl ParameterError {
+    /// Masses and inertias, centres of mass kept: [`Model::with_inertial_scale`].
+    pub const MASS_AND_INERTIA: Self = Self {
+        masses: true,
+        centres_of_mass: false,
+        inertias: true,
+        friction: false,
+        rotor_inertia: false,
+    };
+    /// Masses, centres of mass and inertias: chapter 4's "+1 % / +5 % error" models.
+    pub const INERTIAL: Self = Self {
+        centres_of_mass: true,
+        ..Self::MASS_AND_INERTIA
+    };
+    /// [`ParameterError::INERTIAL`] and friction: chapter 5's erroneous priors (rotor
+    /// inertias kept).
+    pub const INERTIAL_AND_FRICTION: Self = Self {
+        friction: true,
+        ..Self::INERTIAL
+    };
+    /// Every target: chapter 6's erroneous models. Motor electrical constants are never
+    /// edited (they come from the manufacturer's sheet in the thesis).
+    pub const ALL: Self = Self {
+        rotor_inertia: true,
+        ..Self::INERTIAL_AND_FRICTION
+    };
+}
+
 impl Model {
+    /// The model with the parameters `targets` names multiplied by `1 + error` (e.g.
+    /// `0.1` for "+10 % error"; `-1 < error`, finite). `error = 0` returns the same
+    /// model. The result must be physical: an error that takes a mass above
+    /// [`crate::limits::MAX_LINK_MASS`] (or a centre of mass, an inertia beyond its
+    /// limit) is refused, naming `error` and the parameter.
+    pub fn with_parameter_error(&self, error: f64, targets: ParameterError) -> Result<Model> {
+        if !(error.is_finite() && error > -1.0) {
+            return Err(invalid(
+                "error",
+                format!("must be finite and > -1, got {}", Num(error)),
+            ));
+        }
+        if error == 0.0 {
+            return Ok(self.clone());
+        }
+        let f = 1.0 + error;
+        let mut spec = self.spec().clone();
+        for j in &mut spec.joints {
+            let i = &mut j.inertial;
+            if targets.masses {
+                i.mass *= f;
+            }
+            if targets.centres_of_mass {
+                i.com *= f;
+            }
+            if targets.inertias {
+                i.inertia *= f;
+            }
+            if targets.friction {
+                j.drive.viscous *= f;
+                j.drive.coulomb = [j.drive.coulomb[0] * f, j.drive.coulomb[1] * f];
+            }
+            if targets.rotor_inertia {
+                j.drive.motor_inertia *= f;
+            }
+        }
+        Model::from_spec(spec).map_err(|e| match e {
+            DynamicsError::InvalidParameter { field, reason } => invalid(
+                "error",
+                format!(
+                    "an error of {} makes `{field}` invalid: {reason}",
+                    Num(error)
+                ),
+            ),
+            other => other,
+        })
+    }
+
     /// Attaches a rigid payload to the tool. `payload` is expressed in the tool frame
     /// (its COM and inertia about the COM with tool-frame axes). It is merged into the last
     /// link with the parallel-axis theorem.
@@ -54,8 +150,10 @@ impl Model {
         self.with_payload(&Inertial::point_mass(mass, offset))
     }
 
-    /// Multiplies every link's inertial parameters (mass, first moment, inertia; the COM is
-    /// unchanged) by `factor`, e.g. `1.1` for the "+10 % error" models of the thesis.
+    /// Multiplies every link's mass and inertia (so also its first moment; the COM is
+    /// unchanged) by `factor`, e.g. `1.1` for a "+10 % error" model; for `factor > 0`
+    /// the same as [`Model::with_parameter_error`] with
+    /// [`ParameterError::MASS_AND_INERTIA`] and `error = factor - 1`.
     ///
     /// The scaled model must be physical: a factor that takes a mass above
     /// [`crate::limits::MAX_LINK_MASS`] (or an inertia above `MAX_LINK_INERTIA`) is an

@@ -454,3 +454,75 @@ fn reduced_model_locks_joints_exactly() {
             .is_err()
     );
 }
+
+#[test]
+fn parameter_errors_edit_exactly_the_targets_named() {
+    let model = Model::load("puma560").unwrap();
+    let e = 0.05;
+    let f = 1.0 + e;
+    let all = model.with_parameter_error(e, ParameterError::ALL).unwrap();
+    for (a, b) in model.joints().iter().zip(all.joints()) {
+        assert_eq!(b.inertial.mass, a.inertial.mass * f);
+        assert_eq!(b.inertial.com, a.inertial.com * f);
+        assert_eq!(b.inertial.inertia, a.inertial.inertia * f);
+        assert_eq!(b.drive.viscous, a.drive.viscous * f);
+        assert_eq!(
+            b.drive.coulomb,
+            [a.drive.coulomb[0] * f, a.drive.coulomb[1] * f]
+        );
+        assert_eq!(b.drive.motor_inertia, a.drive.motor_inertia * f);
+        assert_eq!(b.drive.gear_ratio, a.drive.gear_ratio);
+    }
+    // One target at a time: the rest of the model is unchanged.
+    let only = |t: ParameterError| model.with_parameter_error(e, t).unwrap();
+    let none = ParameterError::default();
+    let com = only(ParameterError {
+        centres_of_mass: true,
+        ..none
+    });
+    let friction = only(ParameterError {
+        friction: true,
+        ..none
+    });
+    for ((a, c), fr) in model
+        .joints()
+        .iter()
+        .zip(com.joints())
+        .zip(friction.joints())
+    {
+        assert_eq!(c.inertial.mass, a.inertial.mass);
+        assert_eq!(c.inertial.com, a.inertial.com * f);
+        assert_eq!(c.drive, a.drive);
+        assert_eq!(fr.inertial, a.inertial);
+        assert_eq!(fr.drive.viscous, a.drive.viscous * f);
+        assert_eq!(fr.drive.motor_inertia, a.drive.motor_inertia);
+    }
+    // `with_inertial_scale` is the mass-and-inertia edit; no error is the same model.
+    let scaled = model.with_inertial_scale(f).unwrap();
+    let edited = model
+        .with_parameter_error(e, ParameterError::MASS_AND_INERTIA)
+        .unwrap();
+    for (a, b) in scaled.joints().iter().zip(edited.joints()) {
+        assert_eq!(a.inertial, b.inertial);
+    }
+    assert_eq!(
+        model
+            .with_parameter_error(0.0, ParameterError::ALL)
+            .unwrap()
+            .joints(),
+        model.joints()
+    );
+    // Out of range: named, never a panic.
+    for bad in [-1.0, -2.0, f64::NAN, f64::INFINITY] {
+        let err = model
+            .with_parameter_error(bad, ParameterError::ALL)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("error"), "{err}");
+    }
+    let err = model
+        .with_parameter_error(1e12, ParameterError::INERTIAL)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("makes"), "{err}");
+}
