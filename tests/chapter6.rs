@@ -201,6 +201,31 @@ fn claims_report_evaluates_every_claim() {
     for r in &o.table.rows {
         assert_eq!(r.thesis, vec![Some(1.0)]);
     }
+    // The list of claims not reproduced is computed from the verdicts, and claims about
+    // our own additions are reported apart, never counted with the thesis'.
+    let failed: Vec<&str> = claims
+        .iter()
+        .filter(|c| c["reproduced"] == false)
+        .map(|c| c["id"].as_str().unwrap())
+        .collect();
+    let listed: Vec<&str> = o.summary["not_reproduced"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(listed, failed);
+    assert_eq!(
+        o.summary["reproduced"].as_u64().unwrap() as usize,
+        claims.iter().filter(|c| c["reproduced"] == true).count()
+    );
+    let own = o.summary["own_claims"].as_array().unwrap();
+    assert!(own.iter().any(|c| c["id"] == "5.4b"), "{own:?}");
+    assert!(
+        claims
+            .iter()
+            .all(|c| c["id"] != "5.4b" && c["thesis"] == true)
+    );
 }
 
 #[test]

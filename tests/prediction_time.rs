@@ -61,7 +61,7 @@ fn quick_run_shape_sizes_and_determinism() {
             assert!(v.is_finite() && v > 0.0, "{}: {v}", r.label);
         }
     }
-    assert!(a.table.disagreements().is_empty());
+    // (The thesis has only a plot: no ordering of its numbers to check.)
 
     // Wall-clock figures: the same table under `timing`, and the signals for plots.
     let s = &a.summary;
@@ -99,12 +99,26 @@ fn quick_run_shape_sizes_and_determinism() {
             "{prefix}: {m:?}"
         );
     }
+    // Every learner learns: its held-out error at the last checkpoint is below its
+    // first; the GPs, initialised with the prior, end below the prior alone.
+    let prior = row("prior alone held-out nMSE");
     for prefix in [
         "LWPR held-out nMSE",
         "SPGP held-out nMSE",
         "SOGP held-out nMSE",
     ] {
-        assert!(row(prefix).iter().all(|v| v.is_finite() && *v >= 0.0));
+        let e = row(prefix);
+        assert!(
+            e.iter().all(|v| v.is_finite() && *v >= 0.0),
+            "{prefix}: {e:?}"
+        );
+        assert!(e.last() < e.first(), "{prefix}: {e:?}");
+        if !prefix.starts_with("LWPR") {
+            assert!(
+                e.last().unwrap() < prior.last().unwrap(),
+                "{prefix}: {e:?} vs prior {prior:?}"
+            );
+        }
     }
     let checkpoints = s["checkpoints"].as_array().unwrap();
     assert_eq!(checkpoints.len(), points.len());

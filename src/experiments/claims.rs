@@ -45,6 +45,9 @@ pub struct Claim {
     pub evidence: String,
     /// Whether the verdict rests on wall-clock figures.
     pub wall_clock: bool,
+    /// A claim of the thesis (`true`), or one about an addition of ours, reported
+    /// apart and never counted with the thesis' (`false`).
+    pub thesis: bool,
 }
 
 type Outcomes = BTreeMap<String, Outcome>;
@@ -108,7 +111,22 @@ impl Builder<'_> {
             reproduced: ok,
             evidence: ev.join("; "),
             wall_clock: false,
+            thesis: true,
         });
+    }
+
+    /// As [`Builder::less`], for a claim about an addition of ours (not the thesis').
+    fn less_ours(
+        &mut self,
+        id: &str,
+        source: &str,
+        claim: &str,
+        pairs: &[(&str, Option<f64>, &str, Option<f64>)],
+    ) {
+        self.less(id, source, claim, pairs);
+        if let Some(c) = self.claims.last_mut() {
+            c.thesis = false;
+        }
     }
 }
 
@@ -259,7 +277,7 @@ pub fn evaluate(o: &Outcomes) -> Vec<Claim> {
             ),
         ],
     );
-    b.less(
+    b.less_ours(
         "5.4b",
         "5.4 (our second LWPR setting)",
         "after training, LWPR with std-normalised inputs (init_D = 5) outperforms CT with the erroneous model (full prior)",
@@ -595,7 +613,11 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let rows = claims
         .iter()
         .map(|c| Row {
-            label: format!("{} {}", c.id, c.claim),
+            label: if c.thesis {
+                format!("{} {}", c.id, c.claim)
+            } else {
+                format!("{} (ours, not counted) {}", c.id, c.claim)
+            },
             ours: vec![c.reproduced.map(|r| if r { 1.0 } else { 0.0 })],
             thesis: vec![Some(1.0)],
             sd: Vec::new(),
@@ -608,13 +630,21 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         rows,
     };
     let (det, clock): (Vec<&Claim>, Vec<&Claim>) = claims.iter().partition(|c| !c.wall_clock);
+    // Only the thesis' claims are counted; ours are reported beside them.
+    let (det, own): (Vec<&Claim>, Vec<&Claim>) = det.into_iter().partition(|c| c.thesis);
     let yes = det.iter().filter(|c| c.reproduced == Some(true)).count();
+    let not_reproduced: Vec<&str> = det
+        .iter()
+        .filter(|c| c.reproduced == Some(false))
+        .map(|c| c.id.as_str())
+        .collect();
     let notes: Vec<String> = claims
         .iter()
         .map(|c| {
             format!(
-                "{} ({}): {} -- {}{}",
+                "{}{} ({}): {} -- {}{}",
                 c.id,
+                if c.thesis { "" } else { " (ours, not counted)" },
                 c.source,
                 match c.reproduced {
                     Some(true) => "reproduced",
@@ -639,7 +669,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "claims": det,
         "reproduced": yes,
         "evaluated": det.iter().filter(|c| c.reproduced.is_some()).count(),
-        "not_reproduced": [],
+        "not_reproduced": not_reproduced,
+        "own_claims": own,
         "notes": notes.iter().filter(|n| !n.ends_with("(wall-clock)")).collect::<Vec<_>>(),
         "timing": {
             "wall_s": wall.elapsed().as_secs_f64(),
