@@ -492,3 +492,33 @@ fn seeds_run_on_at_most_the_available_cores() {
         "{peak} threads on {cores} cores"
     );
 }
+
+#[test]
+fn a_definition_runs_only_as_the_experiment_it_names_and_alone_with_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("sim1.toml");
+    std::fs::write(&cfg, shipped("ch4-sim1")).unwrap();
+    let path = cfg.to_str().unwrap();
+    // Asked for one experiment, given another's file: refused before anything runs.
+    let o = invdyn(&["run", "ch4-sim2", "--quick", "--config", path]);
+    fails(
+        &o,
+        1,
+        &["defines the experiment `ch4-sim1`, not `ch4-sim2`"],
+    );
+    assert!(o.stdout.is_empty());
+    // `--config FILE` alone runs the file's experiment.
+    let o = invdyn(&["run", "--quick", "--config", path]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("Table 4.1"));
+    assert!(stderr(&o).contains("running ch4-sim1"));
+    // A file without a name, and no name nor file at all: clear errors.
+    std::fs::write(&cfg, "kind = \"ch6\"\n").unwrap();
+    fails(
+        &invdyn(&["run", "--config", path]),
+        1,
+        &["no top-level `name`"],
+    );
+    let o = invdyn(&["run"]);
+    assert_eq!(o.status.code(), Some(2), "a usage error");
+}

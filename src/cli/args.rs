@@ -36,8 +36,10 @@ pub enum Command {
 /// Arguments of `invdyn run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Experiment name (see `invdyn list`).
-    pub name: String,
+    /// Experiment name (see `invdyn list`). With `--config FILE` it may be left out:
+    /// the file's `name` says which experiment it defines (and must match a name given).
+    #[arg(required_unless_present = "config")]
+    pub name: Option<String>,
     /// Shorten every duration (for tests and a first look).
     #[arg(long)]
     pub quick: bool,
@@ -48,7 +50,8 @@ pub struct RunArgs {
     /// each under a temporary name renamed when complete: a failing run leaves none.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Run an edited copy of the experiment's TOML definition.
+    /// Run this TOML definition (e.g. an edited copy of a shipped one) instead of the
+    /// shipped definition of the experiment.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Repeat over K seeds (1 to 100) in parallel, on at most as many threads as the

@@ -4,7 +4,9 @@ use std::io::Write;
 
 use super::CliError;
 use super::args::RunArgs;
-use invdyn::experiments::{EXPERIMENTS, RunOptions, run as run_experiment};
+use invdyn::experiments::{
+    EXPERIMENTS, ExperimentError, RunOptions, definition_name, run as run_experiment,
+};
 
 fn out(text: &str) -> Result<(), CliError> {
     std::io::stdout()
@@ -26,13 +28,34 @@ pub fn list() -> Result<(), CliError> {
 
 /// Runs one experiment and prints its table.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
+    // `invdyn run --config FILE`: the file names its experiment.
+    let name = match (&args.name, &args.config) {
+        (Some(n), _) => n.clone(),
+        (None, Some(p)) => {
+            let text = std::fs::read_to_string(p).map_err(|source| CliError::Read {
+                path: p.display().to_string(),
+                source,
+            })?;
+            definition_name(&text).map_err(|e| match e {
+                ExperimentError::Config(m) => {
+                    ExperimentError::Config(format!("{}: {m}", p.display()))
+                }
+                other => other,
+            })?
+        }
+        (None, None) => {
+            return Err(ExperimentError::Config(
+                "name an experiment (`invdyn list`) or give `--config FILE`".into(),
+            )
+            .into());
+        }
+    };
     eprintln!(
-        "running {}{} ...",
-        args.name,
+        "running {name}{} ...",
         if args.quick { " (quick)" } else { "" }
     );
     let o = run_experiment(
-        &args.name,
+        &name,
         &RunOptions {
             quick: args.quick,
             seed: args.seed,

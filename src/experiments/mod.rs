@@ -234,8 +234,24 @@ pub const EXPERIMENTS: &[Experiment] = &[
 /// non-finite cell, and writes the outputs of `opts.out` atomically (a failing run
 /// leaves no output file, and removes the output folder if it created it).
 pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
-    let exp =
-        EXPERIMENTS
+    limits::seeds(opts.seeds)?;
+    let text = match &opts.config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| ExperimentError::Config(format!("{}: {e}", p.display())))?;
+            // The file must define the experiment asked for.
+            let defined = definition_name(&text)
+                .map_err(|e| ExperimentError::Config(format!("{}: {e}", p.display())))?;
+            if defined != name {
+                return Err(ExperimentError::Config(format!(
+                    "{} defines the experiment `{defined}`, not `{name}`: run it with `invdyn run --config {}` (or `invdyn run {defined} --config ...`)",
+                    p.display(),
+                    p.display()
+                )));
+            }
+            text
+        }
+        None => EXPERIMENTS
             .iter()
             .find(|e| e.name == name)
             .ok_or_else(|| ExperimentError::Unknown {
@@ -245,12 +261,9 @@ pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     .map(|e| e.name)
                     .collect::<Vec<_>>()
                     .join(", "),
-            })?;
-    limits::seeds(opts.seeds)?;
-    let text = match &opts.config {
-        Some(p) => std::fs::read_to_string(p)
-            .map_err(|e| ExperimentError::Config(format!("{}: {e}", p.display())))?,
-        None => exp.config.to_string(),
+            })?
+            .config
+            .to_string(),
     };
     check(&text, opts)?;
     let created = opts.out.as_ref().filter(|d| !d.exists()).cloned();
@@ -326,6 +339,21 @@ enum Kind {
 
 /// A definition's `kind` key picks its runner (`prediction-time`, `ch6`, `claims`);
 /// without one, chapter-5 definitions carry a `prior` key and the others are chapter 4's.
+/// The experiment a definition (TOML text) defines: its top-level `name`.
+pub fn definition_name(text: &str) -> Result<String, ExperimentError> {
+    let value: toml::Value =
+        toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
+    match value.get("name") {
+        Some(toml::Value::String(s)) => Ok(s.clone()),
+        Some(other) => Err(ExperimentError::Config(format!(
+            "`name` must be a string, got {other}"
+        ))),
+        None => Err(ExperimentError::Config(
+            "the definition has no top-level `name`".into(),
+        )),
+    }
+}
+
 fn kind(text: &str) -> Result<Kind, ExperimentError> {
     let value: toml::Value =
         toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
