@@ -65,6 +65,10 @@ fn cell(o: &Outcomes, experiment: &str, row: &str, col: usize) -> Option<f64> {
         .flatten()
 }
 
+/// The share of the needed torque (%) below which LWPR's prediction counts as the
+/// thesis' "~0" (claim 4.5): a bound of ours.
+const NEAR_ZERO_SHARE: f64 = 10.0;
+
 /// The last column (the average) of a row.
 fn avg(o: &Outcomes, experiment: &str, row: &str) -> Option<f64> {
     let t = &o.get(experiment)?.table;
@@ -96,6 +100,48 @@ impl Builder<'_> {
                     ev.push(format!(
                         "{la} {a:.2} {} {lb} {b:.2}",
                         if a < b { "<" } else { ">=" }
+                    ));
+                }
+                _ => {
+                    ok = None;
+                    ev.push(format!("{la} vs {lb}: not run"));
+                }
+            }
+        }
+        self.claims.push(Claim {
+            id: id.into(),
+            source: source.into(),
+            claim: claim.into(),
+            reproduced: ok,
+            evidence: ev.join("; "),
+            wall_clock: false,
+            thesis: true,
+        });
+    }
+
+    /// Claim `a` within a factor `factor` of `b` (either way) for every pair: the
+    /// thesis' "very similar", with a bound of ours stated in the claim.
+    fn within(
+        &mut self,
+        id: &str,
+        source: &str,
+        claim: &str,
+        factor: f64,
+        pairs: &[(&str, Option<f64>, &str, Option<f64>)],
+    ) {
+        let mut ok = Some(true);
+        let mut ev = Vec::new();
+        for (la, a, lb, b) in pairs {
+            match (a, b) {
+                (Some(a), Some(b)) if *a > 0.0 && *b > 0.0 => {
+                    let r = a / b;
+                    let inside = r.max(1.0 / r) <= factor;
+                    if !inside {
+                        ok = ok.map(|_| false);
+                    }
+                    ev.push(format!(
+                        "{la} {a:.2} / {lb} {b:.2} = {r:.2} ({} {factor}x)",
+                        if inside { "within" } else { "not within" }
                     ));
                 }
                 _ => {
@@ -170,6 +216,23 @@ pub fn evaluate(o: &Outcomes) -> Vec<Claim> {
         ],
     );
     b.less(
+        "4.6",
+        "4.4, Simulation III, Table 4.3",
+        "inaccurate knowledge of the dynamic parameters causes significant degradation in performance for the CT controller (+5 % error worse than +1 %)",
+        &[("CT +1 %", c("ch4-sim3", "CT", 0), "CT +5 %", c("ch4-sim3", "CT", 2))],
+    );
+    b.less(
+        "4.7",
+        "4.4, Simulation III, Table 4.3",
+        "with errors in every link's parameters the ACT controller was particularly poor in comparison to the LWPR controller, and even the CT controller",
+        &[
+            ("LWPR +1 %", c("ch4-sim3", "LWPR", 0), "ACT +1 %", c("ch4-sim3", "ACT", 0)),
+            ("LWPR +5 %", c("ch4-sim3", "LWPR", 2), "ACT +5 %", c("ch4-sim3", "ACT", 2)),
+            ("CT +1 %", c("ch4-sim3", "CT", 0), "ACT +1 %", c("ch4-sim3", "ACT", 0)),
+            ("CT +5 %", c("ch4-sim3", "CT", 2), "ACT +5 %", c("ch4-sim3", "ACT", 2)),
+        ],
+    );
+    b.less(
         "4.4",
         "7.1, Table 4.4",
         "on a PE trajectory with known structure, ACT (full friction) outperforms LWPR",
@@ -180,27 +243,53 @@ pub fn evaluate(o: &Outcomes) -> Vec<Claim> {
             c("ch4-sim4", "LWPR, 240s", 0),
         )],
     );
+    // "~0" read as below 10 % of the needed torque: a bound of ours.
+    let near_zero = Some(NEAR_ZERO_SHARE);
     b.less(
         "4.5",
-        "4.3, 7.1",
-        "LWPR does not generalise outside its training region (less of the torque supplied at 0.5 Hz than at the trained 0.25 Hz)",
-        &[(
-            "share at 0.50 Hz",
-            c("ch4-generalisation", "0.50 Hz", 2),
-            "share at 0.25 Hz",
-            c("ch4-generalisation", "0.25 Hz", 2),
-        )],
+        "4.3, 4.4, 7.1",
+        "outside its training region (0.5 Hz, masses above 1 kg, parameter errors above 10 %) LWPR predicts ~0 and the controller relies entirely on feedback (~0: below 10 % of the needed torque, our bound)",
+        &[
+            ("share at 0.50 Hz", c("ch4-generalisation", "0.50 Hz", 2), "~0", near_zero),
+            ("share at +2 kg", c("ch4-generalisation", "+2 kg", 2), "~0", near_zero),
+            (
+                "share at +20 % parameters",
+                c("ch4-generalisation", "+20% parameters", 2),
+                "~0",
+                near_zero,
+            ),
+        ],
     );
     // Chapter 5.
     let f = "ch5-full-prior";
     let g = "ch5-gravity-prior";
+    b.within(
+        "5.1a",
+        "5.3.2, Table 5.1",
+        "with the RBD prior, the performance of the GP controllers after one cycle is very similar to that of the computed torque controller (very similar: within 1.5x, our bound)",
+        1.5,
+        &[
+            ("SOGP initial", avg(o, f, "SOGP, Initial"), "CT", avg(o, f, "CT")),
+            ("SPGP initial", avg(o, f, "SPGP, Initial"), "CT", avg(o, f, "CT")),
+        ],
+    );
     b.less(
         "5.1",
         "5.4, Table 5.1",
-        "with the RBD prior, the GPs start close to the model-based controller while LWPR starts worse",
+        "with the RBD prior, LWPR starts worse than the GPs",
         &[
-            ("SOGP initial", avg(o, f, "SOGP, Initial"), "LWPR initial", avg(o, f, "LWPR, Initial")),
-            ("SPGP initial", avg(o, f, "SPGP, Initial"), "LWPR initial", avg(o, f, "LWPR, Initial")),
+            (
+                "SOGP initial",
+                avg(o, f, "SOGP, Initial"),
+                "LWPR initial",
+                avg(o, f, "LWPR, Initial"),
+            ),
+            (
+                "SPGP initial",
+                avg(o, f, "SPGP, Initial"),
+                "LWPR initial",
+                avg(o, f, "LWPR, Initial"),
+            ),
         ],
     );
     for (id, e, t) in [("5.2", f, "90s"), ("5.3", g, "150s")] {
