@@ -289,8 +289,10 @@ fn bad_definitions_are_refused() {
     ] {
         let p = dir.path().join("bad.toml");
         std::fs::write(&p, &edit).unwrap();
+        // Each file is run as the experiment it names (a mismatch is its own error).
+        let name = invdyn::experiments::definition_name(&edit).unwrap();
         let e = run(
-            "ch6-init",
+            &name,
             &RunOptions {
                 quick: true,
                 config: Some(p),

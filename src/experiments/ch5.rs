@@ -32,6 +32,7 @@ use serde_json::json;
 use super::ch4::{CycleErrors, CycleTrace, trace_signals};
 use super::closed_loop::Loop;
 use super::hyper_init::{BabblingBatch, HyperInit};
+use super::progress::Progress;
 use super::setup::{check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
@@ -207,17 +208,20 @@ fn lwpr_config(key: &str, v: &toml::Value) -> Result<LwprConfig, ExperimentError
         .map_err(|e| ExperimentError::Config(format!("{key}: {e}")))
 }
 
-/// Parses and validates a chapter-5 definition; returns it, its robot and the
-/// `--quick` divisor in force.
-fn prepare(text: &str, opts: &RunOptions) -> Result<(Ch5Config, Model, f64), ExperimentError> {
+/// Parses and validates a chapter-5 definition; returns it, its robot, the `--quick`
+/// divisor in force and the ticks all its runs simulate.
+fn prepare(text: &str, opts: &RunOptions) -> Result<(Ch5Config, Model, f64, u64), ExperimentError> {
     let cfg: Ch5Config =
         toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
     let plant_model = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
     limits::quick_divisor(cfg.quick_divisor)?;
     let scale = if opts.quick { cfg.quick_divisor } else { 1.0 };
-    cfg.validate(plant_model.dof(), scale)?;
-    Ok((cfg, plant_model, scale))
+    let ticks = cfg.validate(plant_model.dof(), scale)?;
+    Ok((cfg, plant_model, scale, ticks))
 }
+
+/// Ticks of training simulated between two advances of the progress display.
+const PROGRESS_CHUNK: usize = 10_000;
 
 /// Checks a chapter-5 definition whole, as [`run`] does before simulating anything.
 pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
@@ -227,7 +231,8 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
 /// Runs a chapter-5 experiment from its TOML text.
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
-    let (cfg, plant_model, scale) = prepare(text, opts)?;
+    let (cfg, plant_model, scale, total_ticks) = prepare(text, opts)?;
+    let progress = Progress::new(opts.progress, total_ticks, "ticks");
     let gravity = cfg.prior == "gravity";
     let n = plant_model.dof();
     let prior = prior_model(&plant_model, cfg.prior_error, gravity)?;
@@ -269,6 +274,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let train_ticks = ((cfg.train_s / scale) / DT).round() as usize;
 
     let run_one = |law: Law, hz: Option<f64>| -> Result<Run, ExperimentError> {
+        progress.message(&format!(
+            "{law:?}{}",
+            hz.map_or(String::new(), |h| format!(" learning at {h} Hz"))
+        ));
         let g = if matches!(law, Law::ComputedTorque(_)) {
             gains.clone()
         } else {
@@ -327,10 +336,19 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             Ok((per_joint_deg(&sq, len), trace))
         };
         let (first, first_trace) = cycle(&mut lp, 0, &mut cycles)?;
-        lp.run(&traj, len, train_ticks, false, |_, qd, q, _| {
-            cycles.push(qd, q)
-        })?;
+        progress.inc(len as u64);
+        // Training in chunks, for the progress display (the same ticks as in one go).
+        let mut done = 0;
+        while done < train_ticks {
+            let k = PROGRESS_CHUNK.min(train_ticks - done);
+            lp.run(&traj, len + done, k, false, |_, qd, q, _| {
+                cycles.push(qd, q)
+            })?;
+            done += k;
+            progress.inc(k as u64);
+        }
         let (last, last_trace) = cycle(&mut lp, (len + train_ticks) % len, &mut cycles)?;
+        progress.inc(len as u64);
         Ok(Run {
             first,
             last,
@@ -557,6 +575,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             cfg.quick_divisor
         ));
     }
+    progress.finish();
     let summary = json!({
         "experiment": cfg.name,
         "seed": opts.seed,

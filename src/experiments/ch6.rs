@@ -49,6 +49,7 @@ use serde_json::{Value, json};
 use super::ch6_runs::{
     Bench, Ctl, DT, Init, Learner, Phase, RunResult, RunSpec, Samples, tool_path,
 };
+use super::progress::Progress;
 use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
@@ -427,10 +428,12 @@ impl Ch6Config {
 }
 
 /// Parses and validates a chapter-6 definition.
-fn prepare(text: &str, opts: &RunOptions) -> Result<Ch6Config, ExperimentError> {
+/// Parses and validates a chapter-6 definition; returns it and the ticks its runs
+/// simulate.
+fn prepare(text: &str, opts: &RunOptions) -> Result<(Ch6Config, u64), ExperimentError> {
     let cfg: Ch6Config = toml::from_str(text).map_err(cfg_err)?;
-    cfg.validate(opts.quick)?;
-    Ok(cfg)
+    let ticks = cfg.validate(opts.quick)?;
+    Ok((cfg, ticks))
 }
 
 /// Checks a chapter-6 definition whole, as [`run`] does before simulating anything
@@ -443,7 +446,9 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
 /// Runs a chapter-6 experiment from its TOML text.
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
-    let cfg = prepare(text, opts)?;
+    let (cfg, total_ticks) = prepare(text, opts)?;
+    let progress = Progress::new(opts.progress, total_ticks, "ticks");
+    progress.message(&cfg.name);
     let cycles = cfg.shorten(cfg.cycles, opts.quick);
     let fast_cycles = cfg.shorten(cfg.fast_cycles, opts.quick);
     let full = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
@@ -511,6 +516,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         babbling: None,
         sogp_babbling_every: cfg.sogp_babbling_every,
         blend: cfg.blend.clone(),
+        progress: progress.clone(),
         plant,
         model,
         slow: slow_traj,
@@ -883,6 +889,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     for (k, v) in extra {
         summary[k] = v;
     }
+    progress.finish();
     Ok(Outcome {
         table,
         summary,

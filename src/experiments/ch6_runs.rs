@@ -22,6 +22,7 @@ use nalgebra::{DMatrix, Vector3};
 use super::ExperimentError;
 use super::ch4::CycleErrors;
 use super::closed_loop::Loop;
+use super::progress::Progress;
 use super::setup::learning_clock;
 
 /// The control period of the CRS loop, s (1 ms, the Wincon minimum).
@@ -177,6 +178,8 @@ pub struct Bench {
     pub sogp_babbling_every: usize,
     /// The confidence blend of runs with [`RunSpec::blend`].
     pub blend: Option<Blend>,
+    /// The progress display, advanced by every cycle run.
+    pub(crate) progress: Progress,
 }
 
 /// Desired tool positions of every sample of `traj`.
@@ -445,6 +448,7 @@ impl Bench {
                         last_path = trace;
                     }
                 }
+                self.progress.inc(len as u64);
                 out.task_mm
                     .push(task_sq.map(|s| 1e3 * (s / len as f64).sqrt()));
                 out.cycle_end_s.push(lp.plant.time());
@@ -490,6 +494,7 @@ impl Bench {
             xs.push(x);
             ys.push(v);
         }
+        self.progress.inc(traj.len() as u64);
         Ok((xs, ys))
     }
 }

@@ -15,6 +15,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
+use super::progress::Progress;
 use super::{ExperimentError, Outcome, Row, RunOptions, Table};
 
 /// The TOML definition of the claims report.
@@ -686,10 +687,19 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     // cores, results in the listed order; their own parallel runs share the same cores.
     let mut outcomes = Outcomes::new();
     let sub = &sub;
+    let progress = Progress::new(opts.progress, cfg.experiments.len() as u64, "experiments");
+    progress.message("running the chapters");
     let jobs: Vec<_> = cfg
         .experiments
         .iter()
-        .map(|name| move || super::run(name, sub))
+        .map(|name| {
+            let progress = progress.clone();
+            move || {
+                let o = super::run(name, sub);
+                progress.inc(1);
+                o
+            }
+        })
         .collect();
     for (name, o) in cfg
         .experiments
@@ -698,6 +708,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     {
         outcomes.insert(name.clone(), o);
     }
+    progress.finish();
     let claims = evaluate(&outcomes);
     let rows = claims
         .iter()

@@ -50,6 +50,7 @@ pub mod closed_loop;
 pub mod hyper_init;
 pub mod limits;
 pub mod pool;
+mod progress;
 pub mod report;
 pub mod setup;
 
