@@ -91,6 +91,16 @@ fn initialisation_learns_and_writes_cycles() {
     assert!(o.table.rows[13..].iter().all(|r| r.thesis == vec![None; 4]));
     // The thesis' numbers stand beside ours.
     assert_eq!(o.table.rows[0].thesis[3], Some(8.39));
+    // Per-run tick statistics, deterministic and (under `timing`) in wall time.
+    let ticks = o.summary["ticks"].as_object().unwrap();
+    assert!(!ticks.is_empty());
+    for (run, t) in ticks {
+        assert!(t["p50_us"].as_f64().unwrap() > 0.0, "{run}: {t}");
+        assert!(
+            o.summary["timing"]["ticks"][run]["max_us"].is_number(),
+            "{run}"
+        );
+    }
     for l in ["LWPR", "SOGP"] {
         // Learning from the plant improves on the erroneous prior within a few cycles.
         assert!(

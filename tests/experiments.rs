@@ -161,6 +161,14 @@ fn chapter_5_quick_runs() {
                 "{name}"
             );
         }
+        // Per-run tick statistics: deterministic, and in wall time under `timing`.
+        let ticks = o.summary["ticks"].as_object().unwrap();
+        assert!(ticks.len() >= 9, "{name}: {} runs", ticks.len());
+        for (run, t) in ticks {
+            assert!(t["p99_us"].as_f64().unwrap() > 0.0, "{name} {run}: {t}");
+            assert_eq!(t["overruns"], 0, "{name} {run}: {t}");
+            assert!(o.summary["timing"]["ticks"][run]["p99_us"].is_number());
+        }
         // Hyperparameters from motor babbling (thesis 5.3), and the tables say so.
         assert!(
             o.table

@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use invdyn_controller::{
     Controller, ControllerConfig, Gains, InverseModel, Law, LwprModel, Output, RbdModel, RbdPrior,
-    Schedule, SogpModel, SpgpModel, gp_prior, lwpr_prior,
+    Schedule, SogpModel, SpgpModel, TickReport, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::{Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
@@ -105,6 +105,8 @@ struct Run {
     last_trace: CycleTrace,
     /// Per-cycle errors of the whole run.
     cycles: CycleErrors,
+    /// The run's tick statistics on the deterministic learning clock, and in wall time.
+    ticks: (TickReport, TickReport),
 }
 
 fn per_joint_deg(sq: &[f64], n: usize) -> Vec<f64> {
@@ -355,6 +357,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             first_trace,
             last_trace,
             cycles,
+            ticks: (lp.controller.report(), lp.controller.wall_report()),
         })
     };
 
@@ -533,8 +536,14 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     if let Some(a) = &l_alt {
         runs.push((format!("LWPR (alt) ({lh} Hz)"), a));
     }
+    // Per-run tick statistics: deterministic (cost clock) in `ticks`, wall-clock under
+    // `timing`.
+    let mut ticks = serde_json::Map::new();
+    let mut wall_ticks = serde_json::Map::new();
     for (name, r) in runs {
         signals.insert(format!("cycles/{name}"), r.cycles.to_json());
+        ticks.insert(name.clone(), json!(r.ticks.0));
+        wall_ticks.insert(name, json!(r.ticks.1));
     }
     let table = Table {
         caption: caption.into(),
@@ -585,7 +594,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "not_reproduced": table.disagreements(),
         "notes": notes,
         "signals": signals,
-        "timing": { "wall_s": wall.elapsed().as_secs_f64() },
+        "ticks": ticks,
+        "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
     });
     Ok(Outcome {
         table,

@@ -869,6 +869,15 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         .iter()
         .map(|r| (r.label.clone(), json!(r.updates)))
         .collect();
+    // Per-run tick statistics: deterministic (cost clock) in `ticks`, wall-clock under
+    // `timing`.
+    let (mut ticks, mut wall_ticks) = (serde_json::Map::new(), serde_json::Map::new());
+    for r in &runs {
+        if let Some((det, w)) = &r.ticks {
+            ticks.insert(r.label.clone(), json!(det));
+            wall_ticks.insert(r.label.clone(), json!(w));
+        }
+    }
     let log_path = match &opts.out {
         Some(dir) => Some(write_log(dir, &runs)?),
         None => None,
@@ -882,9 +891,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "not_reproduced": table.disagreements(),
         "notes": notes,
         "updates": updates,
+        "ticks": ticks,
         "signals": signals,
         "log": log_path.as_ref().map(|p| p.display().to_string()),
-        "timing": { "wall_s": wall.elapsed().as_secs_f64() },
+        "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
     });
     for (k, v) in extra {
         summary[k] = v;

@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use invdyn_controller::{
     Blend, Controller, ControllerConfig, Gains, InverseModel, Law, LwprModel, Output, RbdModel,
-    RbdPrior, Schedule, SogpModel, TrainingAcceleration, gp_prior, lwpr_prior,
+    RbdPrior, Schedule, SogpModel, TickReport, TrainingAcceleration, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
 use invdyn_lwpr::{Lwpr, LwprConfig};
@@ -113,6 +113,8 @@ pub struct RunResult {
     pub cycle_end_s: Vec<f64>,
     /// Mean learner weight of a blended run (`None`: not blended).
     pub blend_weight: Option<f64>,
+    /// Tick statistics on the deterministic learning clock, and in wall time.
+    pub ticks: Option<(TickReport, TickReport)>,
 }
 
 impl RunResult {
@@ -392,6 +394,7 @@ impl Bench {
             updates: 0,
             cycle_end_s: Vec::new(),
             blend_weight: None,
+            ticks: None,
         };
         let total: usize = spec.phases.iter().map(|p| p.cycles).sum();
         let mut first_path = Vec::new();
@@ -462,6 +465,7 @@ impl Bench {
         let c = lp.controller.counters();
         out.updates = c.samples_learned + c.refused;
         out.blend_weight = c.mean_blend_weight();
+        out.ticks = Some((lp.controller.report(), lp.controller.wall_report()));
         Ok(out)
     }
 
