@@ -124,7 +124,7 @@ fn initialisation_learns_and_writes_cycles() {
         .collect();
     let per_run = msgs
         .iter()
-        .filter(|m| m.channel.topic == "/cycles/SOGP MB")
+        .filter(|m| m.channel.topic == "/cycles/SOGP_MB")
         .count();
     assert_eq!(per_run, 5);
 }
@@ -180,7 +180,7 @@ fn fast_trajectory_and_determinism() {
     let ends: Vec<f64> = mcap::MessageStream::new(&log)
         .unwrap()
         .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == "/cycles/LWPR RBD")
+        .filter(|m| m.channel.topic == "/cycles/LWPR_RBD")
         .map(|m| m.log_time as f64 * 1e-9)
         .collect();
     let want: Vec<f64> = (1..=5)

@@ -964,7 +964,10 @@ fn write_log(
     let mut log = invdyn_sim::McapLog::create(file.path()).map_err(ExperimentError::sim)?;
     for r in runs {
         let ch = log
-            .add_channel(&format!("/cycles/{}", r.label), &["joint_deg", "task_mm"])
+            .add_channel(
+                &format!("/cycles/{}", topic_segment(&r.label)),
+                &["joint_deg", "task_mm"],
+            )
             .map_err(ExperimentError::sim)?;
         for ((j, t), end) in r.joint_deg.iter().zip(&r.task_mm).zip(&r.cycle_end_s) {
             log.write(ch, *end, &[j, t]).map_err(ExperimentError::sim)?;
@@ -972,4 +975,32 @@ fn write_log(
     }
     log.finish().map_err(ExperimentError::sim)?;
     file.commit().map_err(ExperimentError::io)
+}
+
+/// A run label as one segment of an MCAP topic: letters, digits, `-`, `.` and `_` kept,
+/// every other run of characters (spaces, commas, parentheses) one `_` (e.g. `LWPR RBD`
+/// -> `LWPR_RBD`), so that topics hold no spaces.
+fn topic_segment(label: &str) -> String {
+    let mut out = String::with_capacity(label.len());
+    for c in label.chars() {
+        if c.is_ascii_alphanumeric() || matches!(c, '-' | '.' | '_') {
+            out.push(c);
+        } else if !out.ends_with('_') {
+            out.push('_');
+        }
+    }
+    out.trim_matches('_').to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn topic_segments_hold_no_spaces() {
+        assert_eq!(super::topic_segment("LWPR RBD"), "LWPR_RBD");
+        assert_eq!(
+            super::topic_segment("SOGP MB blended, 1.6 kg"),
+            "SOGP_MB_blended_1.6_kg"
+        );
+        assert_eq!(super::topic_segment(" (FF) "), "FF");
+    }
 }
