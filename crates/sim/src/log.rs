@@ -5,7 +5,8 @@
 //! Messages are JSON objects `{"t": <seconds>, "<field>": [numbers...], ...}` with
 //! message encoding `json` and a `jsonschema` schema describing the fields, so every
 //! reader decodes them without extra code. Non-finite numbers are written as `null`.
-//! Log time is the simulated time in nanoseconds.
+//! Log time is the simulated time in nanoseconds. Chunks are zstd-compressed (every
+//! MCAP reader decompresses them: Foxglove, the `mcap` package, `invdyn.read_log`).
 //!
 //! Encoding a message reuses one buffer and formats numbers without allocating; after
 //! the first messages the only allocations are the MCAP writer's own chunk buffering.
@@ -60,7 +61,7 @@ impl<W: Write + Seek> McapLog<W> {
     /// Starts a log on any seekable writer (a file, or a `Cursor<Vec<u8>>` in tests).
     pub fn new(w: W) -> Result<Self> {
         let writer = mcap::WriteOptions::new()
-            .compression(None)
+            .compression(Some(mcap::Compression::Zstd))
             .profile("invdyn")
             .create(w)
             .map_err(log_err)?;

@@ -42,6 +42,18 @@ fn mcap_round_trip() {
         }
         log.finish().unwrap();
     }
+    // Chunks are zstd-compressed: the summary's chunk indexes say so, and the messages
+    // take far less room than their JSON.
+    let summary = mcap::Summary::read(&buf).unwrap().unwrap();
+    assert!(!summary.chunk_indexes.is_empty());
+    assert!(
+        summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd" && c.compressed_size < c.uncompressed_size),
+        "{:?}",
+        summary.chunk_indexes
+    );
     let mut n = 0;
     for msg in mcap::MessageStream::new(&buf).unwrap() {
         let msg = msg.unwrap();
