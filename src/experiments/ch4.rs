@@ -45,6 +45,7 @@ use serde_json::json;
 use serde_json::{Map, Value};
 
 use super::closed_loop::{Errors, Loop};
+use super::limits::DT;
 use super::setup::{resolve_lwpr_norm, torque_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
@@ -201,8 +202,6 @@ pub struct BabblingConfig {
     /// Sinusoid frequency, Hz.
     pub frequency: f64,
 }
-
-const DT: f64 = limits::DT;
 
 struct Ctx {
     cfg: Ch4Config,

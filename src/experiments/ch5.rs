@@ -37,7 +37,7 @@ use super::setup::{check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The control period, s (1 kHz).
-pub(crate) const DT: f64 = limits::DT;
+pub(crate) use limits::DT;
 
 /// The TOML definition of a chapter-5 experiment.
 ///

@@ -25,8 +25,8 @@ use super::closed_loop::Loop;
 use super::progress::Progress;
 use super::setup::learning_clock;
 
-/// The control period of the CRS loop, s (1 ms, the Wincon minimum).
-pub const DT: f64 = 1e-3;
+/// The control period of the CRS loop: [`limits::DT`], 1 ms (the Wincon minimum).
+pub use super::limits::DT;
 
 /// Which learner.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
