@@ -29,8 +29,8 @@ use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::ch4::{CycleErrors, CycleTrace, trace_signals};
 use super::closed_loop::Loop;
+use super::cycles::{CycleErrors, CycleTrace, trace_signals};
 use super::hyper_init::{BabblingBatch, HyperInit};
 use super::progress::Progress;
 use super::setup::{check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains};

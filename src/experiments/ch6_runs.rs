@@ -20,8 +20,8 @@ use invdyn_sogp::{GpConfig, Sogp};
 use nalgebra::{DMatrix, Vector3};
 
 use super::ExperimentError;
-use super::ch4::CycleErrors;
 use super::closed_loop::Loop;
+use super::cycles::CycleErrors;
 use super::progress::Progress;
 use super::setup::learning_clock;
 

@@ -47,6 +47,7 @@ pub mod ch6;
 pub mod ch6_runs;
 pub mod claims;
 pub mod closed_loop;
+mod cycles;
 pub mod hyper_init;
 pub mod limits;
 pub mod pool;
