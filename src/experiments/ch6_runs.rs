@@ -20,13 +20,13 @@ use invdyn_sogp::{GpConfig, Sogp};
 use nalgebra::{DMatrix, Vector3};
 
 use super::ExperimentError;
-use super::ch4::CycleErrors;
 use super::closed_loop::Loop;
+use super::cycles::CycleErrors;
 use super::progress::Progress;
 use super::setup::learning_clock;
 
-/// The control period of the CRS loop, s (1 ms, the Wincon minimum).
-pub const DT: f64 = 1e-3;
+/// The control period of the CRS loop: [`limits::DT`], 1 ms (the Wincon minimum).
+pub use super::limits::DT;
 
 /// Which learner.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
