@@ -93,7 +93,24 @@ impl Model {
         if error == 0.0 {
             return Ok(self.clone());
         }
-        let f = 1.0 + error;
+        self.scaled_parameters(
+            1.0 + error,
+            targets,
+            "error",
+            &format!("an error of {}", Num(error)),
+        )
+    }
+
+    /// The model with the parameters `targets` names multiplied by `f`, re-validated;
+    /// an invalid result is an error on the edit's own parameter `name` ("`what` makes
+    /// `<field>` invalid: ...").
+    fn scaled_parameters(
+        &self,
+        f: f64,
+        targets: ParameterError,
+        name: &str,
+        what: &str,
+    ) -> Result<Model> {
         let mut spec = self.spec().clone();
         for j in &mut spec.joints {
             let i = &mut j.inertial;
@@ -115,13 +132,9 @@ impl Model {
             }
         }
         Model::from_spec(spec).map_err(|e| match e {
-            DynamicsError::InvalidParameter { field, reason } => invalid(
-                "error",
-                format!(
-                    "an error of {} makes `{field}` invalid: {reason}",
-                    Num(error)
-                ),
-            ),
+            DynamicsError::InvalidParameter { field, reason } => {
+                invalid(name, format!("{what} makes `{field}` invalid: {reason}"))
+            }
             other => other,
         })
     }
@@ -151,9 +164,9 @@ impl Model {
     }
 
     /// Multiplies every link's mass and inertia (so also its first moment; the COM is
-    /// unchanged) by `factor`, e.g. `1.1` for a "+10 % error" model; for `factor > 0`
-    /// the same as [`Model::with_parameter_error`] with
-    /// [`ParameterError::MASS_AND_INERTIA`] and `error = factor - 1`.
+    /// unchanged) by `factor`, e.g. `1.1` for a "+10 % error" model: the edit of
+    /// [`Model::with_parameter_error`] with [`ParameterError::MASS_AND_INERTIA`] and
+    /// `error = factor - 1`, also for `factor = 0`.
     ///
     /// The scaled model must be physical: a factor that takes a mass above
     /// [`crate::limits::MAX_LINK_MASS`] (or an inertia above `MAX_LINK_INERTIA`) is an
@@ -165,20 +178,12 @@ impl Model {
                 format!("must be finite and >= 0, got {}", Num(factor)),
             ));
         }
-        let mut spec = self.spec().clone();
-        for j in &mut spec.joints {
-            j.inertial = j.inertial.scaled(factor);
-        }
-        Model::from_spec(spec).map_err(|e| match e {
-            DynamicsError::InvalidParameter { field, reason } => invalid(
-                "factor",
-                format!(
-                    "scaling by {} makes `{field}` invalid: {reason}",
-                    Num(factor)
-                ),
-            ),
-            other => other,
-        })
+        self.scaled_parameters(
+            factor,
+            ParameterError::MASS_AND_INERTIA,
+            "factor",
+            &format!("scaling by {}", Num(factor)),
+        )
     }
 
     /// The same model with viscous and Coulomb friction removed (armature kept).
