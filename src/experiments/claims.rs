@@ -90,33 +90,11 @@ impl Builder<'_> {
         claim: &str,
         pairs: &[(&str, Option<f64>, &str, Option<f64>)],
     ) {
-        let mut ok = Some(true);
-        let mut ev = Vec::new();
-        for (la, a, lb, b) in pairs {
-            match (a, b) {
-                (Some(a), Some(b)) => {
-                    if a >= b {
-                        ok = ok.map(|_| false);
-                    }
-                    ev.push(format!(
-                        "{la} {a:.2} {} {lb} {b:.2}",
-                        if a < b { "<" } else { ">=" }
-                    ));
-                }
-                _ => {
-                    ok = None;
-                    ev.push(format!("{la} vs {lb}: not run"));
-                }
-            }
-        }
-        self.claims.push(Claim {
-            id: id.into(),
-            source: source.into(),
-            claim: claim.into(),
-            reproduced: ok,
-            evidence: ev.join("; "),
-            wall_clock: false,
-            thesis: true,
+        self.judge(id, source, claim, pairs, |la, a, lb, b| {
+            Some((
+                a < b,
+                format!("{la} {a:.2} {} {lb} {b:.2}", if a < b { "<" } else { ">=" }),
+            ))
         });
     }
 
@@ -130,22 +108,44 @@ impl Builder<'_> {
         factor: f64,
         pairs: &[(&str, Option<f64>, &str, Option<f64>)],
     ) {
+        self.judge(id, source, claim, pairs, |la, a, lb, b| {
+            (a > 0.0 && b > 0.0).then(|| {
+                let r = a / b;
+                let inside = r.max(1.0 / r) <= factor;
+                (
+                    inside,
+                    format!(
+                        "{la} {a:.2} / {lb} {b:.2} = {r:.2} ({} {factor}x)",
+                        if inside { "within" } else { "not within" }
+                    ),
+                )
+            })
+        });
+    }
+
+    /// A claim judged pair by pair: `test(label_a, a, label_b, b)` gives whether the
+    /// pair holds and its evidence, or `None` when it cannot be judged. The claim is
+    /// reproduced if every pair holds, not evaluated if a number is missing or a pair
+    /// cannot be judged.
+    fn judge(
+        &mut self,
+        id: &str,
+        source: &str,
+        claim: &str,
+        pairs: &[(&str, Option<f64>, &str, Option<f64>)],
+        test: impl Fn(&str, f64, &str, f64) -> Option<(bool, String)>,
+    ) {
         let mut ok = Some(true);
         let mut ev = Vec::new();
         for (la, a, lb, b) in pairs {
-            match (a, b) {
-                (Some(a), Some(b)) if *a > 0.0 && *b > 0.0 => {
-                    let r = a / b;
-                    let inside = r.max(1.0 / r) <= factor;
-                    if !inside {
+            match a.zip(*b).and_then(|(a, b)| test(la, a, lb, b)) {
+                Some((holds, evidence)) => {
+                    if !holds {
                         ok = ok.map(|_| false);
                     }
-                    ev.push(format!(
-                        "{la} {a:.2} / {lb} {b:.2} = {r:.2} ({} {factor}x)",
-                        if inside { "within" } else { "not within" }
-                    ));
+                    ev.push(evidence);
                 }
-                _ => {
+                None => {
                     ok = None;
                     ev.push(format!("{la} vs {lb}: not run"));
                 }
