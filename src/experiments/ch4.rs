@@ -28,26 +28,33 @@
 use std::time::Instant;
 
 use invdyn_controller::{
-    Adaptive, AdaptiveConfig, AdaptiveFriction, Blend, Controller, ControllerConfig, CostClock,
-    Costs, Gains, Law, LwprModel, Output, RbdModel, Schedule, TickReport,
+    AdaptiveConfig, AdaptiveFriction, Blend, Costs, Gains, Output, TrainingAcceleration,
 };
 use invdyn_dynamics::ik::{IkOptions, IkTarget, inverse_kinematics};
-use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
-use invdyn_lwpr::{Lwpr, LwprConfig};
+use invdyn_dynamics::{Model, Workspace, forward_kinematics};
+use invdyn_lwpr::LwprConfig;
 use invdyn_sim::trajectory::{
     Babbling, Figure8, Figure8Shape, IkConversion, JointTrajectory, PeForm, PersistentExcitation,
     WristOscillation, to_joint_space,
 };
-use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
+use invdyn_sim::{CoulombModel, PlantConfig, SensorConfig};
 use nalgebra::{Unit, Vector3};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::closed_loop::{Errors, Loop};
+use super::closed_loop::Errors;
 use super::cycles::{CycleTrace, trace_signals};
 use super::limits::DT;
+use super::plan::{
+    ControllerSpec, Init, Law, Learned, Learner, Phase, PlantChange, Prior, Record, RunSpec,
+    TASK,
+};
+use super::progress::Progress;
+use super::rig::Rig;
+use super::run_log::LogSettings;
+use super::runner::{self, RunRecord};
 use super::setup::{resolve_lwpr_norm, torque_gains};
-use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
 
 /// The TOML definition of a chapter-4 experiment.
 ///
@@ -203,43 +210,36 @@ pub struct BabblingConfig {
     pub frequency: f64,
 }
 
-struct Ctx {
+/// What the chapter-4 tables share: the definition, the robot and the rig every run of
+/// the table uses (its plants and trajectories are the table's).
+struct Ch4 {
     cfg: Ch4Config,
     nominal: Model,
     scale: f64,
     seed: u64,
-    gains_pd: Gains,
-    gains_ct: Gains,
     lwpr_cfg: LwprConfig,
-    last_ticks: Option<(TickReport, TickReport)>,
-    ticks_total: u64,
-    progress: Option<indicatif::ProgressBar>,
-    log: Option<EvalLog>,
-    /// The trace of the last evaluation.
-    trace: Option<CycleTrace>,
-    /// The traces kept for the summary's `signals`, by row label.
-    kept: Vec<(String, CycleTrace)>,
-}
-
-/// The MCAP log of every evaluation of a run (`--out`): `/desired` and `/measured` joint
-/// positions, `/command` torques, on one running time axis.
-struct EvalLog {
-    log: invdyn_sim::McapLog<std::io::BufWriter<std::fs::File>>,
-    desired: invdyn_sim::Channel,
-    measured: invdyn_sim::Channel,
-    command: invdyn_sim::Channel,
-    t: f64,
+    rig: Rig,
 }
 
 fn cfg_err(e: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::Config(e.to_string())
 }
 
-impl Ctx {
-    fn secs(&self, s: f64) -> usize {
-        ((s / self.scale) / DT).round().max(1.0) as usize
-    }
+/// One settling cycle (learning off), then one evaluated cycle: how PD, CT and a
+/// trained learner are measured.
+fn settle_and_evaluate(traj: usize) -> [Phase; 2] {
+    [
+        Phase::cycles(traj, 1).learning(false),
+        evaluated(traj),
+    ]
+}
 
+/// One evaluated cycle, learning off, task errors and a trace.
+fn evaluated(traj: usize) -> Phase {
+    Phase::cycles(traj, 1).learning(false).recording(TASK)
+}
+
+impl Ch4 {
     /// The true plant for a condition.
     fn plant_model(&self, payload: f64, error: f64) -> Result<Model, ExperimentError> {
         plant_model(
@@ -250,224 +250,40 @@ impl Ctx {
         )
     }
 
-    /// What the model-based controllers know: the nominal model, with friction if the
-    /// plant has friction.
-    fn controller_model(&self) -> Model {
-        if self.cfg.perturbation.friction {
-            self.nominal.clone()
-        } else {
-            self.nominal.without_friction()
-        }
+    /// The table's rig on these plants (0: the nominal one) and trajectories.
+    fn with(&mut self, plants: Vec<Model>, trajectories: Vec<JointTrajectory>) {
+        self.rig.tool_paths = vec![None; trajectories.len()];
+        self.rig.plants = plants;
+        self.rig.trajectories = trajectories;
     }
 
-    fn config(&self, gains: &Gains, learn: bool) -> ControllerConfig {
-        let n = self.nominal.dof();
-        ControllerConfig {
-            period_s: DT,
-            gains: gains.clone(),
-            fallback_gains: Some(self.gains_pd.clone()),
-            limits: vec![self.cfg.control.torque_limit; n],
-            max_model_output: None,
-            schedule: Schedule {
-                update_hz: Some(self.cfg.control.update_hz),
-                learn,
-                envelope: Some(super::setup::training_envelope(&self.nominal)),
-                ..Schedule::default()
-            },
-        }
-    }
-
-    fn controller(&self, gains: &Gains, law: Law) -> Result<Controller, ExperimentError> {
-        Controller::new(
-            self.config(gains, true),
-            law,
-            None,
-            Box::new(CostClock::new(Costs::default())),
-        )
-        .map_err(ExperimentError::control)
-    }
-
-    /// As [`Ctx::controller`], with the learner's output blended with the nominal model
-    /// (what CT knows) by the learner's confidence.
-    fn blended_controller(
-        &self,
-        gains: &Gains,
-        law: Law,
-        blend: &Blend,
-    ) -> Result<Controller, ExperimentError> {
-        let mut config = self.config(gains, true);
-        config.schedule.blend = Some(blend.clone());
-        let prior = RbdModel::new(self.controller_model(), Output::Torque)
-            .map_err(ExperimentError::control)?;
-        Controller::new(
-            config,
-            law,
-            Some(Box::new(prior)),
-            Box::new(CostClock::new(Costs::default())),
-        )
-        .map_err(ExperimentError::control)
-    }
-
-    fn new_loop<'a>(
-        &self,
-        plant_model: &'a Model,
-        ctl: Controller,
-        traj: &JointTrajectory,
-    ) -> Result<Loop<'a>, ExperimentError> {
-        let cfg = PlantConfig {
-            coulomb: if self.cfg.perturbation.friction {
-                CoulombModel::default()
-            } else {
-                CoulombModel::Off
-            },
-            ..PlantConfig::default()
-        };
-        let mut plant = Plant::new(plant_model.clone(), cfg).map_err(ExperimentError::sim)?;
-        let (q, qd, _) = traj.sample(0);
-        plant.reset(q, qd).map_err(ExperimentError::sim)?;
-        let sensors =
-            Sensors::new(plant_model, DT, SensorConfig::default()).map_err(ExperimentError::sim)?;
-        Ok(Loop::new(plant, sensors, ctl, plant_model))
-    }
-
-    /// Advances the progress display.
-    fn step_progress(&self, what: &str, ticks: usize) {
-        if let Some(p) = &self.progress {
-            p.set_message(what.to_string());
-            p.inc(ticks as u64);
-        }
-    }
-
-    /// Evaluates one cycle of `traj` after `settle` cycles (learning off).
-    fn evaluate(
-        &mut self,
-        lp: &mut Loop<'_>,
-        traj: &JointTrajectory,
-        settle: usize,
-    ) -> Result<Errors, ExperimentError> {
-        lp.controller.set_learning(false);
-        let len = traj.len();
-        let start = (lp.ticks as usize) % len;
-        if settle > 0 {
-            lp.run(traj, start, settle * len, false, |_, _, _, _| {})?;
-        }
-        let start = (lp.ticks as usize) % len;
-        let mut log_err = None;
-        let log = &mut self.log;
-        // The signals' trace: the state the controller acted on (as the errors use).
-        let kin = lp.kinematics;
-        let mut trace = CycleTrace::new(len, kin.dof());
-        let mut ws = Workspace::new(kin);
-        let mut before = lp.plant.q().to_vec();
-        let mut fk_err = None;
-        let mut k = 0;
-        let e = lp.run(traj, start, len, true, |_, q_des, q, u| {
-            if let Some(slot) = trace.slot(start + k) {
-                trace.set_joints(slot, q_des, &before);
-                let want = forward_kinematics(kin, &mut ws, q_des).map(|p| p.translation.vector);
-                let got = forward_kinematics(kin, &mut ws, &before).map(|p| p.translation.vector);
-                match (want, got) {
-                    (Ok(w), Ok(g)) => trace.set_path(slot, &w, &g),
-                    (Err(e), _) | (_, Err(e)) => fk_err = Some(e),
-                }
-            }
-            before.copy_from_slice(q);
-            k += 1;
-            if let Some(l) = log.as_mut() {
-                l.t += DT;
-                let t = l.t;
-                let r = l
-                    .log
-                    .write(l.desired, t, &[q_des])
-                    .and_then(|()| l.log.write(l.measured, t, &[q]))
-                    .and_then(|()| l.log.write(l.command, t, &[u]));
-                if let Err(e) = r {
-                    log_err = Some(e);
-                }
-            }
-        })?;
-        if let Some(e) = log_err {
-            return Err(ExperimentError::sim(e));
-        }
-        if let Some(e) = fk_err {
-            return Err(ExperimentError::dynamics(e));
-        }
-        self.trace = Some(trace);
-        self.ticks_total += ((settle + 1) * len) as u64;
-        self.step_progress("evaluating", (settle + 1) * len);
-        Ok(e)
-    }
-
-    /// Keeps the last evaluation's trace for the summary's `signals` as row `label`.
-    fn keep(&mut self, label: impl Into<String>) {
-        if let Some(t) = self.trace.take() {
-            self.kept.push((label.into(), t));
-        }
-    }
-
-    fn train(
-        &mut self,
-        lp: &mut Loop<'_>,
-        traj: &JointTrajectory,
-        seconds: f64,
-    ) -> Result<(), ExperimentError> {
-        lp.controller.set_learning(true);
-        let start = (lp.ticks as usize) % traj.len();
-        let n = self.secs(seconds);
-        lp.run(traj, start, n, false, |_, _, _, _| {})?;
-        self.ticks_total += n as u64;
-        self.step_progress("training", n);
-        self.last_ticks = Some((lp.controller.report(), lp.controller.wall_report()));
-        Ok(())
-    }
-
-    /// An untrained LWPR for the task `traj` (which resolves `norm_in = "std"`).
-    fn fresh_lwpr(&self, traj: &JointTrajectory) -> Result<Box<LwprModel>, ExperimentError> {
-        let n = self.nominal.dof();
+    /// LWPR feedforward for the task `traj` (which resolves `norm_in = "std"`).
+    fn lwpr(&self, traj: &JointTrajectory) -> Result<ControllerSpec, ExperimentError> {
         let mut cfg = self.lwpr_cfg.clone();
         resolve_lwpr_norm(&mut cfg, traj)?;
-        Ok(Box::new(LwprModel::new(
-            Lwpr::new(cfg, 3 * n, n).map_err(ExperimentError::learner)?,
-        )))
+        Ok(ControllerSpec::new(Law::Learned(Learned {
+            learner: Learner::Lwpr(cfg),
+            prior: None,
+            init: Init::Fresh,
+            update_hz: self.cfg.control.update_hz,
+            background_hz: None,
+        })))
     }
 
-    fn pd(&mut self, plant: &Model, traj: &JointTrajectory) -> Result<Errors, ExperimentError> {
-        let g = self.gains_pd.clone();
-        let ctl = self.controller(&g, Law::Pd)?;
-        let mut lp = self.new_loop(plant, ctl, traj)?;
-        self.evaluate(&mut lp, traj, 1)
+    /// Every run, in parallel; the records in order.
+    fn run(&self, specs: &[RunSpec]) -> Result<Vec<RunRecord>, ExperimentError> {
+        runner::run_all(&self.rig, specs, self.seed)
     }
 
-    fn ct(&mut self, plant: &Model, traj: &JointTrajectory) -> Result<Errors, ExperimentError> {
-        let g = self.gains_ct.clone();
-        let law = Law::ComputedTorque(Box::new(
-            RbdModel::new(self.controller_model(), Output::Torque)
-                .map_err(ExperimentError::control)?,
-        ));
-        let ctl = self.controller(&g, law)?;
-        let mut lp = self.new_loop(plant, ctl, traj)?;
-        self.evaluate(&mut lp, traj, 1)
-    }
-
-    fn act(
-        &mut self,
-        plant: &Model,
-        traj: &JointTrajectory,
-        friction: AdaptiveFriction,
-    ) -> Result<Errors, ExperimentError> {
-        let g = self.gains_ct.clone();
-        let acfg = AdaptiveConfig {
-            gamma: self.cfg.control.act_gamma,
-            update_every: self.cfg.control.act_update_every,
-            friction,
-            ..AdaptiveConfig::default()
-        };
-        let a = Adaptive::new(self.controller_model(), acfg).map_err(ExperimentError::control)?;
-        let ctl = self.controller(&g, Law::Adaptive(Box::new(a)))?;
-        let mut lp = self.new_loop(plant, ctl, traj)?;
-        let act_s = self.cfg.durations.act;
-        self.train(&mut lp, traj, act_s)?;
-        self.evaluate(&mut lp, traj, 0)
+    /// The ACT run on plant `c` of trajectory `traj`: adaptation for the stated time,
+    /// then one cycle evaluated with adaptation off.
+    fn act(&self, label: String, c: usize, friction: AdaptiveFriction) -> RunSpec {
+        RunSpec::new(
+            label,
+            ControllerSpec::new(Law::Adaptive(friction)),
+            vec![Phase::seconds(0, self.cfg.durations.act), evaluated(0)],
+        )
+        .on_plant(c)
     }
 }
 
@@ -794,7 +610,7 @@ fn pair(e: &Errors) -> [Option<f64>; 2] {
 }
 
 /// One period of the figure-8 at `k_c`, rounded to whole control periods.
-fn figure8(ctx: &Ctx, k_c: f64) -> Result<(JointTrajectory, f64), ExperimentError> {
+fn figure8(ctx: &Ch4, k_c: f64) -> Result<(JointTrajectory, f64), ExperimentError> {
     let t = &ctx.cfg.trajectory;
     let period = ((2.0 * std::f64::consts::PI / k_c) / DT).round() * DT;
     let k = 2.0 * std::f64::consts::PI / period;
@@ -846,7 +662,7 @@ fn figure8(ctx: &Ctx, k_c: f64) -> Result<(JointTrajectory, f64), ExperimentErro
     Ok((traj, k))
 }
 
-fn pe(ctx: &Ctx) -> Result<JointTrajectory, ExperimentError> {
+fn pe(ctx: &Ch4) -> Result<JointTrajectory, ExperimentError> {
     let t = &ctx.cfg.trajectory;
     let form = if t.pe_harmonics == 0 {
         PeForm::AsPrinted
@@ -870,14 +686,17 @@ fn pe(ctx: &Ctx) -> Result<JointTrajectory, ExperimentError> {
 }
 
 /// Parses and validates a chapter-4 definition (see `Ch4Config::validate`): the
-/// definition, its robot and the `--quick` divisor in force.
-fn prepare(text: &str, opts: &RunOptions) -> Result<(Ch4Config, Model, f64), ExperimentError> {
+/// definition, its robot, the `--quick` divisor in force and the ticks it simulates.
+fn prepare(
+    text: &str,
+    opts: &RunOptions,
+) -> Result<(Ch4Config, Model, f64, u64), ExperimentError> {
     let cfg: Ch4Config = toml::from_str(text).map_err(cfg_err)?;
     let nominal = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
     limits::quick_divisor(cfg.quick_divisor)?;
     let scale = if opts.quick { cfg.quick_divisor } else { 1.0 };
-    cfg.validate(&nominal, scale)?;
-    Ok((cfg, nominal, scale))
+    let ticks = cfg.validate(&nominal, scale)?;
+    Ok((cfg, nominal, scale, ticks))
 }
 
 /// Checks a chapter-4 definition whole, as [`run`] does before simulating anything.
@@ -888,87 +707,80 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
 /// Runs a chapter-4 experiment from its TOML text.
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
-    let (cfg, nominal, scale) = prepare(text, opts)?;
+    let (cfg, nominal, scale, total_ticks) = prepare(text, opts)?;
     let n = nominal.dof();
     let lwpr_cfg = cfg.lwpr_config()?;
     // Gains: CT/ACT acceleration gains; PD/FF torque gains scaled by each joint's inertia.
     let c = &cfg.control;
     let gains_ct = Gains::from_natural_frequency(n, c.omega, c.zeta);
     let gains_pd = torque_gains(&nominal, &cfg.trajectory.ik_seed, c.omega, c.zeta)?;
-    let progress = opts.progress.then(|| {
-        let p = indicatif::ProgressBar::new_spinner();
-        p.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} {msg}: {pos} ticks ({per_sec})")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-        );
-        p
-    });
-    // The log is written under a temporary name and renamed once the run has succeeded;
-    // on any error `log_file` is dropped and removes it.
-    let log_file = opts
-        .out
-        .as_ref()
-        .map(|dir| crate::atomic::TempFile::new(&dir.join("run.mcap")));
-    let log = match &log_file {
-        Some(file) => {
-            if let Some(dir) = &opts.out {
-                std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
-            }
-            let mut log = invdyn_sim::McapLog::create(file.path()).map_err(ExperimentError::sim)?;
-            let desired = log
-                .add_channel("/desired", &["q"])
-                .map_err(ExperimentError::sim)?;
-            let measured = log
-                .add_channel("/measured", &["q"])
-                .map_err(ExperimentError::sim)?;
-            let command = log
-                .add_channel("/command", &["tau"])
-                .map_err(ExperimentError::sim)?;
-            Some(EvalLog {
-                log,
-                desired,
-                measured,
-                command,
-                t: 0.0,
-            })
-        }
-        None => None,
+    let progress = Progress::from_options(opts, total_ticks, "ticks");
+    // What the model-based controllers know: the nominal model, with friction if the
+    // plant has friction.
+    let known = if cfg.perturbation.friction {
+        nominal.clone()
+    } else {
+        nominal.without_friction()
     };
-    let mut ctx = Ctx {
+    let rig = Rig {
+        plants: Vec::new(),
+        plant_config: PlantConfig {
+            coulomb: if cfg.perturbation.friction {
+                CoulombModel::default()
+            } else {
+                CoulombModel::Off
+            },
+            ..PlantConfig::default()
+        },
+        sensors: SensorConfig::default(),
+        model: known,
+        output: Output::Torque,
+        gains: gains_pd,
+        gains_ct,
+        limits: vec![c.torque_limit; n],
+        costs: Costs::default(),
+        acceleration: TrainingAcceleration::Measured,
+        adaptive: AdaptiveConfig {
+            gamma: c.act_gamma,
+            update_every: c.act_update_every,
+            ..AdaptiveConfig::default()
+        },
+        trajectories: Vec::new(),
+        tool_paths: Vec::new(),
+        payload_site: Vector3::zeros(),
+        babbling: None,
+        gp_babbling_every: 1,
+        hyper_batch: None,
+        scale,
+        progress: progress.clone(),
+        log: opts.out.as_ref().map(|_| LogSettings::default()),
+    };
+    let mut ch = Ch4 {
         cfg: cfg.clone(),
         nominal,
         scale,
         seed: opts.seed,
-        gains_pd,
-        gains_ct,
         lwpr_cfg,
-        last_ticks: None,
-        ticks_total: 0,
-        progress,
-        log,
-        trace: None,
-        kept: Vec::new(),
+        rig,
     };
     let mut notes: Vec<String> = vec![format!(
         "LWPR learns online inside its own feedforward controller (PD with the same gains plus the LWPR output, updates at {} Hz from the measured state and applied torque), not under a separate low-gain PD; gains are our choice (error dynamics at {} rad/s), the thesis gives none",
         cfg.control.update_hz, cfg.control.omega
     )];
-    let table = match cfg.table.as_str() {
-        "sim1" => sim1(&mut ctx, &mut notes)?,
-        "sim2" | "sim3" => sim23(&mut ctx, &mut notes)?,
-        "sim4" => sim4(&mut ctx, &mut notes)?,
+    let done = match cfg.table.as_str() {
+        "sim1" => sim1(&mut ch, &mut notes)?,
+        "sim2" | "sim3" => sim23(&mut ch, &mut notes)?,
+        "sim4" => sim4(&mut ch, &mut notes)?,
         // `validate` has checked the table's name.
-        _ => generalisation(&mut ctx, &mut notes)?,
+        _ => generalisation(&mut ch, &mut notes)?,
     };
-    if let Some(p) = &ctx.progress {
-        p.finish_and_clear();
-    }
-    let log_path = match (ctx.log.take(), log_file) {
-        (Some(l), Some(file)) => {
-            l.log.finish().map_err(ExperimentError::sim)?;
-            Some(file.commit().map_err(ExperimentError::io)?)
-        }
-        _ => None,
+    progress.finish();
+    let log_path = match &opts.out {
+        Some(dir) => Some(super::run_log::write(
+            dir,
+            &done.runs.iter().collect::<Vec<_>>(),
+        )?),
+        None => None,
     };
     if opts.quick {
         notes.push(format!(
@@ -976,23 +788,26 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             cfg.quick_divisor
         ));
     }
-    let (ticks, wall_ticks) = ctx.last_ticks.unwrap_or((
-        TickReport::new(&Default::default(), &Default::default(), DT, true),
-        TickReport::new(&Default::default(), &Default::default(), DT, false),
-    ));
-    let disagreements = table.disagreements();
+    // Per-run tick statistics: deterministic (cost clock) in `ticks`, wall-clock under
+    // `timing`.
+    let (mut ticks, mut wall_ticks) = (serde_json::Map::new(), serde_json::Map::new());
+    for r in &done.runs {
+        ticks.insert(r.label.clone(), json!(r.ticks.0));
+        wall_ticks.insert(r.label.clone(), json!(r.ticks.1));
+    }
+    let table = done.table;
     let summary = json!({
-        "not_reproduced": disagreements,
+        "not_reproduced": table.disagreements(),
         "experiment": cfg.name,
         "seed": opts.seed,
         "quick": opts.quick,
         "settings": serde_json::to_value(&cfg).map_err(cfg_err)?,
         "table": table,
         "ticks": ticks,
-        "simulated_ticks": ctx.ticks_total,
+        "simulated_ticks": done.runs.iter().map(|r| r.simulated_ticks).sum::<u64>(),
         "notes": notes,
         "log": log_path.as_ref().map(|p| p.display().to_string()),
-        "signals": trace_signals(&ctx.kept, DT),
+        "signals": trace_signals(&done.kept, DT),
         "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
     });
     Ok(Outcome {
@@ -1002,15 +817,30 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     })
 }
 
-fn sim1(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
-    let k_c = ctx.cfg.trajectory.k_c.clone();
-    if k_c.len() != 2 {
-        return Err(ExperimentError::Config(
-            "trajectory.k_c needs two values".into(),
-        ));
-    }
-    let (slow, k1) = figure8(ctx, k_c[0])?;
-    let (fast, k2) = figure8(ctx, k_c[1])?;
+/// A table, the runs behind it and the traces kept for the signals (by row label).
+struct Done {
+    table: Table,
+    runs: Vec<RunRecord>,
+    kept: Vec<(String, CycleTrace)>,
+}
+
+/// The trace of phase `p` of `r`, labelled.
+fn kept(r: &RunRecord, p: usize, label: impl Into<String>) -> Option<(String, CycleTrace)> {
+    r.phases
+        .get(p)
+        .and_then(|ph| ph.trace.clone())
+        .map(|t| (label.into(), t))
+}
+
+/// Our figures of a row: `pair` of every condition.
+fn pairs(errors: &[Errors]) -> Vec<Option<f64>> {
+    errors.iter().flat_map(pair).collect()
+}
+
+fn sim1(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> {
+    let k_c = ch.cfg.trajectory.k_c.clone();
+    let (slow, k1) = figure8(ch, k_c[0])?;
+    let (fast, k2) = figure8(ch, k_c[1])?;
     notes.push(format!(
         "K_c rounded to whole-millisecond periods: {:.6} and {:.6} rad/s ({:.4} and {:.4} Hz)",
         k1,
@@ -1018,341 +848,296 @@ fn sim1(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
         k1 / std::f64::consts::TAU,
         k2 / std::f64::consts::TAU
     ));
-    if !ctx.cfg.trajectory.enforce_joint_limits {
+    if !ch.cfg.trajectory.enforce_joint_limits {
         notes.push("the figure-8 from the thesis' start point needs the elbow past its joint limit (q3 < -225 deg); joint limits are not enforced, as in the thesis' MATLAB simulation".into());
     }
-    let plant = ctx.plant_model(0.0, 0.0)?;
-    // Signals: the 0.25 Hz evaluations (Figure 4.1), labelled by their rows.
-    let pd_slow = ctx.pd(&plant, &slow)?;
-    ctx.keep("PD");
-    let pd = [pd_slow, ctx.pd(&plant, &fast)?];
-    let ct_slow = ctx.ct(&plant, &slow)?;
-    ctx.keep("CT");
-    let ct = [ct_slow, ctx.ct(&plant, &fast)?];
-    let train = ctx.cfg.durations.train.clone();
-    if train.len() != 2 {
-        return Err(ExperimentError::Config(
-            "durations.train needs two milestones".into(),
-        ));
+    let lwpr = ch.lwpr(&slow)?;
+    ch.with(vec![ch.plant_model(0.0, 0.0)?], vec![slow, fast]);
+    let d = ch.cfg.durations.clone();
+    let label180 = format!("LWPR, 180s (0.3 Hz: +{}s)", d.extra);
+    let mut specs = Vec::new();
+    for (label, law) in [("PD", Law::Pd), ("CT", Law::ComputedTorque)] {
+        for traj in [0, 1] {
+            specs.push(RunSpec::new(
+                format!("{label} {}", ["slow", "fast"][traj]),
+                ControllerSpec::new(law.clone()),
+                settle_and_evaluate(traj).to_vec(),
+            ));
+        }
     }
-    let g = ctx.gains_pd.clone();
-    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&slow)?))?;
-    let mut lp = ctx.new_loop(&plant, ctl, &slow)?;
-    let label180 = format!("LWPR, 180s (0.3 Hz: +{}s)", ctx.cfg.durations.extra);
-    let initial = ctx.evaluate(&mut lp, &slow, 0)?;
-    ctx.keep("LWPR Initial");
-    ctx.train(&mut lp, &slow, train[0])?;
-    let after60 = ctx.evaluate(&mut lp, &slow, 0)?;
-    ctx.keep("LWPR, 60s");
-    ctx.train(&mut lp, &slow, train[1] - train[0])?;
-    let after180 = ctx.evaluate(&mut lp, &slow, 0)?;
-    ctx.keep(label180.clone());
-    // Switch to the faster trajectory (both start at the start point).
-    lp.ticks = 0;
-    let initial_fast = ctx.evaluate(&mut lp, &fast, 0)?;
-    let extra = ctx.cfg.durations.extra;
-    ctx.train(&mut lp, &fast, extra)?;
-    let after_fast = ctx.evaluate(&mut lp, &fast, 0)?;
-    let row =
-        |label: &str, a: [Option<f64>; 2], b: [Option<f64>; 2], thesis: [Option<f64>; 4]| Row {
+    // LWPR: evaluated before training, after the milestones, then on the faster
+    // trajectory (both start at the start point) before and after more training.
+    specs.push(RunSpec::new(
+        "LWPR",
+        lwpr,
+        vec![
+            evaluated(0),
+            Phase::seconds(0, d.train[0]),
+            evaluated(0),
+            Phase::seconds(0, d.train[1] - d.train[0]),
+            evaluated(0),
+            evaluated(1).restart(),
+            Phase::seconds(1, d.extra),
+            evaluated(1),
+        ],
+    ));
+    let runs = ch.run(&specs)?;
+    let thesis = thesis::table("4.1")?;
+    let e = |r: usize, p: usize| runs[r].task(p);
+    let row = |label: &str, key: &str, ours: Vec<Option<f64>>| -> Result<Row, ExperimentError> {
+        Ok(Row {
             label: label.into(),
-            ours: vec![a[0], a[1], b[0], b[1]],
-            thesis: thesis.to_vec(),
+            ours,
+            thesis: thesis.row(key)?,
             sd: Vec::new(),
-        };
-    let none = [None, None];
-    Ok(Table {
-        caption: "Table 4.1: Frequency - RMS position error [mm], orientation error [deg]".into(),
-        columns: vec![
-            "0.25 Hz [mm]".into(),
-            "0.25 Hz [deg]".into(),
-            "0.3 Hz [mm]".into(),
-            "0.3 Hz [deg]".into(),
-        ],
-        rows: vec![
-            row(
-                "PD",
-                pair(&pd[0]),
-                pair(&pd[1]),
-                [Some(4.07), Some(0.89), Some(5.54), Some(2.89)],
-            ),
-            row(
-                "CT",
-                pair(&ct[0]),
-                pair(&ct[1]),
-                [Some(1.80), Some(0.15), Some(2.03), Some(0.22)],
-            ),
-            row(
-                "LWPR Initial",
-                pair(&initial),
-                pair(&initial_fast),
-                [Some(3.56), Some(1.67), Some(4.68), Some(2.54)],
-            ),
-            row(
-                "LWPR, 60s",
-                pair(&after60),
-                none,
-                [Some(2.71), Some(1.31), None, None],
-            ),
-            row(
-                &label180,
-                pair(&after180),
-                pair(&after_fast),
-                [Some(1.95), Some(0.25), Some(2.20), Some(0.42)],
-            ),
-        ],
+        })
+    };
+    let lw = &runs[4];
+    let rows = vec![
+        row("PD", "PD", pairs(&[e(0, 1)?, e(1, 1)?]))?,
+        row("CT", "CT", pairs(&[e(2, 1)?, e(3, 1)?]))?,
+        row("LWPR Initial", "LWPR Initial", pairs(&[lw.task(0)?, lw.task(5)?]))?,
+        row(
+            "LWPR, 60s",
+            "LWPR, 60s",
+            [pair(&lw.task(2)?), [None, None]].concat(),
+        )?,
+        row(&label180, "LWPR, 180s", pairs(&[lw.task(4)?, lw.task(7)?]))?,
+    ];
+    // Signals: the 0.25 Hz evaluations (Figure 4.1), labelled by their rows.
+    let kept = [
+        kept(&runs[0], 1, "PD"),
+        kept(&runs[2], 1, "CT"),
+        kept(lw, 0, "LWPR Initial"),
+        kept(lw, 2, "LWPR, 60s"),
+        kept(lw, 4, label180.clone()),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    Ok(Done {
+        table: Table {
+            caption: thesis.caption().into(),
+            columns: thesis.columns().to_vec(),
+            rows,
+        },
+        runs,
+        kept,
     })
 }
 
-/// PD, CT, ACT and LWPR errors under one condition.
-type Condition = (Errors, Errors, Errors, Errors);
-
-fn sim23(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
-    let is2 = ctx.cfg.table == "sim2";
+fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> {
+    let is2 = ch.cfg.table == "sim2";
+    let p = &ch.cfg.perturbation;
     let conditions: Vec<(f64, f64)> = if is2 {
-        ctx.cfg
-            .perturbation
-            .payloads_kg
-            .iter()
-            .map(|p| (*p, 0.0))
-            .collect()
+        p.payloads_kg.iter().map(|m| (*m, 0.0)).collect()
     } else {
-        ctx.cfg
-            .perturbation
-            .param_errors
-            .iter()
-            .map(|e| (0.0, *e))
-            .collect()
+        p.param_errors.iter().map(|e| (0.0, *e)).collect()
     };
-    if conditions.len() != 2 {
-        return Err(ExperimentError::Config(
-            "two conditions (payloads_kg or param_errors) are needed".into(),
-        ));
+    let (traj, _) = figure8(ch, ch.cfg.trajectory.k_c[0])?;
+    let lwpr = ch.lwpr(&traj)?;
+    let mut plants = vec![ch.plant_model(0.0, 0.0)?];
+    for &(payload, error) in &conditions {
+        plants.push(ch.plant_model(payload, error)?);
     }
-    let k_c = ctx
-        .cfg
-        .trajectory
-        .k_c
-        .first()
-        .copied()
-        .ok_or_else(|| ExperimentError::Config("trajectory.k_c".into()))?;
-    let (traj, _) = figure8(ctx, k_c)?;
+    ch.with(plants, vec![traj]);
     // LWPR is pre-trained on the nominal plant as in Simulation I, then trains under
     // each condition.
-    let pretrain = ctx.cfg.durations.train.last().copied().unwrap_or(0.0);
-    let nominal_plant = ctx.plant_model(0.0, 0.0)?;
-    let g = ctx.gains_pd.clone();
+    let d = ch.cfg.durations.clone();
+    let pretrain = d.train.last().copied().unwrap_or(0.0);
     notes.push(format!(
         "LWPR pre-trained {pretrain} s on the nominal plant, then trained under each condition"
     ));
-    let mut cols = Vec::new();
-    // Signals: the last condition's evaluations (Figures 4.3 and 4.5).
     let labels = [
         "PD".to_string(),
         "CT".to_string(),
-        format!("ACT, {}s", ctx.cfg.durations.act),
-        format!("LWPR, +{}s", ctx.cfg.durations.extra),
+        format!("ACT, {}s", d.act),
+        format!("LWPR, +{}s", d.extra),
     ];
+    let mut specs = Vec::new();
     for (ci, &(payload, error)) in conditions.iter().enumerate() {
-        let last = ci + 1 == conditions.len();
-        let keep = |ctx: &mut Ctx, r: usize| {
-            if last {
-                ctx.keep(labels[r].clone());
-            }
-        };
-        let plant = ctx.plant_model(payload, error)?;
-        let pd = ctx.pd(&plant, &traj)?;
-        keep(ctx, 0);
-        let ct = ctx.ct(&plant, &traj)?;
-        keep(ctx, 1);
-        let act = ctx.act(&plant, &traj, AdaptiveFriction::None)?;
-        keep(ctx, 2);
-        // LWPR: pre-train again (deterministic, identical model), then train under the condition.
-        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&traj)?))?;
-        let mut lp = ctx.new_loop(&nominal_plant, ctl, &traj)?;
-        ctx.train(&mut lp, &traj, pretrain)?;
-        lp.plant
-            .reset(traj.sample(0).0, traj.sample(0).1)
-            .map_err(ExperimentError::sim)?;
-        lp.ticks = 0;
-        if payload != 0.0 {
-            lp.plant
-                .attach_payload(&Inertial::point_mass(payload, Vector3::zeros()))
-                .map_err(ExperimentError::sim)?;
+        let c = ci + 1;
+        for (r, law) in [Law::Pd, Law::ComputedTorque].into_iter().enumerate() {
+            specs.push(
+                RunSpec::new(
+                    format!("{} {c}", labels[r]),
+                    ControllerSpec::new(law),
+                    settle_and_evaluate(0).to_vec(),
+                )
+                .on_plant(c),
+            );
         }
-        let lwpr = if error != 0.0 {
-            // a perturbed plant: a new loop on it with the trained controller
-            let ctl = std::mem::replace(&mut lp.controller, ctx.controller(&g, Law::Pd)?);
-            let mut lp2 = ctx.new_loop(&plant, ctl, &traj)?;
-            let extra = ctx.cfg.durations.extra;
-            ctx.train(&mut lp2, &traj, extra)?;
-            ctx.evaluate(&mut lp2, &traj, 0)?
+        specs.push(ch.act(format!("{} {c}", labels[2]), c, AdaptiveFriction::None));
+        // Back at the start: a payload is attached to the nominal plant; a parameter
+        // error is a plant of its own.
+        let under = if error != 0.0 {
+            Phase::seconds(0, d.extra).plant(PlantChange::Swap(c))
         } else {
-            let extra = ctx.cfg.durations.extra;
-            ctx.train(&mut lp, &traj, extra)?;
-            ctx.evaluate(&mut lp, &traj, 0)?
+            let ph = Phase::seconds(0, d.extra).plant(PlantChange::Reset);
+            if payload != 0.0 { ph.payload(payload) } else { ph }
         };
-        keep(ctx, 3);
-        cols.push((pd, ct, act, lwpr));
+        specs.push(RunSpec::new(
+            format!("{} {c}", labels[3]),
+            lwpr.clone(),
+            vec![Phase::seconds(0, pretrain), under.restart(), evaluated(0)],
+        ));
     }
-    let row = |label: String, f: &dyn Fn(&Condition) -> Errors, thesis: [f64; 4]| Row {
-        label,
-        ours: cols.iter().flat_map(|c| pair(&f(c))).collect(),
-        thesis: thesis.iter().map(|v| Some(*v)).collect(),
-        sd: Vec::new(),
-    };
-    let (caption, columns, t) = if is2 {
-        (
-            "Table 4.2: Payload - RMS position error [mm], orientation error [deg]",
-            vec!["+0.5 kg [mm]", "+0.5 kg [deg]", "+1 kg [mm]", "+1 kg [deg]"],
-            [
-                [7.34, 0.92, 19.07, 3.39],
-                [4.95, 0.60, 16.45, 2.15],
-                [4.44, 0.44, 2.70, 1.26],
-                [4.16, 0.65, 7.01, 1.29],
-            ],
-        )
-    } else {
-        (
-            "Table 4.3: Parameter Error - RMS position error [mm], orientation error [deg]",
-            vec!["+1% [mm]", "+1% [deg]", "+5% [mm]", "+5% [deg]"],
-            [
-                [4.56, 1.32, 4.56, 1.32],
-                [2.15, 0.25, 2.65, 0.30],
-                [2.20, 0.12, 2.75, 0.15],
-                [1.55, 0.75, 1.66, 0.86],
-            ],
-        )
-    };
-    Ok(Table {
-        caption: caption.into(),
-        columns: columns.into_iter().map(String::from).collect(),
-        rows: vec![
-            row(labels[0].clone(), &|c| c.0, t[0]),
-            row(labels[1].clone(), &|c| c.1, t[1]),
-            row(labels[2].clone(), &|c| c.2, t[2]),
-            row(labels[3].clone(), &|c| c.3, t[3]),
-        ],
+    let runs = ch.run(&specs)?;
+    // The evaluated phase of each row's run under each condition.
+    let eval = [1usize, 1, 1, 2];
+    let thesis = thesis::table(if is2 { "4.2" } else { "4.3" })?;
+    let mut rows = Vec::new();
+    for r in 0..4 {
+        let errors = (0..conditions.len())
+            .map(|c| runs[4 * c + r].task(eval[r]))
+            .collect::<Result<Vec<_>, _>>()?;
+        rows.push(Row {
+            label: labels[r].clone(),
+            ours: pairs(&errors),
+            thesis: thesis.row(["PD", "CT", "ACT", "LWPR"][r])?,
+            sd: Vec::new(),
+        });
+    }
+    // Signals: the last condition's evaluations (Figures 4.3 and 4.5).
+    let last = 4 * (conditions.len() - 1);
+    let kept = (0..4)
+        .filter_map(|r| kept(&runs[last + r], eval[r], labels[r].clone()))
+        .collect();
+    Ok(Done {
+        table: Table {
+            caption: thesis.caption().into(),
+            columns: thesis.columns().to_vec(),
+            rows,
+        },
+        runs,
+        kept,
     })
 }
 
-fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
-    let traj = pe(ctx)?;
-    let errors = ctx.cfg.perturbation.param_errors.clone();
-    if errors.len() != 2 {
-        return Err(ExperimentError::Config(
-            "perturbation.param_errors needs two values".into(),
-        ));
-    }
-    let g = ctx.gains_pd.clone();
-    let train = ctx.cfg.durations.train.first().copied().unwrap_or(240.0);
-    let after_babbling = ctx.cfg.durations.after_babbling;
-    let bab = ctx
+fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> {
+    let traj = pe(ch)?;
+    let errors = ch.cfg.perturbation.param_errors.clone();
+    let d = ch.cfg.durations.clone();
+    let train = d.train.first().copied().unwrap_or(240.0);
+    let bab = ch
         .cfg
         .babbling
         .clone()
         .ok_or_else(|| ExperimentError::Config("[babbling] is needed".into()))?;
-    let d = &ctx.cfg.durations;
     let labels = [
         "PD".to_string(),
         "CT".to_string(),
         format!("ACT, partial friction, {}s", d.act),
         format!("ACT, full friction, {}s", d.act),
         format!("LWPR, {train}s"),
-        format!("LWPR, motor babbling, {after_babbling}s"),
+        format!("LWPR, motor babbling, {}s", d.after_babbling),
         // Ours, beside the thesis' rows: the other half of the friction model.
         format!("ACT, Coulomb friction only (ours), {}s", d.act),
     ];
     // The babbling trajectory (the same for both conditions), tabulated before anything
     // is simulated.
-    let n = ctx.nominal.dof();
+    let n = ch.nominal.dof();
     let b = Babbling {
         lower: bab.lower.clone(),
         upper: bab.upper.clone(),
         start: traj.sample(0).0.to_vec(),
-        points: ((bab.points as f64 / ctx.scale).ceil() as usize).max(1),
+        points: ((bab.points as f64 / ch.scale).ceil() as usize).max(1),
         move_time: bab.move_time,
         dwell_time: bab.dwell_time,
         amplitude: vec![bab.amplitude; n],
         frequency: bab.frequency,
-        seed: ctx.seed,
+        seed: ch.seed,
     };
     let btraj = b.tabulate(DT).map_err(ExperimentError::sim)?;
-    let mut cols = Vec::new();
-    // Signals: the last condition's evaluations (Figure 4.6).
-    for (ci, &e) in errors.iter().enumerate() {
-        let last = ci + 1 == errors.len();
-        let keep = |ctx: &mut Ctx, r: usize| {
-            if last {
-                ctx.keep(labels[r].clone());
-            }
-        };
-        let plant = ctx.plant_model(0.0, e)?;
-        let pd = ctx.pd(&plant, &traj)?;
-        keep(ctx, 0);
-        let ct = ctx.ct(&plant, &traj)?;
-        keep(ctx, 1);
-        // Thesis 4.4: "only partial knowledge ... (in this case only viscous friction)".
-        let act_partial = ctx.act(&plant, &traj, AdaptiveFriction::ViscousOnly)?;
-        keep(ctx, 2);
-        let act_full = ctx.act(&plant, &traj, AdaptiveFriction::Full)?;
-        keep(ctx, 3);
-        // LWPR from scratch on the PE trajectory.
-        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&traj)?))?;
-        let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
-        ctx.train(&mut lp, &traj, train)?;
-        let lwpr = ctx.evaluate(&mut lp, &traj, 0)?;
-        keep(ctx, 4);
-        // LWPR initialised by motor babbling under PD tracking, then trained on PE.
-        let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&traj)?))?;
-        let mut lp = ctx.new_loop(&plant, ctl, &btraj)?;
-        // PD-tracked babbling: the learner trains from the data while the controller
-        // acts; LWPR predicts ~0 at first, so the command is the PD's.
-        lp.controller.set_learning(true);
-        lp.run(&btraj, 0, btraj.len(), false, |_, _, _, _| {})?;
-        let bticks = btraj.len();
-        let ctl = std::mem::replace(&mut lp.controller, ctx.controller(&g, Law::Pd)?);
-        let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
-        ctx.train(&mut lp, &traj, after_babbling)?;
-        let lwpr_mb = ctx.evaluate(&mut lp, &traj, 0)?;
-        keep(ctx, 5);
-        if !notes.iter().any(|n| n.starts_with("motor babbling")) {
-            notes.push(format!(
-                "motor babbling: {bticks} samples at 1 kHz ({} learner updates at {} Hz)",
-                (bticks as f64 * ctx.cfg.control.update_hz * DT) as usize,
-                ctx.cfg.control.update_hz
-            ));
-        }
-        let act_coulomb = ctx.act(&plant, &traj, AdaptiveFriction::CoulombOnly)?;
-        keep(ctx, 6);
-        if ci == 0 {
-            notes.push(
-                "ACT, partial friction: the adaptive model has viscous friction only, as thesis 4.4 says; on the PUMA 560 with the Robotics Toolbox's friction the Coulomb levels dominate at these speeds, so it tracks far worse than with the full model. The row 'Coulomb friction only (ours)' has the other half of the friction model".into(),
+    let bticks = btraj.len();
+    let lwpr = ch.lwpr(&traj)?;
+    let mut plants = vec![ch.plant_model(0.0, 0.0)?];
+    for &e in &errors {
+        plants.push(ch.plant_model(0.0, e)?);
+    }
+    ch.with(plants, vec![traj, btraj]);
+    let mut specs = Vec::new();
+    for ci in 0..errors.len() {
+        let c = ci + 1;
+        for (r, law) in [Law::Pd, Law::ComputedTorque].into_iter().enumerate() {
+            specs.push(
+                RunSpec::new(
+                    format!("{} {c}", labels[r]),
+                    ControllerSpec::new(law),
+                    settle_and_evaluate(0).to_vec(),
+                )
+                .on_plant(c),
             );
         }
-        cols.push([pd, ct, act_partial, act_full, lwpr, lwpr_mb, act_coulomb]);
+        // Thesis 4.4: "only partial knowledge ... (in this case only viscous friction)".
+        specs.push(ch.act(format!("{} {c}", labels[2]), c, AdaptiveFriction::ViscousOnly));
+        specs.push(ch.act(format!("{} {c}", labels[3]), c, AdaptiveFriction::Full));
+        // LWPR from scratch on the PE trajectory.
+        specs.push(
+            RunSpec::new(
+                format!("{} {c}", labels[4]),
+                lwpr.clone(),
+                vec![Phase::seconds(0, train), evaluated(0)],
+            )
+            .on_plant(c),
+        );
+        // LWPR trained during PD-tracked motor babbling (it predicts ~0 at first, so
+        // the command is the PD's), then on the PE trajectory on a fresh plant.
+        specs.push(
+            RunSpec::new(
+                format!("{} {c}", labels[5]),
+                lwpr.clone(),
+                vec![
+                    Phase::cycles(1, 1),
+                    Phase::seconds(0, d.after_babbling).plant(PlantChange::Swap(c)),
+                    evaluated(0),
+                ],
+            )
+            .on_plant(c),
+        );
+        specs.push(ch.act(format!("{} {c}", labels[6]), c, AdaptiveFriction::CoulombOnly));
     }
-    let thesis = [
-        [4.12, 0.95, 4.12, 0.95],
-        [2.45, 0.55, 3.10, 0.80],
-        [2.0, 0.40, 2.1, 0.45],
-        [1.65, 0.30, 1.70, 0.32],
-        [1.75, 0.45, 1.80, 0.50],
-        [1.82, 0.50, 1.85, 0.55],
-    ];
-    Ok(Table {
-        caption: "Table 4.4: Parameter Error and Friction - RMS position error [mm], orientation error [deg]".into(),
-        columns: vec!["+1% [mm]".into(), "+1% [deg]".into(), "+5% [mm]".into(), "+5% [deg]".into()],
-        rows: (0..labels.len())
-            .map(|r| Row {
-                label: labels[r].clone(),
-                ours: cols.iter().flat_map(|c| pair(&c[r])).collect(),
-                thesis: thesis
-                    .get(r)
-                    .map_or(vec![None; 4], |t| t.iter().map(|v| Some(*v)).collect()),
-                sd: Vec::new(),
-            })
-            .collect(),
+    let runs = ch.run(&specs)?;
+    notes.push(format!(
+        "motor babbling: {bticks} samples at 1 kHz ({} learner updates at {} Hz)",
+        (bticks as f64 * ch.cfg.control.update_hz * DT) as usize,
+        ch.cfg.control.update_hz
+    ));
+    notes.push(
+        "ACT, partial friction: the adaptive model has viscous friction only, as thesis 4.4 says; on the PUMA 560 with the Robotics Toolbox's friction the Coulomb levels dominate at these speeds, so it tracks far worse than with the full model. The row 'Coulomb friction only (ours)' has the other half of the friction model".into(),
+    );
+    let eval = [1usize, 1, 1, 1, 1, 2, 1];
+    let keys = ["PD", "CT", "ACT, partial friction", "ACT, full friction", "LWPR", "LWPR, motor babbling"];
+    let thesis = thesis::table("4.4")?;
+    let runs_per = labels.len();
+    let mut rows = Vec::new();
+    for r in 0..runs_per {
+        let errors = (0..errors.len())
+            .map(|c| runs[runs_per * c + r].task(eval[r]))
+            .collect::<Result<Vec<_>, _>>()?;
+        rows.push(Row {
+            label: labels[r].clone(),
+            ours: pairs(&errors),
+            thesis: match keys.get(r) {
+                Some(k) => thesis.row(k)?,
+                None => vec![None; 4],
+            },
+            sd: Vec::new(),
+        });
+    }
+    // Signals: the last condition's evaluations (Figure 4.6).
+    let last = runs_per * (errors.len() - 1);
+    let kept = (0..runs_per)
+        .filter_map(|r| kept(&runs[last + r], eval[r], labels[r].clone()))
+        .collect();
+    Ok(Done {
+        table: Table {
+            caption: thesis.caption().into(),
+            columns: thesis.columns().to_vec(),
+            rows,
+        },
+        runs,
+        kept,
     })
 }
 
@@ -1364,155 +1149,111 @@ fn sim4(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError
 /// `[blend]` table, rows `<condition>, blended` follow: the same trained LWPR blended
 /// with the nominal model by its confidence (its error, PD's, and the share of the
 /// needed torque the blended feedforward supplies).
-fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, ExperimentError> {
-    let k_c = ctx.cfg.trajectory.k_c.clone();
-    let (train_traj, _) = figure8(
-        ctx,
-        *k_c.first()
-            .ok_or_else(|| ExperimentError::Config("trajectory.k_c".into()))?,
-    )?;
+fn generalisation(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> {
+    let k_c = ch.cfg.trajectory.k_c.clone();
     let mut conditions: Vec<(String, f64, f64, f64)> = Vec::new();
     for k in &k_c {
         conditions.push((format!("{:.2} Hz", k / std::f64::consts::TAU), *k, 0.0, 0.0));
     }
-    for p in &ctx.cfg.perturbation.payloads_kg {
+    for p in &ch.cfg.perturbation.payloads_kg {
         conditions.push((format!("+{p} kg"), k_c[0], *p, 0.0));
     }
-    for e in &ctx.cfg.perturbation.param_errors {
+    for e in &ch.cfg.perturbation.param_errors {
         conditions.push((format!("+{}% parameters", e * 100.0), k_c[0], 0.0, *e));
     }
-    // Every condition's trajectory, converted before the first evaluation.
-    let mut trajs: Vec<JointTrajectory> = Vec::with_capacity(conditions.len());
-    for (_, k, _, _) in &conditions {
-        trajs.push(if *k == k_c[0] {
-            train_traj.clone()
-        } else {
-            figure8(ctx, *k)?.0
-        });
+    // Every speed's trajectory (0: the training one), converted before the first run;
+    // every condition's plant (0: the nominal one).
+    let mut trajs: Vec<JointTrajectory> = Vec::new();
+    let mut speeds: Vec<f64> = Vec::new();
+    for k in &k_c {
+        if !speeds.contains(k) {
+            speeds.push(*k);
+            trajs.push(figure8(ch, *k)?.0);
+        }
     }
-    let nominal_plant = ctx.plant_model(0.0, 0.0)?;
-    let g = ctx.gains_pd.clone();
-    let pretrain = ctx.cfg.durations.train.last().copied().unwrap_or(180.0);
-    let ctl = ctx.controller(&g, Law::Feedforward(ctx.fresh_lwpr(&train_traj)?))?;
-    let mut lp = ctx.new_loop(&nominal_plant, ctl, &train_traj)?;
-    ctx.train(&mut lp, &train_traj, pretrain)?;
-    let Law::Feedforward(model) = lp.controller.law_mut() else {
-        unreachable!()
+    let traj_of = |k: f64| speeds.iter().position(|s| *s == k).unwrap_or(0);
+    let mut lwpr = ch.lwpr(&trajs[0])?;
+    let mut plants = vec![ch.plant_model(0.0, 0.0)?];
+    for (_, _, payload, error) in &conditions {
+        plants.push(ch.plant_model(*payload, *error)?);
+    }
+    ch.with(plants, trajs);
+    let blend = ch.cfg.blend.clone();
+    if blend.is_some() {
+        // The prior of the blended rows: what CT knows (the nominal model).
+        lwpr = lwpr.with_fallback(Some(Prior::Rbd));
+    }
+    let pretrain = ch.cfg.durations.train.last().copied().unwrap_or(180.0);
+    // PD under every condition.
+    let mut specs: Vec<RunSpec> = conditions
+        .iter()
+        .enumerate()
+        .map(|(i, (label, k, _, _))| {
+            RunSpec::new(
+                format!("PD {label}"),
+                ControllerSpec::new(Law::Pd),
+                settle_and_evaluate(traj_of(*k)).to_vec(),
+            )
+            .on_plant(i + 1)
+        })
+        .collect();
+    // LWPR trained on the nominal plant, then evaluated (learning off) under every
+    // condition on a fresh plant, without and (with `[blend]`) with the blend.
+    let measure = Record {
+        share: true,
+        ..TASK
     };
-    let n = ctx.nominal.dof();
+    let mut phases = vec![Phase::seconds(0, pretrain)];
+    for (i, (_, k, _, _)) in conditions.iter().enumerate() {
+        let t = traj_of(*k);
+        let fresh = Phase::cycles(t, 1)
+            .learning(false)
+            .restart()
+            .plant(PlantChange::Swap(i + 1));
+        let eval = evaluated(t).recording(measure);
+        phases.push(if blend.is_some() { fresh.clone().blend(None) } else { fresh.clone() });
+        phases.push(eval.clone());
+        if let Some(bl) = &blend {
+            phases.push(fresh.blend(Some(bl.clone())));
+            phases.push(eval);
+        }
+    }
+    specs.push(RunSpec::new("LWPR", lwpr, phases));
+    let runs = ch.run(&specs)?;
+    let lw = runs.last().ok_or_else(|| cfg_err("no LWPR run"))?;
+    let per = if blend.is_some() { 4 } else { 2 };
     let mut rows = Vec::new();
     let mut blended_rows = Vec::new();
     let mut weights = Vec::new();
     let mut shares = Vec::new();
-    let blend = ctx.cfg.blend.clone();
-    // The prior of the blended rows: what CT knows (the nominal model).
-    let mut prior =
-        RbdModel::new(ctx.controller_model(), Output::Torque).map_err(ExperimentError::control)?;
-    // Evaluate the trained model (learning off) in each condition.
-    let mut trained: Box<dyn invdyn_controller::InverseModel> = std::mem::replace(
-        model,
-        Box::new(
-            RbdModel::new(ctx.nominal.clone(), Output::Torque).map_err(ExperimentError::control)?,
-        ),
-    );
-    drop(lp);
-    for ((label, k, payload, error), traj) in conditions.into_iter().zip(trajs) {
-        let plant = ctx.plant_model(payload, error)?;
-        let pd = ctx.pd(&plant, &traj)?;
-        // share of the needed torque that the learned feedforward supplies
-        let mut ws = Workspace::new(&plant);
-        let (mut f, mut tau) = (vec![0.0; n], vec![0.0; n]);
-        let mut x = vec![0.0; 3 * n];
-        let (mut num, mut den) = (0.0, 0.0);
-        for s in 0..traj.len() {
-            let (q, qd, qdd) = traj.sample(s);
-            x[..n].copy_from_slice(q);
-            x[n..2 * n].copy_from_slice(qd);
-            x[2 * n..].copy_from_slice(qdd);
-            trained
-                .predict(&x, &mut f)
-                .map_err(ExperimentError::control)?;
-            invdyn_dynamics::inverse_dynamics(&plant, &mut ws, q, qd, qdd, &mut tau)
-                .map_err(ExperimentError::dynamics)?;
-            num += f.iter().map(|v| v * v).sum::<f64>();
-            den += tau.iter().map(|v| v * v).sum::<f64>();
-        }
-        let share = 100.0 * (num / den.max(1e-300)).sqrt();
-        // The same share for the blended feedforward w f_LWPR + (1 - w) f_prior.
-        let blended_share = match &blend {
-            Some(bl) => {
-                let (mut std, mut fp) = (vec![0.0; n], vec![0.0; n]);
-                let (mut num, mut den) = (0.0, 0.0);
-                for s in 0..traj.len() {
-                    let (q, qd, qdd) = traj.sample(s);
-                    x[..n].copy_from_slice(q);
-                    x[n..2 * n].copy_from_slice(qd);
-                    x[2 * n..].copy_from_slice(qdd);
-                    if !trained
-                        .predict_with_uncertainty(&x, &mut f, &mut std)
-                        .map_err(ExperimentError::control)?
-                    {
-                        return Err(ExperimentError::Config(
-                            "blend: the learner does not report its uncertainty".into(),
-                        ));
-                    }
-                    invdyn_controller::InverseModel::predict(&mut prior, &x, &mut fp)
-                        .map_err(ExperimentError::control)?;
-                    invdyn_dynamics::inverse_dynamics(&plant, &mut ws, q, qd, qdd, &mut tau)
-                        .map_err(ExperimentError::dynamics)?;
-                    for j in 0..n {
-                        let w = bl.weight(j, std[j]);
-                        num += (w * f[j] + (1.0 - w) * fp[j]).powi(2);
-                    }
-                    den += tau.iter().map(|v| v * v).sum::<f64>();
-                }
-                Some(100.0 * (num / den.max(1e-300)).sqrt())
-            }
-            None => None,
-        };
-        // the trained LWPR controller, learning off
-        let law = Law::Feedforward(trained);
-        let ctl = ctx.controller(&g, law)?;
-        let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
-        let lw = ctx.evaluate(&mut lp, &traj, 1)?;
+    let mut kept_traces = Vec::new();
+    for (i, (label, k, _, _)) in conditions.into_iter().enumerate() {
+        let pd = runs[i].task(1)?;
+        let base = 1 + per * i;
+        let lwe = lw.task(base + 1)?;
+        let share = lw.phases[base + 1].share.unwrap_or(f64::NAN);
         // Signals: the conditions on the training trajectory (the same time axis).
-        if k == k_c[0] {
-            ctx.keep(label.clone());
+        let on_training = k == k_c[0];
+        if on_training {
+            kept_traces.extend(self::kept(lw, base + 1, label.clone()));
         }
-        let Law::Feedforward(back) = lp.controller.law_mut() else {
-            unreachable!()
-        };
-        trained = std::mem::replace(
-            back,
-            Box::new(
-                RbdModel::new(ctx.nominal.clone(), Output::Torque)
-                    .map_err(ExperimentError::control)?,
-            ),
-        );
-        if let (Some(bl), Some(bshare)) = (&blend, blended_share) {
-            // The same trained LWPR, blended with the nominal model by its confidence.
-            let ctl = ctx.blended_controller(&g, Law::Feedforward(trained), bl)?;
-            let mut lp = ctx.new_loop(&plant, ctl, &traj)?;
-            let lb = ctx.evaluate(&mut lp, &traj, 1)?;
-            if k == k_c[0] {
-                ctx.keep(format!("{label}, blended"));
+        if blend.is_some() {
+            let lb = lw.task(base + 3)?;
+            let bshare = lw.phases[base + 3].share.unwrap_or(f64::NAN);
+            if on_training {
+                kept_traces.extend(self::kept(lw, base + 3, format!("{label}, blended")));
             }
-            let c = *lp.controller.counters();
+            // The blend's counters over the blended settling and evaluated cycles.
+            let (before, after) = (&lw.phases[base + 1].counters, &lw.phases[base + 3].counters);
+            let ticks = after.blended_ticks - before.blended_ticks;
+            let mean = (ticks > 0)
+                .then(|| (after.blend_weight_sum - before.blend_weight_sum) / ticks as f64);
             weights.push(format!(
                 "{label} {:.2} (prior dominant in {:.0} % of ticks)",
-                c.mean_blend_weight().unwrap_or(f64::NAN),
-                100.0 * c.prior_dominated_ticks as f64 / c.blended_ticks.max(1) as f64
+                mean.unwrap_or(f64::NAN),
+                100.0 * (after.prior_dominated_ticks - before.prior_dominated_ticks) as f64
+                    / ticks.max(1) as f64
             ));
-            let Law::Feedforward(back) = lp.controller.law_mut() else {
-                unreachable!()
-            };
-            trained = std::mem::replace(
-                back,
-                Box::new(
-                    RbdModel::new(ctx.nominal.clone(), Output::Torque)
-                        .map_err(ExperimentError::control)?,
-                ),
-            );
             blended_rows.push(Row {
                 label: format!("{label}, blended"),
                 ours: vec![Some(lb.rms_mm()), Some(pd.rms_mm()), Some(bshare)],
@@ -1523,7 +1264,7 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
         shares.push((label.clone(), share));
         rows.push(Row {
             label,
-            ours: vec![Some(lw.rms_mm()), Some(pd.rms_mm()), Some(share)],
+            ours: vec![Some(lwe.rms_mm()), Some(pd.rms_mm()), Some(share)],
             thesis: vec![None, None, None],
             sd: Vec::new(),
         });
@@ -1551,15 +1292,19 @@ fn generalisation(ctx: &mut Ctx, notes: &mut Vec<String>) -> Result<Table, Exper
         )
     });
     notes.push("the thesis reports this qualitatively (4.3): beyond 0.3 Hz, 1 kg and 10 % error LWPR predicts ~0".into());
-    Ok(Table {
-        caption: format!(
-            "Section 4.3: generalisation of LWPR trained {pretrain} s on the 0.25 Hz figure-8"
-        ),
-        columns: vec![
-            "LWPR [mm]".into(),
-            "PD [mm]".into(),
-            "LWPR share of torque [%]".into(),
-        ],
-        rows,
+    Ok(Done {
+        table: Table {
+            caption: format!(
+                "Section 4.3: generalisation of LWPR trained {pretrain} s on the 0.25 Hz figure-8"
+            ),
+            columns: vec![
+                "LWPR [mm]".into(),
+                "PD [mm]".into(),
+                "LWPR share of torque [%]".into(),
+            ],
+            rows,
+        },
+        runs,
+        kept: kept_traces,
     })
 }

@@ -16,25 +16,26 @@
 //! behind every row of the table (Figures 5.4-5.7), and `cycles/<run>` with the RMS error
 //! of every complete cycle of each run, per joint, deg.
 
+use std::sync::Arc;
 use std::time::Instant;
 
-use invdyn_controller::{
-    Controller, ControllerConfig, Gains, InverseModel, Law, LwprModel, Output, RbdModel, RbdPrior,
-    Schedule, SogpModel, SpgpModel, TickReport, gp_prior, lwpr_prior,
-};
+use invdyn_controller::{AdaptiveConfig, Gains, Output, TrainingAcceleration};
 use invdyn_dynamics::{Model, Workspace, forward_kinematics};
-use invdyn_lwpr::{Lwpr, LwprConfig};
+use invdyn_lwpr::LwprConfig;
 use invdyn_sim::trajectory::{Asterisk, IkConversion, to_joint_space};
-use invdyn_sim::{CoulombModel, Plant, PlantConfig, SensorConfig, Sensors};
+use invdyn_sim::{CoulombModel, PlantConfig, SensorConfig};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::closed_loop::Loop;
-use super::cycles::{CycleErrors, CycleTrace, trace_signals};
+use super::cycles::{CycleTrace, trace_signals};
 use super::hyper_init::{BabblingBatch, HyperInit};
+use super::plan::{ControllerSpec, Init, JOINTS, Law, Learned, Learner, Phase, Prior, RunSpec};
 use super::progress::Progress;
-use super::setup::{check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains};
-use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
+use super::rig::Rig;
+use super::run_log::LogSettings;
+use super::runner::{self, RunRecord};
+use super::setup::{LEARNING_COSTS, check_lwpr, resolve_lwpr_norm, torque_gains};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
 
 /// The control period, s (1 kHz).
 pub(crate) use limits::DT;
@@ -95,24 +96,6 @@ pub struct Ch5Config {
     /// (`invdyn_sogp::GpConfig::hyper_trust`; absent: unconstrained, as the thesis).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hyper_trust: Option<f64>,
-}
-
-struct Run {
-    first: Vec<f64>,
-    last: Vec<f64>,
-    /// The first and last cycles, for the signals.
-    first_trace: CycleTrace,
-    last_trace: CycleTrace,
-    /// Per-cycle errors of the whole run.
-    cycles: CycleErrors,
-    /// The run's tick statistics on the deterministic learning clock, and in wall time.
-    ticks: (TickReport, TickReport),
-}
-
-fn per_joint_deg(sq: &[f64], n: usize) -> Vec<f64> {
-    sq.iter()
-        .map(|s| (s / n.max(1) as f64).sqrt().to_degrees())
-        .collect()
 }
 
 /// `nominal` with `1 + error` on every inertial and friction parameter; gravity only if
@@ -222,9 +205,6 @@ fn prepare(text: &str, opts: &RunOptions) -> Result<(Ch5Config, Model, f64, u64)
     Ok((cfg, plant_model, scale, ticks))
 }
 
-/// Ticks of training simulated between two advances of the progress display.
-const PROGRESS_CHUNK: usize = 10_000;
-
 /// Checks a chapter-5 definition whole, as [`run`] does before simulating anything.
 pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
     prepare(text, opts).map(drop)
@@ -234,11 +214,13 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
     let (cfg, plant_model, scale, total_ticks) = prepare(text, opts)?;
-    let progress = Progress::new(opts.progress, total_ticks, "ticks");
+    let progress = Progress::from_options(opts, total_ticks, "ticks");
     let gravity = cfg.prior == "gravity";
     let n = plant_model.dof();
-    let prior = prior_model(&plant_model, cfg.prior_error, gravity)?;
+    // CT's model: every inertial and friction parameter off by `prior_error`; the
+    // learners' prior: that model, or only its gravity vector.
     let ct_model = prior_model(&plant_model, cfg.prior_error, false)?;
+    let prior = if gravity { Prior::Gravity } else { Prior::Rbd };
     let mut lwpr_cfg = lwpr_config("lwpr", &cfg.lwpr)?;
     // The asterisk around the tool position of `centre_q`, orientation held.
     let mut ws = Workspace::new(&plant_model);
@@ -255,8 +237,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         .map_err(ExperimentError::sim)?;
     resolve_lwpr_norm(&mut lwpr_cfg, &traj)?;
     // Thesis 5.3: the GPs' initial hyperparameters from a motor-babbling batch.
-    let babbling = match (cfg.hyper_init, &cfg.babbling) {
-        (HyperInit::Babbling, Some(b)) => Some(b.record(&plant_model, &traj)?),
+    let batch = match (cfg.hyper_init, &cfg.babbling) {
+        (HyperInit::Babbling, Some(b)) => Some(Arc::new(b.record(&plant_model, &traj)?)),
         _ => None,
     };
     let lwpr_alt_cfg = match &cfg.lwpr_alt {
@@ -267,286 +249,152 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         }
         None => None,
     };
-    let gains = Gains::from_natural_frequency(n, cfg.omega, 1.0);
-    // Torque gains of the feedforward laws: the same error dynamics per joint, scaled by
-    // the joint's inertia at the centre (as in chapter 4).
-    let torque_gains = torque_gains(&plant_model, &cfg.centre_q, cfg.omega, 1.0)?;
-    let rbd_prior =
-        RbdPrior::new(prior.clone(), Output::Torque).map_err(ExperimentError::control)?;
-    let train_ticks = ((cfg.train_s / scale) / DT).round() as usize;
-
-    let run_one = |law: Law, hz: Option<f64>| -> Result<Run, ExperimentError> {
-        progress.message(&format!(
-            "{law:?}{}",
-            hz.map_or(String::new(), |h| format!(" learning at {h} Hz"))
-        ));
-        let g = if matches!(law, Law::ComputedTorque(_)) {
-            gains.clone()
-        } else {
-            torque_gains.clone()
-        };
-        let config = ControllerConfig {
-            period_s: DT,
-            gains: g,
-            fallback_gains: None,
-            limits: vec![cfg.torque_limit; n],
-            max_model_output: None,
-            schedule: Schedule {
-                update_hz: hz,
-                // Chapter 5: one hyperparameter step every tick (a bounded work unit,
-                // `learn_step_flops`).
-                background_hz: None,
-                envelope: Some(super::setup::training_envelope(&plant_model)),
-                ..Schedule::default()
-            },
-        };
-        let fallback: Box<dyn InverseModel> = Box::new(
-            RbdModel::new(prior.clone(), Output::Torque).map_err(ExperimentError::control)?,
-        );
-        let ctl = Controller::new(config, law, Some(fallback), learning_clock())
-            .map_err(ExperimentError::control)?;
-        let pcfg = PlantConfig {
+    let rig = Rig {
+        plants: vec![plant_model.clone()],
+        plant_config: PlantConfig {
             coulomb: CoulombModel::default(),
             ..PlantConfig::default()
-        };
-        let mut plant = Plant::new(plant_model.clone(), pcfg).map_err(ExperimentError::sim)?;
-        plant
-            .reset(traj.sample(0).0, traj.sample(0).1)
-            .map_err(ExperimentError::sim)?;
-        let sensors = Sensors::new(&plant_model, DT, SensorConfig::default())
-            .map_err(ExperimentError::sim)?;
-        let mut lp = Loop::new(plant, sensors, ctl, &plant_model);
-        let len = traj.len();
-        let mut cycles = CycleErrors::new(len, n);
-        let cycle = |lp: &mut Loop<'_>,
-                     start: usize,
-                     cycles: &mut CycleErrors|
-         -> Result<(Vec<f64>, CycleTrace), ExperimentError> {
-            let mut sq = vec![0.0; n];
-            let mut trace = CycleTrace::new(len, n);
-            let mut k = 0;
-            lp.run(&traj, start, len, false, |_, qd, q, _| {
-                for i in 0..n {
-                    sq[i] += (qd[i] - q[i]).powi(2);
-                }
-                if let Some(slot) = trace.slot(start + k) {
-                    trace.set_joints(slot, qd, q);
-                }
-                cycles.push(qd, q);
-                k += 1;
-            })?;
-            Ok((per_joint_deg(&sq, len), trace))
-        };
-        let (first, first_trace) = cycle(&mut lp, 0, &mut cycles)?;
-        progress.inc(len as u64);
-        // Training in chunks, for the progress display (the same ticks as in one go).
-        let mut done = 0;
-        while done < train_ticks {
-            let k = PROGRESS_CHUNK.min(train_ticks - done);
-            lp.run(&traj, len + done, k, false, |_, qd, q, _| {
-                cycles.push(qd, q)
-            })?;
-            done += k;
-            progress.inc(k as u64);
-        }
-        let (last, last_trace) = cycle(&mut lp, (len + train_ticks) % len, &mut cycles)?;
-        progress.inc(len as u64);
-        Ok(Run {
-            first,
-            last,
-            first_trace,
-            last_trace,
-            cycles,
-            ticks: (lp.controller.report(), lp.controller.wall_report()),
-        })
+        },
+        sensors: SensorConfig::default(),
+        model: ct_model,
+        output: Output::Torque,
+        // Torque gains of the feedforward laws: the same error dynamics per joint,
+        // scaled by the joint's inertia at the centre (as in chapter 4).
+        gains: torque_gains(&plant_model, &cfg.centre_q, cfg.omega, 1.0)?,
+        gains_ct: Gains::from_natural_frequency(n, cfg.omega, 1.0),
+        limits: vec![cfg.torque_limit; n],
+        costs: LEARNING_COSTS,
+        acceleration: TrainingAcceleration::Measured,
+        adaptive: AdaptiveConfig::default(),
+        trajectories: vec![traj.clone()],
+        tool_paths: vec![None],
+        payload_site: nalgebra::Vector3::zeros(),
+        babbling: None,
+        gp_babbling_every: 1,
+        hyper_batch: batch.clone(),
+        scale,
+        progress: progress.clone(),
+        log: opts.out.as_ref().map(|_| LogSettings::default()),
     };
-
-    let lwpr_with = |c: &LwprConfig, with_prior: bool| -> Result<Law, ExperimentError> {
-        let mut l = Lwpr::new(c.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
-        if with_prior {
-            l.set_shared_prior(lwpr_prior(&rbd_prior));
-        }
-        Ok(Law::Feedforward(Box::new(LwprModel::new(l))))
-    };
-    let lwpr = |with_prior: bool| lwpr_with(&lwpr_cfg, with_prior);
-    let gp_cfg = cfg.gp_config();
-    let sogp = |with_prior: bool| -> Result<Law, ExperimentError> {
-        let mut s =
-            invdyn_sogp::Sogp::new(gp_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
-        if with_prior {
-            s.set_prior(Some(gp_prior(&rbd_prior)));
-        }
-        if let Some((bx, by)) = &babbling {
-            s.initialise_hyperparameters(bx, by)
-                .map_err(ExperimentError::learner)?;
-        }
-        Ok(Law::Feedforward(Box::new(SogpModel::new(s))))
-    };
-    let spgp = |with_prior: bool| -> Result<Law, ExperimentError> {
-        let mut s =
-            invdyn_sogp::Spgp::new(gp_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
-        if with_prior {
-            s.set_prior(Some(gp_prior(&rbd_prior)));
-        }
-        if let Some((bx, by)) = &babbling {
-            s.initialise_hyperparameters(bx, by)
-                .map_err(ExperimentError::learner)?;
-        }
-        Ok(Law::Feedforward(Box::new(SpgpModel::new(s))))
-    };
-    let ct = run_one(
-        Law::ComputedTorque(Box::new(
-            RbdModel::new(ct_model, Output::Torque).map_err(ExperimentError::control)?,
-        )),
-        None,
-    )?;
-    let l = run_one(lwpr(true)?, Some(cfg.lwpr_hz))?;
-    let l_full = run_one(lwpr(true)?, Some(1000.0))?;
-    let sp = run_one(spgp(true)?, Some(cfg.gp_hz))?;
-    let sp_full = run_one(spgp(true)?, Some(1000.0))?;
-    let so = run_one(sogp(true)?, Some(cfg.gp_hz))?;
-    let so_full = run_one(sogp(true)?, Some(1000.0))?;
-    let l_none = run_one(lwpr(false)?, Some(cfg.lwpr_hz))?;
-    let l_alt = match &lwpr_alt_cfg {
-        Some(c) => Some(run_one(lwpr_with(c, true)?, Some(cfg.lwpr_hz))?),
-        None => None,
-    };
-    let so_none = run_one(sogp(false)?, Some(cfg.gp_hz))?;
-
-    let t = cfg.train_s;
-    let (thesis, caption): (Vec<[f64; 7]>, &str) = if gravity {
-        (
-            vec![
-                [2.57, 4.78, 3.62, 0.95, 0.80, 0.75, 2.25],
-                [0.80, 0.95, 0.80, 0.22, 0.41, 0.44, 0.60],
-                [0.48, 6.66, 5.29, 0.05, 0.12, 0.27, 2.15],
-                [0.75, 0.84, 0.75, 0.25, 0.30, 0.40, 0.55],
-                [0.50, 6.75, 5.43, 0.10, 0.14, 0.30, 2.20],
-                [0.77, 0.83, 0.76, 0.25, 0.32, 0.39, 0.55],
-            ],
-            "Table 5.2: RMS tracking error with partial knowledge (gravity prior) (deg)",
-        )
+    let init = if batch.is_some() {
+        Init::Hyperparameters
     } else {
-        (
-            vec![
-                [1.25, 2.26, 1.74, 0.65, 0.75, 0.80, 1.24],
-                [0.75, 0.94, 0.82, 0.25, 0.38, 0.45, 0.60],
-                [1.10, 1.75, 1.55, 0.60, 0.68, 0.75, 1.07],
-                [0.70, 0.85, 0.78, 0.22, 0.32, 0.45, 0.55],
-                [1.21, 1.88, 1.60, 0.63, 0.70, 0.82, 1.14],
-                [0.72, 0.84, 0.80, 0.22, 0.32, 0.47, 0.56],
-            ],
-            "Table 5.1: RMS tracking error with full knowledge (RBD prior) (deg)",
-        )
+        Init::Fresh
     };
+    let gp_cfg = cfg.gp_config();
+    // Every learner as learned feedforward, its fallback the table's prior; one
+    // hyperparameter step every tick (a bounded work unit, `learn_step_flops`).
+    let learned = |learner: Learner, with_prior: bool, hz: f64| {
+        ControllerSpec::new(Law::Learned(Learned {
+            learner,
+            prior: with_prior.then_some(prior),
+            init,
+            update_hz: hz,
+            background_hz: None,
+        }))
+        .with_fallback(Some(prior))
+    };
+    let lwpr = |with_prior: bool, hz: f64| learned(Learner::Lwpr(lwpr_cfg.clone()), with_prior, hz);
+    let sogp = |with_prior: bool, hz: f64| learned(Learner::Sogp(gp_cfg.clone()), with_prior, hz);
+    let spgp = |hz: f64| learned(Learner::Spgp(gp_cfg.clone()), true, hz);
+    let (lh, gh) = (cfg.lwpr_hz, cfg.gp_hz);
+    // The first cycle, the training time and the cycle after it, learning throughout.
+    let phases = vec![
+        Phase::cycles(0, 1).recording(JOINTS),
+        Phase::seconds(0, cfg.train_s),
+        Phase::cycles(0, 1).recording(JOINTS),
+    ];
+    let mut specs: Vec<RunSpec> = [
+        (
+            "CT (erroneous model)".to_string(),
+            ControllerSpec::new(Law::ComputedTorque).with_fallback(Some(prior)),
+        ),
+        (format!("LWPR ({lh} Hz)"), lwpr(true, lh)),
+        ("LWPR (1 kHz)".to_string(), lwpr(true, 1000.0)),
+        (format!("SPGP ({gh} Hz)"), spgp(gh)),
+        ("SPGP (1 kHz)".to_string(), spgp(1000.0)),
+        (format!("SOGP ({gh} Hz)"), sogp(true, gh)),
+        ("SOGP (1 kHz)".to_string(), sogp(true, 1000.0)),
+        (format!("LWPR, no prior ({lh} Hz)"), lwpr(false, lh)),
+        (format!("SOGP, no prior ({gh} Hz)"), sogp(false, gh)),
+    ]
+    .into_iter()
+    .map(|(label, c)| RunSpec::new(label, c, phases.clone()))
+    .collect();
+    if let Some(c) = &lwpr_alt_cfg {
+        specs.push(RunSpec::new(
+            format!("LWPR (alt) ({lh} Hz)"),
+            learned(Learner::Lwpr(c.clone()), true, lh),
+            phases.clone(),
+        ));
+    }
+    let runs = runner::run_all(&rig, &specs, opts.seed)?;
+    let [ct, l, l_full, sp, sp_full, so, so_full, l_none, so_none] = [0, 1, 2, 3, 4, 5, 6, 7, 8]
+        .map(|i| &runs[i]);
+    let l_alt = runs.get(9);
+    let first = |r: &RunRecord| r.joints(0).map(<[f64]>::to_vec);
+    let last = |r: &RunRecord| r.joints(2).map(<[f64]>::to_vec);
+    let t = cfg.train_s;
+    let thesis = thesis::table(if gravity { "5.2" } else { "5.1" })?;
     let with_avg = |v: &[f64]| -> Vec<Option<f64>> {
         let mut o: Vec<Option<f64>> = v.iter().map(|x| Some(*x)).collect();
         o.push(Some(v.iter().sum::<f64>() / v.len() as f64));
         o
     };
-    let row = |label: String, v: &[f64], th: Option<&[f64; 7]>| Row {
-        label,
-        ours: with_avg(v),
-        thesis: th.map_or(vec![None; 7], |t| t.iter().map(|x| Some(*x)).collect()),
-        sd: Vec::new(),
+    // A row: its label, our figures, the thesis' row (key) if it has one.
+    let row = |label: String, v: Vec<f64>, key: Option<&str>| -> Result<Row, ExperimentError> {
+        Ok(Row {
+            label,
+            ours: with_avg(&v),
+            thesis: match key {
+                Some(k) => thesis.row(k)?,
+                None => vec![None; n + 1],
+            },
+            sd: Vec::new(),
+        })
     };
-    let lh = cfg.lwpr_hz;
-    let gh = cfg.gp_hz;
     let hi = cfg.hyper_init.label();
-    let mut rows = vec![
-        row("CT (erroneous model)".into(), &ct.last, None),
-        row(
-            format!("LWPR, Initial ({lh} Hz)"),
-            &l.first,
-            Some(&thesis[0]),
-        ),
-        row(format!("LWPR, {t}s ({lh} Hz)"), &l.last, Some(&thesis[1])),
-        row(
-            format!("SPGP, Initial ({gh} Hz, {hi})"),
-            &sp.first,
-            Some(&thesis[2]),
-        ),
-        row(
-            format!("SPGP, {t}s ({gh} Hz, {hi})"),
-            &sp.last,
-            Some(&thesis[3]),
-        ),
-        row(
-            format!("SOGP, Initial ({gh} Hz, {hi})"),
-            &so.first,
-            Some(&thesis[4]),
-        ),
-        row(
-            format!("SOGP, {t}s ({gh} Hz, {hi})"),
-            &so.last,
-            Some(&thesis[5]),
-        ),
-        row(format!("LWPR, {t}s (1 kHz)"), &l_full.last, None),
-        row(format!("SPGP, {t}s (1 kHz, {hi})"), &sp_full.last, None),
-        row(format!("SOGP, {t}s (1 kHz, {hi})"), &so_full.last, None),
-        row("LWPR, no prior, Initial".into(), &l_none.first, None),
-        row(
-            format!("SOGP, no prior, Initial ({hi})"),
-            &so_none.first,
-            None,
-        ),
+    // Every row with the run and phase (0: first cycle, 2: after training) behind it.
+    let mut behind: Vec<(String, &RunRecord, usize, Option<&str>)> = vec![
+        ("CT (erroneous model)".into(), ct, 2, None),
+        (format!("LWPR, Initial ({lh} Hz)"), l, 0, Some("LWPR, Initial")),
+        (format!("LWPR, {t}s ({lh} Hz)"), l, 2, Some("LWPR, final")),
+        (format!("SPGP, Initial ({gh} Hz, {hi})"), sp, 0, Some("SPGP, Initial")),
+        (format!("SPGP, {t}s ({gh} Hz, {hi})"), sp, 2, Some("SPGP, final")),
+        (format!("SOGP, Initial ({gh} Hz, {hi})"), so, 0, Some("SOGP, Initial")),
+        (format!("SOGP, {t}s ({gh} Hz, {hi})"), so, 2, Some("SOGP, final")),
+        (format!("LWPR, {t}s (1 kHz)"), l_full, 2, None),
+        (format!("SPGP, {t}s (1 kHz, {hi})"), sp_full, 2, None),
+        (format!("SOGP, {t}s (1 kHz, {hi})"), so_full, 2, None),
+        ("LWPR, no prior, Initial".into(), l_none, 0, None),
+        (format!("SOGP, no prior, Initial ({hi})"), so_none, 0, None),
     ];
-    // Signals: the cycle behind every row, and the per-cycle errors of every run.
-    let mut behind_rows = vec![
-        &ct.last_trace,
-        &l.first_trace,
-        &l.last_trace,
-        &sp.first_trace,
-        &sp.last_trace,
-        &so.first_trace,
-        &so.last_trace,
-        &l_full.last_trace,
-        &sp_full.last_trace,
-        &so_full.last_trace,
-        &l_none.first_trace,
-        &so_none.first_trace,
-    ];
-    if let Some(a) = &l_alt {
-        rows.push(row(
-            format!("LWPR (alt), Initial ({lh} Hz)"),
-            &a.first,
-            None,
-        ));
-        rows.push(row(format!("LWPR (alt), {t}s ({lh} Hz)"), &a.last, None));
-        behind_rows.push(&a.first_trace);
-        behind_rows.push(&a.last_trace);
+    if let Some(a) = l_alt {
+        behind.push((format!("LWPR (alt), Initial ({lh} Hz)"), a, 0, None));
+        behind.push((format!("LWPR (alt), {t}s ({lh} Hz)"), a, 2, None));
     }
-    let kept: Vec<(String, CycleTrace)> = rows
-        .iter()
-        .zip(behind_rows)
-        .map(|(r, t)| (r.label.clone(), t.clone()))
-        .collect();
+    let mut rows = Vec::new();
+    let mut kept: Vec<(String, CycleTrace)> = Vec::new();
+    for (label, r, p, key) in &behind {
+        let v = if *p == 0 { first(r)? } else { last(r)? };
+        rows.push(row(label.clone(), v, *key)?);
+        // Signals: the cycle behind every row.
+        if let Some(tr) = &r.phases[*p].trace {
+            kept.push((label.clone(), tr.clone()));
+        }
+    }
     let mut signals = trace_signals(&kept, DT);
-    let mut runs = vec![
-        ("CT (erroneous model)".to_string(), &ct),
-        (format!("LWPR ({lh} Hz)"), &l),
-        ("LWPR (1 kHz)".to_string(), &l_full),
-        (format!("SPGP ({gh} Hz)"), &sp),
-        ("SPGP (1 kHz)".to_string(), &sp_full),
-        (format!("SOGP ({gh} Hz)"), &so),
-        ("SOGP (1 kHz)".to_string(), &so_full),
-        (format!("LWPR, no prior ({lh} Hz)"), &l_none),
-        (format!("SOGP, no prior ({gh} Hz)"), &so_none),
-    ];
-    if let Some(a) = &l_alt {
-        runs.push((format!("LWPR (alt) ({lh} Hz)"), a));
-    }
     // Per-run tick statistics: deterministic (cost clock) in `ticks`, wall-clock under
-    // `timing`.
+    // `timing`; the per-cycle errors of every run in the signals.
     let mut ticks = serde_json::Map::new();
     let mut wall_ticks = serde_json::Map::new();
-    for (name, r) in runs {
-        signals.insert(format!("cycles/{name}"), r.cycles.to_json());
-        ticks.insert(name.clone(), json!(r.ticks.0));
-        wall_ticks.insert(name, json!(r.ticks.1));
+    for r in &runs {
+        signals.insert(format!("cycles/{}", r.label), r.cycles.to_json());
+        ticks.insert(r.label.clone(), json!(r.ticks.0));
+        wall_ticks.insert(r.label.clone(), json!(r.ticks.1));
     }
     let table = Table {
-        caption: caption.into(),
+        caption: thesis.caption().into(),
         columns: (1..=n)
             .map(|j| format!("joint {j}"))
             .chain(std::iter::once("Avg".to_string()))
@@ -585,6 +433,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         ));
     }
     progress.finish();
+    let log_path = match &opts.out {
+        Some(dir) => Some(super::run_log::write(dir, &runs.iter().collect::<Vec<_>>())?),
+        None => None,
+    };
     let summary = json!({
         "experiment": cfg.name,
         "seed": opts.seed,
@@ -595,11 +447,12 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "notes": notes,
         "signals": signals,
         "ticks": ticks,
+        "log": log_path.as_ref().map(|p| p.display().to_string()),
         "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
     });
     Ok(Outcome {
         table,
         summary,
-        log_path: None,
+        log_path,
     })
 }

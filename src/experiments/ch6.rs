@@ -50,6 +50,7 @@ use super::ch6_runs::{
     Bench, Ctl, DT, Init, Learner, Phase, RunResult, RunSpec, Samples, tool_path,
 };
 use super::progress::Progress;
+use super::run_log::LogSettings;
 use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
@@ -517,6 +518,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         sogp_babbling_every: cfg.sogp_babbling_every,
         blend: cfg.blend.clone(),
         progress: progress.clone(),
+        log: opts.out.as_ref().map(|_| LogSettings::default()),
         plant,
         model,
         slow: slow_traj,
@@ -879,7 +881,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         }
     }
     let log_path = match &opts.out {
-        Some(dir) => Some(write_log(dir, &runs)?),
+        Some(dir) => Some(super::run_log::write(
+            dir,
+            &runs.iter().map(|r| &r.record).collect::<Vec<_>>(),
+        )?),
         None => None,
     };
     let mut summary = json!({
@@ -954,53 +959,3 @@ fn babble(
     bench.babble(&traj, seed.wrapping_add(2000))
 }
 
-fn write_log(
-    dir: &std::path::Path,
-    runs: &[RunResult],
-) -> Result<std::path::PathBuf, ExperimentError> {
-    std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
-    // Written under a temporary name, renamed once complete (removed on any error).
-    let file = crate::atomic::TempFile::new(&dir.join("run.mcap"));
-    let mut log = invdyn_sim::McapLog::create(file.path()).map_err(ExperimentError::sim)?;
-    for r in runs {
-        let ch = log
-            .add_channel(
-                &format!("/cycles/{}", topic_segment(&r.label)),
-                &["joint_deg", "task_mm"],
-            )
-            .map_err(ExperimentError::sim)?;
-        for ((j, t), end) in r.joint_deg.iter().zip(&r.task_mm).zip(&r.cycle_end_s) {
-            log.write(ch, *end, &[j, t]).map_err(ExperimentError::sim)?;
-        }
-    }
-    log.finish().map_err(ExperimentError::sim)?;
-    file.commit().map_err(ExperimentError::io)
-}
-
-/// A run label as one segment of an MCAP topic: letters, digits, `-`, `.` and `_` kept,
-/// every other run of characters (spaces, commas, parentheses) one `_` (e.g. `LWPR RBD`
-/// -> `LWPR_RBD`), so that topics hold no spaces.
-fn topic_segment(label: &str) -> String {
-    let mut out = String::with_capacity(label.len());
-    for c in label.chars() {
-        if c.is_ascii_alphanumeric() || matches!(c, '-' | '.' | '_') {
-            out.push(c);
-        } else if !out.ends_with('_') {
-            out.push('_');
-        }
-    }
-    out.trim_matches('_').to_string()
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn topic_segments_hold_no_spaces() {
-        assert_eq!(super::topic_segment("LWPR RBD"), "LWPR_RBD");
-        assert_eq!(
-            super::topic_segment("SOGP MB blended, 1.6 kg"),
-            "SOGP_MB_blended_1.6_kg"
-        );
-        assert_eq!(super::topic_segment(" (FF) "), "FF");
-    }
-}

@@ -3,27 +3,27 @@
 //! learner with its initialisation), and a run as a sequence of phases (so many cycles of
 //! a figure-8, with or without a payload) measured cycle by cycle.
 //!
-//! Every run is self-contained and seeded, so runs go on a bounded pool of threads and
-//! the results do not depend on scheduling or on the pool's size.
+//! This is chapter 6's vocabulary: [`Bench`] becomes a [`Rig`] and every [`RunSpec`] a
+//! plan of [`super::plan`], carried out by the one runner of [`super::runner`]. Every
+//! run is self-contained and seeded, so runs go on a bounded pool of threads and the
+//! results do not depend on scheduling or on the pool's size.
 
 use std::sync::Arc;
 
-use invdyn_controller::{
-    Blend, Controller, ControllerConfig, Gains, InverseModel, Law, LwprModel, Output, RbdModel,
-    RbdPrior, Schedule, SogpModel, TickReport, TrainingAcceleration, gp_prior, lwpr_prior,
-};
-use invdyn_dynamics::{Inertial, Model, Workspace, forward_kinematics};
-use invdyn_lwpr::{Lwpr, LwprConfig};
+use invdyn_controller::{AdaptiveConfig, Blend, Gains, Output, TickReport, TrainingAcceleration};
+use invdyn_dynamics::{Model, Workspace, forward_kinematics};
+use invdyn_lwpr::LwprConfig;
 use invdyn_sim::trajectory::JointTrajectory;
-use invdyn_sim::{Actuation, Plant, PlantConfig, SensorConfig, Sensors};
-use invdyn_sogp::{GpConfig, Sogp};
-use nalgebra::{DMatrix, Vector3};
+use invdyn_sim::{Actuation, PlantConfig, SensorConfig};
+use invdyn_sogp::GpConfig;
+use nalgebra::Vector3;
 
 use super::ExperimentError;
-use super::closed_loop::Loop;
-use super::cycles::CycleErrors;
+use super::plan::{self, ControllerSpec, Law, Learned, Prior, Record};
 use super::progress::Progress;
-use super::setup::learning_clock;
+use super::rig::Rig;
+use super::run_log::LogSettings;
+use super::runner::{self, RunRecord};
 
 /// The control period of the CRS loop: [`limits::DT`], 1 ms (the Wincon minimum).
 pub use super::limits::DT;
@@ -89,10 +89,10 @@ pub struct RunSpec {
 }
 
 /// Training samples `(x, y)`: rows `[q, qd, qdd_d]` and the applied voltages.
-pub type Samples = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+pub use super::rig::Samples;
 
 /// A wrist-centre path, m.
-pub type Path3 = Vec<[f64; 3]>;
+pub use super::runner::Path3;
 
 /// What a run measured.
 #[derive(Debug, Clone)]
@@ -115,6 +115,8 @@ pub struct RunResult {
     pub blend_weight: Option<f64>,
     /// Tick statistics on the deterministic learning clock, and in wall time.
     pub ticks: Option<(TickReport, TickReport)>,
+    /// Everything the runner recorded (for the log).
+    pub record: RunRecord,
 }
 
 impl RunResult {
@@ -182,6 +184,8 @@ pub struct Bench {
     pub blend: Option<Blend>,
     /// The progress display, advanced by every cycle run.
     pub(crate) progress: Progress,
+    /// What runs keep for the MCAP log (`None`: no log).
+    pub log: Option<LogSettings>,
 }
 
 /// Desired tool positions of every sample of `traj`.
@@ -199,306 +203,148 @@ pub fn tool_path(
         .collect()
 }
 
-fn control(e: invdyn_controller::ControlError) -> ExperimentError {
-    ExperimentError::control(e)
-}
-
 impl Bench {
-    fn plant(&self) -> Result<Plant, ExperimentError> {
-        Plant::new(
-            self.plant.clone(),
-            PlantConfig {
+    /// The rig of the bench: the CRS plant under voltage control, its slow and fast
+    /// figure-8s (trajectories 0 and 1, with their wrist-centre paths), payloads at the
+    /// flange, the learning clock.
+    pub fn rig(&self) -> Rig {
+        Rig {
+            plants: vec![self.plant.clone()],
+            plant_config: PlantConfig {
                 dt: DT,
                 actuation: Actuation::Voltage,
                 ..PlantConfig::default()
             },
-        )
-        .map_err(ExperimentError::sim)
-    }
-
-    fn limits(&self) -> Vec<f64> {
-        self.plant
-            .joints()
-            .iter()
-            .map(|j| j.motor.map_or(f64::INFINITY, |m| m.v_max))
-            .collect()
-    }
-
-    fn rbd(&self, gravity: bool) -> Result<RbdModel, ExperimentError> {
-        let m = if gravity {
-            self.model.gravity_only()
-        } else {
-            self.model.clone()
-        };
-        RbdModel::new(m, Output::Voltage).map_err(control)
-    }
-
-    fn learner(
-        &self,
-        learner: Learner,
-        init: Init,
-    ) -> Result<Box<dyn InverseModel>, ExperimentError> {
-        let n = self.plant.dof();
-        let prior = match init {
-            Init::Rbd => Some(RbdPrior::new(self.model.clone(), Output::Voltage).map_err(control)?),
-            Init::Gravity => {
-                Some(RbdPrior::new(self.model.gravity_only(), Output::Voltage).map_err(control)?)
-            }
-            Init::Babbling => None,
-        };
-        let data = match init {
-            Init::Babbling => Some(self.babbling.clone().ok_or_else(|| {
-                ExperimentError::Config("babbling initialisation without babbling data".into())
-            })?),
-            _ => None,
-        };
-        Ok(match learner {
-            Learner::Lwpr => {
-                let mut l =
-                    Lwpr::new(self.lwpr.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
-                if let Some(p) = &prior {
-                    l.set_shared_prior(lwpr_prior(p));
-                }
-                if let Some(d) = data {
-                    for (x, y) in d.0.iter().zip(&d.1) {
-                        l.update(x, y).map_err(ExperimentError::learner)?;
-                    }
-                }
-                Box::new(LwprModel::new(l))
-            }
-            Learner::Sogp => {
-                let mut s =
-                    Sogp::new(self.gp.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
-                if let Some(p) = &prior {
-                    s.set_prior(Some(gp_prior(p)));
-                }
-                if let Some(d) = data {
-                    let every = self.sogp_babbling_every.max(1);
-                    let rows: Vec<usize> = (0..d.0.len()).step_by(every).collect();
-                    let x = DMatrix::from_fn(rows.len(), 3 * n, |r, c| d.0[rows[r]][c]);
-                    let y = DMatrix::from_fn(rows.len(), n, |r, c| d.1[rows[r]][c]);
-                    s.fit(&x, &y).map_err(ExperimentError::learner)?;
-                }
-                Box::new(SogpModel::new(s))
-            }
-        })
-    }
-
-    fn controller(&self, ctl: Ctl, blend: bool) -> Result<Controller, ExperimentError> {
-        let (law, gains, update_hz, background_hz): (Law, Gains, Option<f64>, Option<f64>) =
-            match ctl {
-                Ctl::Pd => (Law::Pd, self.gains_v.clone(), None, None),
-                Ctl::Ff => (
-                    Law::Feedforward(Box::new(self.rbd(false)?)),
-                    self.gains_v.clone(),
-                    None,
-                    None,
-                ),
-                Ctl::Ct => (
-                    Law::ComputedTorque(Box::new(self.rbd(false)?)),
-                    self.gains_ct.clone(),
-                    None,
-                    None,
-                ),
-                Ctl::Learned(l, init) => {
-                    let (u, b) = match l {
-                        Learner::Lwpr => (self.lwpr_hz, None),
-                        Learner::Sogp => (self.sogp_hz, Some(self.hyper_hz)),
-                    };
-                    (
-                        Law::Feedforward(self.learner(l, init)?),
-                        self.gains_v.clone(),
-                        Some(u),
-                        b,
-                    )
-                }
-            };
-        let fallback: Option<Box<dyn InverseModel>> = match ctl {
-            Ctl::Learned(_, Init::Gravity) => Some(Box::new(self.rbd(true)?)),
-            Ctl::Learned(..) => Some(Box::new(self.rbd(false)?)),
-            _ => None,
-        };
-        let config = ControllerConfig {
-            period_s: DT,
-            fallback_gains: matches!(ctl, Ctl::Ct).then(|| self.gains_v.clone()),
-            gains,
-            limits: self.limits(),
-            max_model_output: None,
-            schedule: Schedule {
-                update_hz,
-                background_hz,
-                // (6.2): the learned map is (q, qd, qdd_d) -> v_m.
-                acceleration: TrainingAcceleration::Desired,
-                envelope: Some(super::setup::training_envelope(&self.model)),
-                blend: if blend {
-                    Some(self.blend.clone().ok_or_else(|| {
-                        ExperimentError::Config("a blended run without [blend] settings".into())
-                    })?)
-                } else {
-                    None
-                },
-                ..Schedule::default()
-            },
-        };
-        Controller::new(config, law, fallback, learning_clock()).map_err(control)
-    }
-
-    fn payload(&self, mass: f64) -> Inertial {
-        Inertial {
-            mass,
-            com: self.flange,
-            inertia: nalgebra::Matrix3::zeros(),
+            sensors: self.sensors.clone(),
+            model: self.model.clone(),
+            output: Output::Voltage,
+            gains: self.gains_v.clone(),
+            gains_ct: self.gains_ct.clone(),
+            limits: self
+                .plant
+                .joints()
+                .iter()
+                .map(|j| j.motor.map_or(f64::INFINITY, |m| m.v_max))
+                .collect(),
+            costs: super::setup::LEARNING_COSTS,
+            // (6.2): the learned map is (q, qd, qdd_d) -> v_m.
+            acceleration: TrainingAcceleration::Desired,
+            adaptive: AdaptiveConfig::default(),
+            trajectories: vec![self.slow.clone(), self.fast.clone()],
+            tool_paths: vec![Some(self.slow_path.clone()), Some(self.fast_path.clone())],
+            payload_site: self.flange,
+            babbling: self.babbling.clone(),
+            gp_babbling_every: self.sogp_babbling_every,
+            hyper_batch: None,
+            scale: 1.0,
+            progress: self.progress.clone(),
+            log: self.log,
         }
     }
 
-    /// A closed loop with `ctl`, the plant in the state of `traj`'s first sample, and
-    /// the sensors seeded with `seed`.
-    fn new_loop(
-        &self,
-        ctl: Ctl,
-        blend: bool,
-        traj: &JointTrajectory,
-        seed: u64,
-    ) -> Result<Loop<'_>, ExperimentError> {
-        let mut plant = self.plant()?;
-        let (q0, qd0, _) = traj.sample(0);
-        plant.reset(q0, qd0).map_err(ExperimentError::sim)?;
-        let sensors = Sensors::new(
-            &self.plant,
-            DT,
-            SensorConfig {
-                seed,
-                ..self.sensors.clone()
-            },
-        )
-        .map_err(ExperimentError::sim)?;
-        Ok(Loop::new(
-            plant,
-            sensors,
-            self.controller(ctl, blend)?,
-            &self.plant,
-        ))
+    /// The plan of a run.
+    fn plan(&self, spec: &RunSpec) -> Result<plan::RunSpec, ExperimentError> {
+        let controller = match spec.ctl {
+            Ctl::Pd => ControllerSpec::new(Law::Pd),
+            Ctl::Ff => ControllerSpec::new(Law::Feedforward),
+            Ctl::Ct => ControllerSpec::new(Law::ComputedTorque),
+            Ctl::Learned(l, init) => {
+                let (learner, update_hz, background_hz) = match l {
+                    Learner::Lwpr => (plan::Learner::Lwpr(self.lwpr.clone()), self.lwpr_hz, None),
+                    Learner::Sogp => (
+                        plan::Learner::Sogp(self.gp.clone()),
+                        self.sogp_hz,
+                        Some(self.hyper_hz),
+                    ),
+                };
+                let (prior, init, fallback) = match init {
+                    Init::Rbd => (Some(Prior::Rbd), plan::Init::Fresh, Prior::Rbd),
+                    Init::Gravity => (Some(Prior::Gravity), plan::Init::Fresh, Prior::Gravity),
+                    Init::Babbling => (None, plan::Init::Babbling, Prior::Rbd),
+                };
+                let mut c = ControllerSpec::new(Law::Learned(Learned {
+                    learner,
+                    prior,
+                    init,
+                    update_hz,
+                    background_hz,
+                }))
+                .with_fallback(Some(fallback));
+                if spec.blend {
+                    c.blend = Some(self.blend.clone().ok_or_else(|| {
+                        ExperimentError::Config("a blended run without [blend] settings".into())
+                    })?);
+                }
+                c
+            }
+        };
+        let phases = spec
+            .phases
+            .iter()
+            .map(|p| plan::Phase::cycles(usize::from(p.fast), p.cycles).payload(p.payload))
+            .collect();
+        Ok(plan::RunSpec {
+            paths: spec.paths,
+            ..plan::RunSpec::new(spec.label.clone(), controller, phases)
+        })
+    }
+
+    fn result(record: RunRecord) -> RunResult {
+        RunResult {
+            label: record.label.clone(),
+            joint_deg: record.cycles.cycles.clone(),
+            task_mm: record.task_cycles_mm.clone(),
+            phase_start: record.phases.iter().map(|p| p.first_cycle).collect(),
+            paths: record.paths.clone(),
+            updates: record.updates(),
+            cycle_end_s: record.cycle_end_s.clone(),
+            blend_weight: record.counters.mean_blend_weight(),
+            ticks: Some(record.ticks),
+            record,
+        }
     }
 
     /// Makes one run.
     pub fn run(&self, spec: &RunSpec, seed: u64) -> Result<RunResult, ExperimentError> {
-        let n = self.plant.dof();
-        let mut lp = self.new_loop(spec.ctl, spec.blend, &self.slow, seed)?;
-        let mut ws = Workspace::new(&self.plant);
-        let mut out = RunResult {
-            label: spec.label.clone(),
-            joint_deg: Vec::new(),
-            task_mm: Vec::new(),
-            phase_start: Vec::new(),
-            paths: None,
-            updates: 0,
-            cycle_end_s: Vec::new(),
-            blend_weight: None,
-            ticks: None,
-        };
-        let total: usize = spec.phases.iter().map(|p| p.cycles).sum();
-        let mut first_path = Vec::new();
-        let mut last_path = Vec::new();
-        let mut cycle_no = 0;
-        for phase in &spec.phases {
-            out.phase_start.push(out.task_mm.len());
-            if phase.payload > 0.0 {
-                lp.plant
-                    .attach_payload(&self.payload(phase.payload))
-                    .map_err(ExperimentError::sim)?;
-            } else {
-                lp.plant.detach_payload();
-            }
-            let (traj, path) = if phase.fast {
-                (&self.fast, &self.fast_path)
-            } else {
-                (&self.slow, &self.slow_path)
-            };
-            let len = traj.len();
-            let mut joints = CycleErrors::new(len, n);
-            for _ in 0..phase.cycles {
-                let record = spec.paths && (cycle_no == 0 || cycle_no + 1 == total);
-                let mut task_sq = [0.0; 3];
-                let mut k = 0usize;
-                let mut err: Option<ExperimentError> = None;
-                let mut trace = Vec::new();
-                lp.run(traj, 0, len, false, |_, qd, q, _| {
-                    joints.push(qd, q);
-                    match forward_kinematics(&self.plant, &mut ws, q) {
-                        Ok(t) => {
-                            // The plant has stepped: compare with the next desired sample.
-                            let p = t.translation.vector;
-                            let want = path[(k + 1) % len];
-                            for a in 0..3 {
-                                task_sq[a] += (p[a] - want[a]).powi(2);
-                            }
-                            if record && k.is_multiple_of(10) {
-                                trace.push([p.x, p.y, p.z]);
-                            }
-                        }
-                        Err(e) => err = Some(ExperimentError::dynamics(e)),
-                    }
-                    k += 1;
-                })?;
-                if let Some(e) = err {
-                    return Err(e);
-                }
-                if record {
-                    if cycle_no == 0 {
-                        first_path = trace.clone();
-                    }
-                    if cycle_no + 1 == total {
-                        last_path = trace;
-                    }
-                }
-                self.progress.inc(len as u64);
-                out.task_mm
-                    .push(task_sq.map(|s| 1e3 * (s / len as f64).sqrt()));
-                out.cycle_end_s.push(lp.plant.time());
-                cycle_no += 1;
-            }
-            out.joint_deg.extend(joints.cycles);
-        }
-        if spec.paths {
-            out.paths = Some((first_path, last_path));
-        }
-        let c = lp.controller.counters();
-        out.updates = c.samples_learned + c.refused;
-        out.blend_weight = c.mean_blend_weight();
-        out.ticks = Some((lp.controller.report(), lp.controller.wall_report()));
-        Ok(out)
+        let rig = self.rig();
+        runner::run(&rig, &self.plan(spec)?, seed).map(Self::result)
     }
 
     /// Runs several specs on a bounded pool of threads (see [`super::pool`]; each run
     /// with its own seed stream, results in spec order and independent of the pool).
     pub fn run_all(&self, specs: &[RunSpec], seed: u64) -> Result<Vec<RunResult>, ExperimentError> {
-        let jobs: Vec<_> = specs
+        let rig = self.rig();
+        let plans = specs
             .iter()
-            .enumerate()
-            .map(|(i, spec)| move || self.run(spec, seed.wrapping_add(i as u64)))
-            .collect();
-        super::pool::in_parallel("a run", jobs)
+            .map(|s| self.plan(s))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(runner::run_all(&rig, &plans, seed)?
+            .into_iter()
+            .map(Self::result)
+            .collect())
     }
 
     /// Motor babbling on the plant under FF control with the erroneous model: the
     /// samples `([q, qd, qdd_d], v)` a learner would see, one per tick.
     pub fn babble(&self, traj: &JointTrajectory, seed: u64) -> Result<Samples, ExperimentError> {
-        let n = self.plant.dof();
-        let mut lp = self.new_loop(Ctl::Ff, false, traj, seed)?;
-        let mut xs = Vec::with_capacity(traj.len());
-        let mut ys = Vec::with_capacity(traj.len());
-        for k in 0..traj.len() {
-            let mut v = Vec::new();
-            lp.run(traj, k, 1, false, |_, _, _, u| v = u.to_vec())?;
-            let m = lp.measured();
-            let mut x = Vec::with_capacity(3 * n);
-            x.extend_from_slice(&m.q);
-            x.extend_from_slice(&m.qd);
-            x.extend_from_slice(traj.sample(k).2);
-            xs.push(x);
-            ys.push(v);
-        }
-        self.progress.inc(traj.len() as u64);
-        Ok((xs, ys))
+        let rig = Rig {
+            trajectories: vec![traj.clone()],
+            tool_paths: vec![None],
+            log: None,
+            ..self.rig()
+        };
+        let spec = plan::RunSpec::new(
+            "babbling",
+            ControllerSpec::new(Law::Feedforward),
+            vec![plan::Phase::cycles(0, 1).recording(Record {
+                samples: true,
+                ..Record::default()
+            })],
+        );
+        let mut record = runner::run(&rig, &spec, seed)?;
+        record.phases[0].samples.take().ok_or_else(|| ExperimentError::Failed {
+            part: "plan",
+            message: "the babbling run kept no samples".into(),
+        })
     }
 }

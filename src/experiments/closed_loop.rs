@@ -31,6 +31,32 @@ impl Errors {
     }
 }
 
+/// What one tick of a loop did, as its observer sees it after the plant has stepped.
+pub struct Tick<'t> {
+    /// The trajectory's sample index followed this tick.
+    pub index: usize,
+    /// Desired joint angles, velocities and accelerations.
+    pub q_des: &'t [f64],
+    /// Desired velocities.
+    pub qd_des: &'t [f64],
+    /// Desired accelerations.
+    pub qdd_des: &'t [f64],
+    /// The plant's joint angles the controller acted on (before the step).
+    pub q_before: &'t [f64],
+    /// What the controller saw.
+    pub measured: &'t Measurement,
+    /// The plant's joint angles after the step.
+    pub q: &'t [f64],
+    /// The plant's joint velocities after the step.
+    pub qd: &'t [f64],
+    /// The applied command.
+    pub command: &'t [f64],
+    /// The controller (its last prediction, latency and counters).
+    pub controller: &'t Controller,
+    /// Simulated time after the step, s.
+    pub time: f64,
+}
+
 /// The loop's moving parts.
 pub struct Loop<'a> {
     /// The true plant.
@@ -44,6 +70,7 @@ pub struct Loop<'a> {
     ws: Workspace,
     m: Measurement,
     u: Vec<f64>,
+    before: Vec<f64>,
     /// Ticks run so far.
     pub ticks: u64,
 }
@@ -61,6 +88,7 @@ impl<'a> Loop<'a> {
             ws: Workspace::new(kinematics),
             m: Measurement::zeros(n),
             u: vec![0.0; n],
+            before: vec![0.0; n],
             plant,
             sensors,
             controller,
@@ -69,20 +97,31 @@ impl<'a> Loop<'a> {
         }
     }
 
+    /// Replaces the plant and sensors (and the kinematic model measuring the task
+    /// errors), keeping the controller: as a new loop around the same controller.
+    pub fn swap_plant(&mut self, plant: Plant, sensors: Sensors, kinematics: &'a Model) {
+        self.ws = Workspace::new(kinematics);
+        self.plant = plant;
+        self.sensors = sensors;
+        self.kinematics = kinematics;
+        self.m = Measurement::zeros(self.plant.dof());
+        self.u.fill(0.0);
+    }
+
     /// What the controller saw on the last tick.
     pub fn measured(&self) -> &Measurement {
         &self.m
     }
 
     /// Runs `ticks` periods following `traj` from its sample `offset`; accumulates the
-    /// task-space errors when `measure` is set. `on_tick` sees every applied command.
+    /// task-space errors when `measure` is set. `on_tick` sees every tick.
     pub fn run(
         &mut self,
         traj: &JointTrajectory,
         offset: usize,
         ticks: usize,
         measure: bool,
-        mut on_tick: impl FnMut(f64, &[f64], &[f64], &[f64]),
+        mut on_tick: impl FnMut(&Tick<'_>),
     ) -> Result<Errors, ExperimentError> {
         let mut e = Errors::default();
         for k in 0..ticks {
@@ -115,8 +154,21 @@ impl<'a> Loop<'a> {
                     &mut self.u,
                 )
                 .map_err(ExperimentError::control)?;
+            self.before.copy_from_slice(self.plant.q());
             self.plant.step(&self.u).map_err(ExperimentError::sim)?;
-            on_tick(self.plant.time(), q, self.plant.q(), &self.u);
+            on_tick(&Tick {
+                index: offset + k,
+                q_des: q,
+                qd_des: qd,
+                qdd_des: qdd,
+                q_before: &self.before,
+                measured: &self.m,
+                q: self.plant.q(),
+                qd: self.plant.qd(),
+                command: &self.u,
+                controller: &self.controller,
+                time: self.plant.time(),
+            });
             self.ticks += 1;
         }
         Ok(e)

@@ -50,9 +50,13 @@ pub mod closed_loop;
 mod cycles;
 pub mod hyper_init;
 pub mod limits;
+pub mod plan;
 pub mod pool;
 mod progress;
 pub mod report;
+pub mod rig;
+pub mod run_log;
+pub mod runner;
 pub mod setup;
 
 use std::path::{Path, PathBuf};

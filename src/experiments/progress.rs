@@ -48,3 +48,7 @@ impl Progress {
         }
     }
 }
+// TEMP STUB
+impl Progress {
+    pub(crate) fn from_options(opts: &super::RunOptions, total: u64, unit: &str) -> Self { Self::new(opts.progress, total, unit) }
+}

@@ -108,14 +108,15 @@ pub fn check_lwpr(
 /// 20-40 us), so that the scheduler's budget decisions, and with them the results, do
 /// not depend on the machine.
 pub fn learning_clock() -> Box<invdyn_controller::CostClock> {
-    Box::new(invdyn_controller::CostClock::new(
-        invdyn_controller::Costs {
-            control_ns: 20_000,
-            update_ns: 50_000,
-            background_ns: 50_000,
-        },
-    ))
+    Box::new(invdyn_controller::CostClock::new(LEARNING_COSTS))
 }
+
+/// The costs of [`learning_clock`].
+pub const LEARNING_COSTS: invdyn_controller::Costs = invdyn_controller::Costs {
+    control_ns: 20_000,
+    update_ns: 50_000,
+    background_ns: 50_000,
+};
 
 /// The envelope of training samples the learned controllers of every chapter use: a
 /// sample is learned only if each joint's speed is within ten times the model's velocity

@@ -205,6 +205,7 @@ pub struct Controller {
     est_background_ns: u64,
     latency: Latency,
     wall_latency: Latency,
+    last_latency_ns: u64,
     counters: Counters,
 }
 
@@ -291,31 +292,7 @@ impl Controller {
             e.validate(n)?;
         }
         if let Some(b) = &s.blend {
-            b.validate(n)?;
-            match &law {
-                Law::Feedforward(m) | Law::ComputedTorque(m) if !m.reports_uncertainty() => {
-                    return Err(invalid(
-                        "schedule.blend",
-                        format!(
-                            "the law's model `{}` does not report its uncertainty (LWPR, SOGP and SPGP do)",
-                            m.name()
-                        ),
-                    ));
-                }
-                Law::Feedforward(_) | Law::ComputedTorque(_) => {}
-                _ => {
-                    return Err(invalid(
-                        "schedule.blend",
-                        "needs a feedforward or computed-torque law with a learner",
-                    ));
-                }
-            }
-            if fallback.is_none() {
-                return Err(invalid(
-                    "schedule.blend",
-                    "needs the prior to blend with as the controller's `fallback` model",
-                ));
-            }
+            check_blend(b, &law, fallback.is_some(), n)?;
         }
         let max_out = match &config.max_model_output {
             Some(v) if v.len() == n => v.clone(),
@@ -356,6 +333,7 @@ impl Controller {
             est_background_ns,
             latency: Latency::default(),
             wall_latency: Latency::default(),
+            last_latency_ns: 0,
             counters: Counters::default(),
             config,
         })
@@ -379,6 +357,31 @@ impl Controller {
     /// Turns training on or off (e.g. "training was stopped and performance evaluated").
     pub fn set_learning(&mut self, learn: bool) {
         self.config.schedule.learn = learn;
+    }
+
+    /// Turns the confidence blend ([`Schedule::blend`]) on (`Some`) or off (`None`)
+    /// between ticks, e.g. to evaluate one trained learner with and without it. Checked
+    /// as [`Controller::new`] checks the configured blend (a learner that reports its
+    /// uncertainty, and a fallback model to blend with); on error nothing changes.
+    pub fn set_blend(&mut self, blend: Option<Blend>) -> Result<()> {
+        if let Some(b) = &blend {
+            check_blend(b, &self.law, self.fallback.is_some(), self.n)?;
+        }
+        self.config.schedule.blend = blend;
+        Ok(())
+    }
+
+    /// The model output the last tick used, per joint: the feedforward `f(q_d, qd_d,
+    /// qdd_d)` of a feedforward law or the torque of a computed-torque law, after any
+    /// fallback or blend (what a learner "predicted" for the command); zero for PD and
+    /// the adaptive law.
+    pub fn prediction(&self) -> &[f64] {
+        &self.f
+    }
+
+    /// The last tick's latency by the controller's clock, ns.
+    pub fn last_latency_ns(&self) -> u64 {
+        self.last_latency_ns
     }
 
     /// Latency statistics by the controller's clock.
@@ -480,6 +483,7 @@ impl Controller {
         }
         let elapsed = self.clock.now_ns().saturating_sub(t0);
         self.latency.record(elapsed);
+        self.last_latency_ns = elapsed;
         self.wall_latency.record(wall0.elapsed().as_nanos() as u64);
         if elapsed as f64 > self.config.period_s * 1e9 {
             self.counters.overruns += 1;
@@ -778,6 +782,38 @@ fn next_estimate(est: u64, cost: u64, budget: u64) -> u64 {
 /// uncertainty into `std`. Returns whether the prediction succeeded and whether `std`
 /// was written (a model swapped in through [`Controller::law_mut`] may not report it:
 /// then it is predicted without).
+/// Checks that `b` can blend the output of `law`: valid for `n` joints, a feedforward or
+/// computed-torque law whose model reports its uncertainty, and a fallback (the prior
+/// blended with) present.
+fn check_blend(b: &Blend, law: &Law, has_fallback: bool, n: usize) -> Result<()> {
+    b.validate(n)?;
+    match law {
+        Law::Feedforward(m) | Law::ComputedTorque(m) if !m.reports_uncertainty() => {
+            return Err(invalid(
+                "schedule.blend",
+                format!(
+                    "the law's model `{}` does not report its uncertainty (LWPR, SOGP and SPGP do)",
+                    m.name()
+                ),
+            ));
+        }
+        Law::Feedforward(_) | Law::ComputedTorque(_) => {}
+        _ => {
+            return Err(invalid(
+                "schedule.blend",
+                "needs a feedforward or computed-torque law with a learner",
+            ));
+        }
+    }
+    if !has_fallback {
+        return Err(invalid(
+            "schedule.blend",
+            "needs the prior to blend with as the controller's `fallback` model",
+        ));
+    }
+    Ok(())
+}
+
 fn predict_model(
     model: &mut dyn InverseModel,
     x: &[f64],
