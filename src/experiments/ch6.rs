@@ -30,6 +30,8 @@
 //! Errors: task-space RMS error of the wrist centre along x, y, z and their mean (the
 //! thesis' "Avg"), mm, over the first ("Initial") and last ("Final") cycle; per-cycle
 //! per-joint RMS joint errors (deg) go to the signals `cycles/<run>` and the MCAP log.
+//! The thesis' numbers printed beside ours are read from `experiments/thesis-tables.toml`
+//! ([`super::thesis`], Tables 6.1-6.7).
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -51,7 +53,7 @@ use super::ch6_runs::{
 };
 use super::progress::Progress;
 use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains};
-use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
 
 /// Motor-babbling settings of chapter 6.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -150,64 +152,21 @@ fn cfg_err(e: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::Config(e.to_string())
 }
 
-/// Thesis values, x/y/z/Avg in mm, by table and row label.
-#[allow(clippy::approx_constant)] // 6.28 mm is a measurement, not 2 pi
-fn thesis_task(table: &str, row: &str) -> Option<[f64; 4]> {
-    let t: &[(&str, [f64; 4])] = match table {
-        "6.2" => &[
-            ("RBD Initial", [5.21, 19.45, 0.51, 8.39]),
-            ("RBD Final", [4.17, 14.33, 0.35, 6.28]),
-            ("Grav Initial", [6.55, 19.91, 0.78, 9.08]),
-            ("Grav Final", [4.21, 15.12, 0.37, 6.57]),
-            ("MB Initial", [4.78, 16.54, 0.52, 7.28]),
-            ("MB Final", [4.20, 14.25, 0.33, 6.26]),
-        ],
-        "6.3" => &[
-            ("RBD Initial", [5.17, 19.33, 0.49, 8.33]),
-            ("RBD Final", [4.05, 11.57, 0.31, 5.31]),
-            ("Grav Initial", [8.54, 21.34, 1.52, 10.47]),
-            ("Grav Final", [4.01, 12.01, 0.32, 5.45]),
-            ("MB Initial", [4.51, 15.50, 0.39, 6.80]),
-            ("MB Final", [4.00, 11.78, 0.31, 5.36]),
-        ],
-        "6.4" => &[
-            ("No Load Initial", [5.12, 19.33, 0.49, 8.31]),
-            ("No Load Final", [4.01, 13.21, 0.34, 5.85]),
-            ("55% Initial", [5.29, 19.47, 0.89, 8.55]),
-            ("55% Final", [4.08, 13.74, 0.44, 6.08]),
-            ("80% Initial", [5.62, 20.05, 0.99, 8.89]),
-            ("80% Final", [4.2, 14.06, 0.45, 6.23]),
-        ],
-        "6.5" => &[
-            ("No Load Initial", [5.31, 19.42, 0.53, 8.42]),
-            ("No Load Final", [3.65, 11.03, 0.32, 5.00]),
-            ("55% Initial", [5.19, 18.47, 0.89, 8.55]),
-            ("55% Final", [3.81, 11.14, 0.34, 5.09]),
-            ("80% Initial", [5.95, 21.05, 1.02, 9.34]),
-            ("80% Final", [3.61, 10.95, 0.30, 4.95]),
-        ],
-        "6.6" => &[
-            ("RBD Initial", [6.72, 20.05, 0.65, 9.14]),
-            ("RBD Final", [4.12, 18.45, 0.34, 7.63]),
-            ("Grav Initial", [8.11, 29.95, 0.89, 12.98]),
-            ("Grav Final", [4.23, 19.06, 0.44, 7.91]),
-        ],
-        "6.7" => &[
-            ("RBD Initial", [6.61, 19.25, 0.52, 8.79]),
-            ("RBD Final", [4.12, 12.94, 0.40, 5.82]),
-            ("Grav Initial", [7.83, 28.17, 0.82, 12.27]),
-            ("Grav Final", [4.20, 13.06, 0.41, 5.89]),
-        ],
-        _ => &[],
-    };
-    t.iter().find(|(l, _)| *l == row).map(|(_, v)| *v)
+/// The thesis' x/y/z/Avg (mm) of row `row` of its Table `table` (`6.2` to `6.7`, from
+/// [`thesis`]); `None` for a row the thesis does not have (ours, e.g. `MB blended`, or a
+/// payload other than its 55 % and 80 %) and for `table = ""` (a table of ours).
+fn thesis_task(table: &str, row: &str) -> Result<Option<Vec<Option<f64>>>, ExperimentError> {
+    if table.is_empty() {
+        return Ok(None);
+    }
+    Ok(thesis::table(table)?.get(row).map(<[_]>::to_vec))
 }
 
-fn task_row(label: String, v: [f64; 4], thesis: Option<[f64; 4]>) -> Row {
+fn task_row(label: String, v: [f64; 4], thesis: Option<Vec<Option<f64>>>) -> Row {
     Row {
         label,
         ours: v.iter().map(|x| Some(*x)).collect(),
-        thesis: thesis.map_or(vec![None; 4], |t| t.iter().map(|x| Some(*x)).collect()),
+        thesis: thesis.unwrap_or_else(|| vec![None; 4]),
         sd: Vec::new(),
     }
 }
@@ -220,27 +179,28 @@ fn task_table(caption: &str, rows: Vec<Row>) -> Table {
     }
 }
 
-/// Rows `<stem> Initial` / `<stem> Final` of phase `p` of a run.
+/// Rows `<stem> Initial` / `<stem> Final` of phase `p` of a run, beside the thesis' rows
+/// of the same keys in its Table `thesis_table` (none: `""`).
 fn initial_final(
     prefix: &str,
     stem: &str,
     r: &RunResult,
     p: usize,
     thesis_table: &str,
-) -> [Row; 2] {
+) -> Result<[Row; 2], ExperimentError> {
     let th = |s: &str| thesis_task(thesis_table, s);
-    [
+    Ok([
         task_row(
             format!("{prefix}{stem} Initial"),
             r.task_row(r.first_of(p)),
-            th(&format!("{stem} Initial")),
+            th(&format!("{stem} Initial"))?,
         ),
         task_row(
             format!("{prefix}{stem} Final"),
             r.task_row(r.last_of(p)),
-            th(&format!("{stem} Final")),
+            th(&format!("{stem} Final"))?,
         ),
-    ]
+    ])
 }
 
 /// The mean joint error of the last three cycles of a run, deg: its converged level.
@@ -560,22 +520,21 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                 blend: false,
             });
             let runs = bench.run_all(&specs, seed)?;
-            let thesis = [[1.75, 0.88, 1.51, 1.38], [1.82, 1.05, 1.78, 1.55]];
+            let thesis = thesis::table("6.1")?;
             let rows = runs
                 .iter()
-                .zip(thesis)
-                .map(|(r, t)| {
+                .map(|r| {
                     let j = &r.joint_deg[r.joint_deg.len() - 1];
                     let mut ours: Vec<Option<f64>> = j.iter().map(|x| Some(*x)).collect();
                     ours.push(Some(j.iter().sum::<f64>() / 3.0));
-                    Row {
+                    Ok(Row {
                         label: r.label.clone(),
                         ours,
-                        thesis: t.iter().map(|x| Some(*x)).collect(),
+                        thesis: thesis.row(&r.label)?,
                         sd: Vec::new(),
-                    }
+                    })
                 })
-                .collect();
+                .collect::<Result<_, ExperimentError>>()?;
             notes.push(format!("RMS joint error over cycle {c} of {c}"));
             (
                 Table {
@@ -646,7 +605,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                             r,
                             0,
                             t,
-                        ));
+                        )?);
                     }
                     _ => rows.push(task_row("FF".into(), r.task_row(r.last_of(0)), None)),
                 }
@@ -691,7 +650,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     r,
                     0,
                     "",
-                ));
+                )?);
             }
             (
                 task_table(
@@ -740,9 +699,9 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                 let t = if l == Learner::Lwpr { "6.4" } else { "6.5" };
                 let pre = format!("{} ", learner_name(l));
                 let base = 3 * li;
-                rows.extend(initial_final(&pre, "No Load", &runs[base], 0, t));
-                rows.extend(initial_final(&pre, &pct(p1), &runs[base + 1], 0, t));
-                rows.extend(initial_final(&pre, &pct(p2), &runs[base + 2], 0, t));
+                rows.extend(initial_final(&pre, "No Load", &runs[base], 0, t)?);
+                rows.extend(initial_final(&pre, &pct(p1), &runs[base + 1], 0, t)?);
+                rows.extend(initial_final(&pre, &pct(p2), &runs[base + 2], 0, t)?);
                 let removed = &runs[base + 2];
                 rows.extend(initial_final(
                     &pre,
@@ -750,7 +709,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     removed,
                     1,
                     t,
-                ));
+                )?);
                 // Re-adaptation: cycles until the error is back within 1.5x of the level the
                 // same learner reaches without any payload.
                 let target = 1.5 * final_level(&runs[base]);
@@ -825,7 +784,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                             r,
                             1,
                             t,
-                        ));
+                        )?);
                     }
                     _ => rows.push(task_row("FF".into(), r.task_row(r.last_of(0)), None)),
                 }

@@ -54,6 +54,7 @@ pub mod pool;
 mod progress;
 pub mod report;
 pub mod setup;
+pub mod thesis;
 
 use std::path::{Path, PathBuf};
 
