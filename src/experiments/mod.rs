@@ -58,6 +58,7 @@ pub mod rig;
 pub mod run_log;
 pub mod runner;
 pub mod setup;
+pub mod thesis;
 
 use std::path::{Path, PathBuf};
 
