@@ -986,6 +986,7 @@ fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError>
     // The evaluated phase of each row's run under each condition.
     let eval = [1usize, 1, 1, 2];
     let thesis = thesis::table(if is2 { "4.2" } else { "4.3" })?;
+    let keys: Vec<&str> = thesis.keys().collect();
     let mut rows = Vec::new();
     for r in 0..4 {
         let errors = (0..conditions.len())
@@ -994,7 +995,8 @@ fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError>
         rows.push(Row {
             label: labels[r].clone(),
             ours: pairs(&errors),
-            thesis: thesis.row(["PD", "CT", "ACT", "LWPR"][r])?,
+            // The thesis' rows, in its order (PD, CT, ACT, LWPR).
+            thesis: thesis.row(keys[r])?,
             sd: Vec::new(),
         });
     }
@@ -1107,8 +1109,9 @@ fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> 
         "ACT, partial friction: the adaptive model has viscous friction only, as thesis 4.4 says; on the PUMA 560 with the Robotics Toolbox's friction the Coulomb levels dominate at these speeds, so it tracks far worse than with the full model. The row 'Coulomb friction only (ours)' has the other half of the friction model".into(),
     );
     let eval = [1usize, 1, 1, 1, 1, 2, 1];
-    let keys = ["PD", "CT", "ACT, partial friction", "ACT, full friction", "LWPR", "LWPR, motor babbling"];
     let thesis = thesis::table("4.4")?;
+    // The thesis' rows in its order; the last row of ours has none.
+    let keys: Vec<&str> = thesis.keys().collect();
     let runs_per = labels.len();
     let mut rows = Vec::new();
     for r in 0..runs_per {

@@ -336,17 +336,19 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let last = |r: &RunRecord| r.joints(2).map(<[f64]>::to_vec);
     let t = cfg.train_s;
     let thesis = thesis::table(if gravity { "5.2" } else { "5.1" })?;
+    // The thesis' rows in its order: LWPR, SPGP, SOGP, each initial then final.
+    let keys: Vec<&str> = thesis.keys().collect();
     let with_avg = |v: &[f64]| -> Vec<Option<f64>> {
         let mut o: Vec<Option<f64>> = v.iter().map(|x| Some(*x)).collect();
         o.push(Some(v.iter().sum::<f64>() / v.len() as f64));
         o
     };
     // A row: its label, our figures, the thesis' row (key) if it has one.
-    let row = |label: String, v: Vec<f64>, key: Option<&str>| -> Result<Row, ExperimentError> {
+    let row = |label: String, v: Vec<f64>, key: Option<usize>| -> Result<Row, ExperimentError> {
         Ok(Row {
             label,
             ours: with_avg(&v),
-            thesis: match key {
+            thesis: match key.and_then(|k| keys.get(k)) {
                 Some(k) => thesis.row(k)?,
                 None => vec![None; n + 1],
             },
@@ -355,14 +357,14 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     };
     let hi = cfg.hyper_init.label();
     // Every row with the run and phase (0: first cycle, 2: after training) behind it.
-    let mut behind: Vec<(String, &RunRecord, usize, Option<&str>)> = vec![
+    let mut behind: Vec<(String, &RunRecord, usize, Option<usize>)> = vec![
         ("CT (erroneous model)".into(), ct, 2, None),
-        (format!("LWPR, Initial ({lh} Hz)"), l, 0, Some("LWPR, Initial")),
-        (format!("LWPR, {t}s ({lh} Hz)"), l, 2, Some("LWPR, final")),
-        (format!("SPGP, Initial ({gh} Hz, {hi})"), sp, 0, Some("SPGP, Initial")),
-        (format!("SPGP, {t}s ({gh} Hz, {hi})"), sp, 2, Some("SPGP, final")),
-        (format!("SOGP, Initial ({gh} Hz, {hi})"), so, 0, Some("SOGP, Initial")),
-        (format!("SOGP, {t}s ({gh} Hz, {hi})"), so, 2, Some("SOGP, final")),
+        (format!("LWPR, Initial ({lh} Hz)"), l, 0, Some(0)),
+        (format!("LWPR, {t}s ({lh} Hz)"), l, 2, Some(1)),
+        (format!("SPGP, Initial ({gh} Hz, {hi})"), sp, 0, Some(2)),
+        (format!("SPGP, {t}s ({gh} Hz, {hi})"), sp, 2, Some(3)),
+        (format!("SOGP, Initial ({gh} Hz, {hi})"), so, 0, Some(4)),
+        (format!("SOGP, {t}s ({gh} Hz, {hi})"), so, 2, Some(5)),
         (format!("LWPR, {t}s (1 kHz)"), l_full, 2, None),
         (format!("SPGP, {t}s (1 kHz, {hi})"), sp_full, 2, None),
         (format!("SOGP, {t}s (1 kHz, {hi})"), so_full, 2, None),
