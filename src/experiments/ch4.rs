@@ -43,6 +43,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::closed_loop::Errors;
+use super::definition::{Gains as GainsSection, Kind, Rates};
 use super::cycles::{CycleTrace, trace_signals};
 use super::limits::DT;
 use super::plan::{
@@ -64,6 +65,8 @@ use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ch4Config {
+    /// Always `ch4`.
+    pub kind: Kind,
     /// Experiment name.
     pub name: String,
     /// Which table: `sim1` .. `sim4`.
@@ -74,13 +77,17 @@ pub struct Ch4Config {
     pub quick_divisor: f64,
     /// Trajectory settings.
     pub trajectory: TrajectoryConfig,
-    /// Controller settings.
-    pub control: ControlConfig,
+    /// Error dynamics of the feedback gains and the torque limit (`limit` required).
+    pub gains: GainsSection,
+    /// `lwpr_hz`: LWPR's update rate.
+    pub rates: Rates,
+    /// Adaptive computed torque.
+    pub act: ActConfig,
     /// Durations, s.
     pub durations: Durations,
     /// What the true plant has that the controllers do not know.
     #[serde(default)]
-    pub perturbation: Perturbation,
+    pub plant: Perturbation,
     /// LWPR parameters (the reference library's names).
     pub lwpr: toml::Value,
     /// Motor babbling (Simulation IV).
@@ -137,24 +144,14 @@ pub struct TrajectoryConfig {
     pub pe_harmonics: u32,
 }
 
-/// Controller settings.
+/// Adaptive computed torque settings.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ControlConfig {
-    /// Natural frequency of the designed error dynamics, rad/s: CT/ACT acceleration gains
-    /// `omega^2, 2 zeta omega`; PD/feedforward torque gains the same times each joint's
-    /// inertia `diag(M(q_0))` at the start.
-    pub omega: f64,
-    /// Damping ratio.
-    pub zeta: f64,
-    /// Learner update rate, Hz.
-    pub update_hz: f64,
-    /// ACT: ticks between parameter updates.
-    pub act_update_every: u32,
-    /// ACT gain.
-    pub act_gamma: f64,
-    /// Torque limits, N m.
-    pub torque_limit: f64,
+pub struct ActConfig {
+    /// Adaptive gain (the thesis uses 0.01).
+    pub gamma: f64,
+    /// Ticks between parameter updates.
+    pub update_every: u32,
 }
 
 /// Durations, s.
@@ -214,6 +211,7 @@ pub struct BabblingConfig {
 /// the table uses (its plants and trajectories are the table's).
 struct Ch4 {
     cfg: Ch4Config,
+    lwpr_hz: f64,
     nominal: Model,
     scale: f64,
     seed: u64,
@@ -244,7 +242,7 @@ impl Ch4 {
     fn plant_model(&self, payload: f64, error: f64) -> Result<Model, ExperimentError> {
         plant_model(
             &self.nominal,
-            self.cfg.perturbation.friction,
+            self.cfg.plant.friction,
             payload,
             error,
         )
@@ -265,7 +263,7 @@ impl Ch4 {
             learner: Learner::Lwpr(cfg),
             prior: None,
             init: Init::Fresh,
-            update_hz: self.cfg.control.update_hz,
+            update_hz: self.lwpr_hz,
             background_hz: None,
         })))
     }
@@ -324,7 +322,7 @@ impl Ch4Config {
     /// ticks (with `scale`, the `--quick` divisor or 1) against
     /// [`limits::MAX_SIMULATED_TICKS`]. Returns the ticks the run will simulate.
     fn validate(&self, nominal: &Model, scale: f64) -> Result<u64, ExperimentError> {
-        use limits::{all_finite, bad, finite, non_negative, positive, rate, ticks};
+        use limits::{all_finite, bad, finite, non_negative, positive, ticks};
         let n = nominal.dof();
         let table = self.table.as_str();
         if !matches!(table, "sim1" | "sim2" | "sim3" | "sim4" | "generalisation") {
@@ -390,15 +388,15 @@ impl Ch4Config {
                 cycles.push(figure8_len(&format!("trajectory.k_c[{i}]"), *k)?);
             }
         }
-        let c = &self.control;
-        positive("control.omega", c.omega)?;
-        positive("control.zeta", c.zeta)?;
-        rate("control.update_hz", c.update_hz)?;
-        if c.act_update_every == 0 {
-            return Err(bad("`control.act_update_every` must be at least 1"));
+        if self.kind != Kind::Ch4 {
+            return Err(bad(format!("kind `{}` is not `ch4`", self.kind.as_str())));
         }
-        positive("control.act_gamma", c.act_gamma)?;
-        positive("control.torque_limit", c.torque_limit)?;
+        self.gains.validate(true)?;
+        self.rates.get("lwpr_hz")?;
+        if self.act.update_every == 0 {
+            return Err(bad("`act.update_every` must be at least 1"));
+        }
+        positive("act.gamma", self.act.gamma)?;
         let d = &self.durations;
         for (i, v) in d.train.iter().enumerate() {
             positive(&format!("durations.train[{i}]"), *v)?;
@@ -406,12 +404,12 @@ impl Ch4Config {
         non_negative("durations.extra", d.extra)?;
         non_negative("durations.act", d.act)?;
         non_negative("durations.after_babbling", d.after_babbling)?;
-        let p = &self.perturbation;
+        let p = &self.plant;
         for (i, v) in p.payloads_kg.iter().enumerate() {
-            non_negative(&format!("perturbation.payloads_kg[{i}]"), *v)?;
+            non_negative(&format!("plant.payloads_kg[{i}]"), *v)?;
         }
         for (i, v) in p.param_errors.iter().enumerate() {
-            let key = format!("perturbation.param_errors[{i}]");
+            let key = format!("plant.param_errors[{i}]");
             if finite(&key, *v)? <= -1.0 {
                 return Err(bad(format!("`{key}` must be above -1, got {v}")));
             }
@@ -430,7 +428,7 @@ impl Ch4Config {
         };
         if matches!(table, "sim2" | "sim3" | "sim4") && conditions.len() != 2 {
             return Err(bad(format!(
-                "table `{table}` needs two conditions (perturbation.{}), got {}",
+                "table `{table}` needs two conditions (plant.{}), got {}",
                 if table == "sim2" {
                     "payloads_kg"
                 } else {
@@ -711,13 +709,14 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let n = nominal.dof();
     let lwpr_cfg = cfg.lwpr_config()?;
     // Gains: CT/ACT acceleration gains; PD/FF torque gains scaled by each joint's inertia.
-    let c = &cfg.control;
-    let gains_ct = Gains::from_natural_frequency(n, c.omega, c.zeta);
-    let gains_pd = torque_gains(&nominal, &cfg.trajectory.ik_seed, c.omega, c.zeta)?;
+    let g = &cfg.gains;
+    let gains_ct = Gains::from_natural_frequency(n, g.ct_omega(), g.zeta);
+    let gains_pd = torque_gains(&nominal, &cfg.trajectory.ik_seed, g.omega, g.zeta)?;
+    let lwpr_hz = cfg.rates.get("lwpr_hz")?;
     let progress = Progress::from_options(opts, total_ticks, "ticks");
     // What the model-based controllers know: the nominal model, with friction if the
     // plant has friction.
-    let known = if cfg.perturbation.friction {
+    let known = if cfg.plant.friction {
         nominal.clone()
     } else {
         nominal.without_friction()
@@ -725,7 +724,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let rig = Rig {
         plants: Vec::new(),
         plant_config: PlantConfig {
-            coulomb: if cfg.perturbation.friction {
+            coulomb: if cfg.plant.friction {
                 CoulombModel::default()
             } else {
                 CoulombModel::Off
@@ -737,12 +736,12 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         output: Output::Torque,
         gains: gains_pd,
         gains_ct,
-        limits: vec![c.torque_limit; n],
+        limits: vec![g.limit(); n],
         costs: Costs::default(),
         acceleration: TrainingAcceleration::Measured,
         adaptive: AdaptiveConfig {
-            gamma: c.act_gamma,
-            update_every: c.act_update_every,
+            gamma: cfg.act.gamma,
+            update_every: cfg.act.update_every,
             ..AdaptiveConfig::default()
         },
         trajectories: Vec::new(),
@@ -757,6 +756,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     };
     let mut ch = Ch4 {
         cfg: cfg.clone(),
+        lwpr_hz,
         nominal,
         scale,
         seed: opts.seed,
@@ -765,7 +765,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     };
     let mut notes: Vec<String> = vec![format!(
         "LWPR learns online inside its own feedforward controller (PD with the same gains plus the LWPR output, updates at {} Hz from the measured state and applied torque), not under a separate low-gain PD; gains are our choice (error dynamics at {} rad/s), the thesis gives none",
-        cfg.control.update_hz, cfg.control.omega
+        lwpr_hz, cfg.gains.omega
     )];
     let done = match cfg.table.as_str() {
         "sim1" => sim1(&mut ch, &mut notes)?,
@@ -928,7 +928,7 @@ fn sim1(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> 
 
 fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> {
     let is2 = ch.cfg.table == "sim2";
-    let p = &ch.cfg.perturbation;
+    let p = &ch.cfg.plant;
     let conditions: Vec<(f64, f64)> = if is2 {
         p.payloads_kg.iter().map(|m| (*m, 0.0)).collect()
     } else {
@@ -1018,7 +1018,7 @@ fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError>
 
 fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> {
     let traj = pe(ch)?;
-    let errors = ch.cfg.perturbation.param_errors.clone();
+    let errors = ch.cfg.plant.param_errors.clone();
     let d = ch.cfg.durations.clone();
     let train = d.train.first().copied().unwrap_or(240.0);
     let bab = ch
@@ -1102,8 +1102,8 @@ fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> 
     let runs = ch.run(&specs)?;
     notes.push(format!(
         "motor babbling: {bticks} samples at 1 kHz ({} learner updates at {} Hz)",
-        (bticks as f64 * ch.cfg.control.update_hz * DT) as usize,
-        ch.cfg.control.update_hz
+        (bticks as f64 * ch.lwpr_hz * DT) as usize,
+        ch.lwpr_hz
     ));
     notes.push(
         "ACT, partial friction: the adaptive model has viscous friction only, as thesis 4.4 says; on the PUMA 560 with the Robotics Toolbox's friction the Coulomb levels dominate at these speeds, so it tracks far worse than with the full model. The row 'Coulomb friction only (ours)' has the other half of the friction model".into(),
@@ -1158,10 +1158,10 @@ fn generalisation(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, Experim
     for k in &k_c {
         conditions.push((format!("{:.2} Hz", k / std::f64::consts::TAU), *k, 0.0, 0.0));
     }
-    for p in &ch.cfg.perturbation.payloads_kg {
+    for p in &ch.cfg.plant.payloads_kg {
         conditions.push((format!("+{p} kg"), k_c[0], *p, 0.0));
     }
-    for e in &ch.cfg.perturbation.param_errors {
+    for e in &ch.cfg.plant.param_errors {
         conditions.push((format!("+{}% parameters", e * 100.0), k_c[0], 0.0, *e));
     }
     // Every speed's trajectory (0: the training one), converted before the first run;

@@ -20,14 +20,14 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use invdyn_controller::{AdaptiveConfig, Gains, Output, TrainingAcceleration};
-use invdyn_dynamics::{Model, Workspace, forward_kinematics};
+use invdyn_dynamics::Model;
 use invdyn_lwpr::LwprConfig;
-use invdyn_sim::trajectory::{Asterisk, IkConversion, to_joint_space};
 use invdyn_sim::{CoulombModel, PlantConfig, SensorConfig};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::cycles::{CycleTrace, trace_signals};
+use super::definition::{AsteriskSection, Gains as GainsSection, Kind, ModelSection, Rates, gp_section};
 use super::hyper_init::{BabblingBatch, HyperInit};
 use super::plan::{ControllerSpec, Init, JOINTS, Law, Learned, Learner, Phase, Prior, RunSpec};
 use super::progress::Progress;
@@ -40,44 +40,42 @@ use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
 /// The control period, s (1 kHz).
 pub(crate) use limits::DT;
 
-/// The TOML definition of a chapter-5 experiment.
+/// The TOML definition of a chapter-5 experiment (the format: `docs/experiments.md`).
 ///
-/// Validated whole before anything is simulated: `lwpr_hz` and `gp_hz` in
-/// `(0, MAX_RATE_HZ]`, `capacity` at most [`limits::MAX_GP_CAPACITY`], the asterisk at
-/// most [`limits::MAX_TRAJECTORY_S`] and all runs at most
+/// Validated whole before anything is simulated: `rates.lwpr_hz` and `rates.gp_hz` in
+/// `(0, MAX_RATE_HZ]`, `gp.capacity` at most [`limits::MAX_GP_CAPACITY`], the asterisk
+/// at most [`limits::MAX_TRAJECTORY_S`] and all runs at most
 /// [`limits::MAX_SIMULATED_TICKS`] ticks (see [`super::limits`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ch5Config {
+    /// Always `ch5`.
+    pub kind: Kind,
     /// Experiment name.
     pub name: String,
-    /// `full` (Table 5.1) or `gravity` (Table 5.2).
-    pub prior: String,
+    /// `full-prior` (Table 5.1: the learners' prior is the rigid-body model) or
+    /// `gravity-prior` (Table 5.2: only its gravity vector).
+    pub table: String,
     /// Robot.
     pub robot: String,
     /// `--quick` divides the training time by this.
     pub quick_divisor: f64,
-    /// Relative error of every inertial and friction parameter of the prior.
-    pub prior_error: f64,
-    /// Asterisk: centre configuration (the centre is its tool position), ray length (m)
-    /// and stroke time (s).
-    pub centre_q: Vec<f64>,
-    /// Ray length, m.
-    pub radius: f64,
-    /// Stroke time, s.
-    pub stroke_time: f64,
-    /// Training time before the final evaluation, s.
-    pub train_s: f64,
-    /// Natural frequency of the error dynamics, rad/s.
-    pub omega: f64,
-    /// LWPR update rate, Hz (thesis: 400).
-    pub lwpr_hz: f64,
-    /// GP update rate, Hz (thesis: 100).
-    pub gp_hz: f64,
-    /// Basis vectors / pseudo-inputs.
-    pub capacity: usize,
-    /// Torque limit, N m.
-    pub torque_limit: f64,
+    /// `error`: the relative error of every inertial and friction parameter of CT's
+    /// model and of the learners' prior.
+    pub model: ModelSection,
+    /// The asterisk (5.3.1).
+    pub trajectory: AsteriskSection,
+    /// Error dynamics and torque limit (`limit` required).
+    pub gains: GainsSection,
+    /// `lwpr_hz` (thesis: 400) and `gp_hz` (thesis: 100).
+    pub rates: Rates,
+    /// `train`: training time before the final evaluation, s.
+    pub durations: Ch5Durations,
+    /// The GP learners' settings (`GpConfig` keys: `capacity`, `hyper_trust`, ...) and
+    /// `hyper_init` (`data` or `babbling`: thesis 5.3, optimised offline on the
+    /// `[babbling]` batch).
+    #[serde(default)]
+    pub gp: Option<toml::Value>,
     /// LWPR parameters.
     pub lwpr: toml::Value,
     /// A second LWPR configuration run beside the first at the thesis rate (rows
@@ -85,17 +83,17 @@ pub struct Ch5Config {
     /// deviations (`norm_in = "std"`) with a matching `init_D`.
     #[serde(default)]
     pub lwpr_alt: Option<toml::Value>,
-    /// How the GPs' initial hyperparameters are chosen: `"data"` (default) or
-    /// `"babbling"` (thesis 5.3: optimised offline on the `[babbling]` batch).
-    #[serde(default)]
-    pub hyper_init: HyperInit,
-    /// The motor-babbling batch of `hyper_init = "babbling"`.
+    /// The motor-babbling batch of `gp.hyper_init = "babbling"`.
     #[serde(default)]
     pub babbling: Option<BabblingBatch>,
-    /// Trust region of the GPs' online hyperparameter learning
-    /// (`invdyn_sogp::GpConfig::hyper_trust`; absent: unconstrained, as the thesis).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub hyper_trust: Option<f64>,
+}
+
+/// Chapter 5's `[durations]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ch5Durations {
+    /// Training time before the final evaluation, s.
+    pub train: f64,
 }
 
 /// `nominal` with `1 + error` on every inertial and friction parameter; gravity only if
@@ -120,70 +118,67 @@ impl Ch5Config {
     /// (each learner is built once), and the ticks of all runs (with `scale`, the
     /// `--quick` divisor or 1) against [`limits::MAX_SIMULATED_TICKS`].
     fn validate(&self, n: usize, scale: f64) -> Result<u64, ExperimentError> {
-        use limits::{all_finite, bad, positive, rate};
-        if !matches!(self.prior.as_str(), "full" | "gravity") {
-            return Err(bad(format!(
-                "prior `{}` is not `full` or `gravity`",
-                self.prior
-            )));
+        use limits::bad;
+        if self.kind != Kind::Ch5 {
+            return Err(bad(format!("kind `{}` is not `ch5`", self.kind.as_str())));
         }
+        self.gravity()?;
         limits::quick_divisor(self.quick_divisor)?;
-        if !(self.prior_error.is_finite() && self.prior_error > -1.0) {
-            return Err(bad(format!(
-                "`prior_error` must be finite and above -1, got {}",
-                self.prior_error
-            )));
+        self.model.validate()?;
+        if self.model.prior.is_some() {
+            return Err(bad(
+                "`model.prior` is set by the table here (`full-prior` or `gravity-prior`)",
+            ));
         }
-        if self.centre_q.len() != n {
-            return Err(bad(format!(
-                "`centre_q` has {} values, {} has {n} joints",
-                self.centre_q.len(),
-                self.robot
-            )));
-        }
-        all_finite("centre_q", &self.centre_q)?;
-        positive("radius", self.radius)?;
-        positive("stroke_time", self.stroke_time)?;
-        positive("omega", self.omega)?;
-        positive("torque_limit", self.torque_limit)?;
-        rate("lwpr_hz", self.lwpr_hz)?;
-        rate("gp_hz", self.gp_hz)?;
-        limits::gp_capacity("capacity", self.capacity)?;
+        let len = self.trajectory.validate(n, &self.robot)?;
+        self.gains.validate(true)?;
+        self.rates.get("lwpr_hz")?;
+        self.rates.get("gp_hz")?;
         let lwpr = lwpr_config("lwpr", &self.lwpr)?;
         check_lwpr("lwpr", &lwpr, 3 * n, n)?;
         if let Some(v) = &self.lwpr_alt {
             check_lwpr("lwpr_alt", &lwpr_config("lwpr_alt", v)?, 3 * n, n)?;
         }
-        match (self.hyper_init, &self.babbling) {
+        let (gp, hyper_init) = self.gp_config()?;
+        let capacity = gp
+            .capacity
+            .ok_or_else(|| bad("`gp.capacity` is needed (thesis: 35)"))?;
+        limits::gp_capacity("gp.capacity", capacity)?;
+        match (hyper_init, &self.babbling) {
             (HyperInit::Babbling, None) => {
                 return Err(bad(
-                    "`hyper_init = \"babbling\"` needs a `[babbling]` table",
+                    "`gp.hyper_init = \"babbling\"` needs a `[babbling]` table",
                 ));
             }
             (_, Some(b)) => b.validate()?,
             _ => {}
         }
-        let gp = self.gp_config();
-        invdyn_sogp::Sogp::new(gp.clone(), 3 * n, n).map_err(|e| bad(e.to_string()))?;
-        invdyn_sogp::Spgp::new(gp, 3 * n, n).map_err(|e| bad(e.to_string()))?;
-        // The asterisk lasts 16 strokes; every run is its first cycle, the training time
-        // and one more cycle.
-        let len = limits::trajectory("stroke_time", 16.0 * self.stroke_time)?;
-        let train = limits::ticks("train_s", self.train_s, scale)?;
+        invdyn_sogp::Sogp::new(gp.clone(), 3 * n, n).map_err(|e| bad(format!("gp: {e}")))?;
+        invdyn_sogp::Spgp::new(gp, 3 * n, n).map_err(|e| bad(format!("gp: {e}")))?;
+        // Every run is its first cycle, the training time and one more cycle.
+        let train = limits::ticks("durations.train", self.durations.train, scale)?;
         let runs = if self.lwpr_alt.is_some() { 10 } else { 9 };
         let mut b = limits::Budget::default();
         b.add("every run's two cycles", runs, 2 * len)?;
-        b.add("train_s", runs, train)?;
+        b.add("durations.train", runs, train)?;
         Ok(b.total())
     }
 
-    /// The GP configuration of the SOGP and SPGP runs.
-    fn gp_config(&self) -> invdyn_sogp::GpConfig {
-        invdyn_sogp::GpConfig {
-            capacity: Some(self.capacity),
-            hyper_trust: self.hyper_trust,
-            ..invdyn_sogp::GpConfig::default()
+    /// Whether the learners' prior is the gravity vector only (`table`).
+    fn gravity(&self) -> Result<bool, ExperimentError> {
+        match self.table.as_str() {
+            "full-prior" => Ok(false),
+            "gravity-prior" => Ok(true),
+            t => Err(limits::bad(format!(
+                "table `{t}` is not `full-prior` or `gravity-prior`"
+            ))),
         }
+    }
+
+    /// The GP configuration of the SOGP and SPGP runs and how their hyperparameters
+    /// start.
+    fn gp_config(&self) -> Result<(invdyn_sogp::GpConfig, HyperInit), ExperimentError> {
+        gp_section(self.gp.as_ref())
     }
 }
 
@@ -215,29 +210,20 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
     let (cfg, plant_model, scale, total_ticks) = prepare(text, opts)?;
     let progress = Progress::from_options(opts, total_ticks, "ticks");
-    let gravity = cfg.prior == "gravity";
+    let gravity = cfg.gravity()?;
+    let (gp_cfg, hyper_init) = cfg.gp_config()?;
+    let (lh, gh) = (cfg.rates.get("lwpr_hz")?, cfg.rates.get("gp_hz")?);
     let n = plant_model.dof();
     // CT's model: every inertial and friction parameter off by `prior_error`; the
     // learners' prior: that model, or only its gravity vector.
-    let ct_model = prior_model(&plant_model, cfg.prior_error, false)?;
+    let ct_model = prior_model(&plant_model, cfg.model.error, false)?;
     let prior = if gravity { Prior::Gravity } else { Prior::Rbd };
     let mut lwpr_cfg = lwpr_config("lwpr", &cfg.lwpr)?;
     // The asterisk around the tool position of `centre_q`, orientation held.
-    let mut ws = Workspace::new(&plant_model);
-    let centre = forward_kinematics(&plant_model, &mut ws, &cfg.centre_q)
-        .map_err(ExperimentError::dynamics)?;
-    let star = Asterisk {
-        centre: centre.translation.vector,
-        radius: cfg.radius,
-        stroke_time: cfg.stroke_time,
-        first_direction: 0.0,
-        orientation: Some(centre.rotation),
-    };
-    let traj = to_joint_space(&plant_model, &star, &cfg.centre_q, &IkConversion::default())
-        .map_err(ExperimentError::sim)?;
+    let traj = cfg.trajectory.tabulate(&plant_model)?;
     resolve_lwpr_norm(&mut lwpr_cfg, &traj)?;
     // Thesis 5.3: the GPs' initial hyperparameters from a motor-babbling batch.
-    let batch = match (cfg.hyper_init, &cfg.babbling) {
+    let batch = match (hyper_init, &cfg.babbling) {
         (HyperInit::Babbling, Some(b)) => Some(Arc::new(b.record(&plant_model, &traj)?)),
         _ => None,
     };
@@ -260,9 +246,14 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         output: Output::Torque,
         // Torque gains of the feedforward laws: the same error dynamics per joint,
         // scaled by the joint's inertia at the centre (as in chapter 4).
-        gains: torque_gains(&plant_model, &cfg.centre_q, cfg.omega, 1.0)?,
-        gains_ct: Gains::from_natural_frequency(n, cfg.omega, 1.0),
-        limits: vec![cfg.torque_limit; n],
+        gains: torque_gains(
+            &plant_model,
+            &cfg.trajectory.centre_q,
+            cfg.gains.omega,
+            cfg.gains.zeta,
+        )?,
+        gains_ct: Gains::from_natural_frequency(n, cfg.gains.ct_omega(), cfg.gains.zeta),
+        limits: vec![cfg.gains.limit(); n],
         costs: LEARNING_COSTS,
         acceleration: TrainingAcceleration::Measured,
         adaptive: AdaptiveConfig::default(),
@@ -281,7 +272,6 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     } else {
         Init::Fresh
     };
-    let gp_cfg = cfg.gp_config();
     // Every learner as learned feedforward, its fallback the table's prior; one
     // hyperparameter step every tick (a bounded work unit, `learn_step_flops`).
     let learned = |learner: Learner, with_prior: bool, hz: f64| {
@@ -297,11 +287,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let lwpr = |with_prior: bool, hz: f64| learned(Learner::Lwpr(lwpr_cfg.clone()), with_prior, hz);
     let sogp = |with_prior: bool, hz: f64| learned(Learner::Sogp(gp_cfg.clone()), with_prior, hz);
     let spgp = |hz: f64| learned(Learner::Spgp(gp_cfg.clone()), true, hz);
-    let (lh, gh) = (cfg.lwpr_hz, cfg.gp_hz);
     // The first cycle, the training time and the cycle after it, learning throughout.
     let phases = vec![
         Phase::cycles(0, 1).recording(JOINTS),
-        Phase::seconds(0, cfg.train_s),
+        Phase::seconds(0, cfg.durations.train),
         Phase::cycles(0, 1).recording(JOINTS),
     ];
     let mut specs: Vec<RunSpec> = [
@@ -334,7 +323,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let l_alt = runs.get(9);
     let first = |r: &RunRecord| r.joints(0).map(<[f64]>::to_vec);
     let last = |r: &RunRecord| r.joints(2).map(<[f64]>::to_vec);
-    let t = cfg.train_s;
+    let t = cfg.durations.train;
     let thesis = thesis::table(if gravity { "5.2" } else { "5.1" })?;
     // The thesis' rows in its order: LWPR, SPGP, SOGP, each initial then final.
     let keys: Vec<&str> = thesis.keys().collect();
@@ -355,7 +344,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             sd: Vec::new(),
         })
     };
-    let hi = cfg.hyper_init.label();
+    let hi = hyper_init.label();
     // Every row with the run and phase (0: first cycle, 2: after training) behind it.
     let mut behind: Vec<(String, &RunRecord, usize, Option<usize>)> = vec![
         ("CT (erroneous model)".into(), ct, 2, None),
@@ -411,11 +400,11 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             } else {
                 "rigid-body"
             },
-            cfg.prior_error * 100.0
+            cfg.model.error * 100.0
         ),
         format!(
             "asterisk: rays of {} m, strokes of {} s, around the tool position at centre_q; learners as feedforward u = PD + f(x_d), learning throughout",
-            cfg.radius, cfg.stroke_time
+            cfg.trajectory.radius, cfg.trajectory.stroke_time
         ),
     ];
     if l_alt.is_some() {
@@ -423,7 +412,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             "LWPR (alt): the [lwpr_alt] settings (shipped: inputs divided by the desired trajectory's standard deviations, init_D = 5); with the thesis' init_D = 0.05 on raw inputs every receptive field spans most of the trajectory (qdd dominates the distance), so its linear models are used far from their centres".into(),
         );
     }
-    if let Some(r) = cfg.hyper_trust {
+    if let Some(r) = gp_cfg.hyper_trust {
         notes.push(format!(
             "SOGP and SPGP rows: online hyperparameter learning within a trust region of {r} (in log units) about the initial hyperparameters (hyper_trust; without it the SOGP's learned noise falls to its floor and the wrist joint runs away)"
         ));

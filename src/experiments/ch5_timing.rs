@@ -65,21 +65,28 @@
 //! `--quick` divides the checkpoints and the passes (at least 3) by `quick_divisor`.
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use invdyn_controller::{
-    Controller, ControllerConfig, InverseModel, Law, LwprModel, Output, RbdModel, RbdPrior,
-    Schedule, SogpModel, SpgpModel, gp_prior, lwpr_prior,
+    AdaptiveConfig, Gains, InverseModel, LwprModel, Output, RbdModel, RbdPrior, SogpModel,
+    SpgpModel,
+    TrainingAcceleration, gp_prior, lwpr_prior,
 };
-use invdyn_dynamics::{Model, Workspace, forward_kinematics};
+use invdyn_dynamics::Model;
 use invdyn_lwpr::{Lwpr, LwprConfig};
-use invdyn_sim::trajectory::{Asterisk, IkConversion, to_joint_space};
-use invdyn_sim::{CoulombModel, Measurement, Plant, PlantConfig, SensorConfig, Sensors};
+use invdyn_sim::{CoulombModel, PlantConfig, SensorConfig};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::ch5::{DT, prior_model};
-use super::setup::{check_lwpr, learning_clock, resolve_lwpr_norm, torque_gains};
+use super::definition::{AsteriskSection, Gains as GainsSection, Kind, ModelSection, gp_section};
+use super::hyper_init::HyperInit;
+use super::plan::{ControllerSpec, Law, Phase, Prior, Record, RunSpec};
+use super::progress::Progress;
+use super::rig::Rig;
+use super::run_log::{LogSettings, Series};
+use super::runner::{self, RunRecord};
+use super::setup::{LEARNING_COSTS, check_lwpr, resolve_lwpr_norm, torque_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The learners, in table order.
@@ -94,36 +101,41 @@ const LEARNERS: [&str; 3] = ["LWPR", "SPGP", "SOGP"];
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimingConfig {
-    /// Must be `prediction-time` (it selects this runner).
-    pub kind: String,
+    /// Always `prediction-time` (it selects this runner).
+    pub kind: Kind,
     /// Experiment name.
     pub name: String,
     /// Robot (a shipped model name).
     pub robot: String,
-    /// `--quick` divides the checkpoints and `rounds` (at least 3) by this (at least 1).
+    /// `--quick` divides the checkpoints and `measure.rounds` (at least 3) by this (at
+    /// least 1).
     pub quick_divisor: f64,
+    /// `error`: the relative error of every inertial and friction parameter of the
+    /// feedforward model of the data run and of the learners' prior; `prior`: the
+    /// learners' prior, `full`, `gravity` or `none`.
+    pub model: ModelSection,
+    /// The asterisk of the data run (as chapter 5).
+    pub trajectory: AsteriskSection,
+    /// Error dynamics of the data run's PD part and its torque limit (`limit` required).
+    pub gains: GainsSection,
+    /// What is measured, and when.
+    pub measure: Measure,
+    /// The GP learners' settings (`GpConfig` keys; `capacity` required: `M`, the basis
+    /// vectors of the SOGP and pseudo-inputs of the SPGP).
+    pub gp: toml::Value,
+    /// LWPR parameters (as chapter 5).
+    pub lwpr: toml::Value,
+}
+
+/// The prediction-time experiment's `[measure]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Measure {
     /// Training points processed at which predictions are timed, strictly increasing.
     pub checkpoints: Vec<usize>,
     /// Rate at which ticks of the 1 kHz loop become training points, Hz; must divide
     /// 1000.
     pub sample_hz: f64,
-    /// Relative error of every inertial and friction parameter of the feedforward model
-    /// of the data run and of the learners' prior.
-    pub prior_error: f64,
-    /// Asterisk: the centre is the tool position at this configuration.
-    pub centre_q: Vec<f64>,
-    /// Ray length, m.
-    pub radius: f64,
-    /// Stroke time, s.
-    pub stroke_time: f64,
-    /// Natural frequency of the error dynamics of the data run, rad/s.
-    pub omega: f64,
-    /// Torque limit, N m.
-    pub torque_limit: f64,
-    /// Prior of the learners: `full`, `gravity` or `none`.
-    pub prior: String,
-    /// Basis vectors (SOGP) and pseudo-inputs (SPGP), `M`.
-    pub capacity: usize,
     /// One GP background step every this many training points (0: none).
     pub learn_every: usize,
     /// Held-out query points at which predictions are timed and scored.
@@ -131,8 +143,6 @@ pub struct TimingConfig {
     /// Timed passes over the held-out points per learner and checkpoint (the table shows
     /// the mean over the points of each one's fastest call).
     pub rounds: usize,
-    /// LWPR parameters (as chapter 5).
-    pub lwpr: toml::Value,
 }
 
 fn bad(msg: impl Into<String>) -> ExperimentError {
@@ -150,10 +160,10 @@ impl TimingConfig {
                 Err(bad(format!("`{key}` must be positive and finite, got {v}")))
             }
         };
-        if self.kind != "prediction-time" {
+        if self.kind != Kind::PredictionTime {
             return Err(bad(format!(
-                "`kind` must be `prediction-time`, got `{}`",
-                self.kind
+                "kind `{}` is not `prediction-time`",
+                self.kind.as_str()
             )));
         }
         if !(self.quick_divisor >= 1.0 && self.quick_divisor.is_finite()) {
@@ -162,55 +172,49 @@ impl TimingConfig {
                 self.quick_divisor
             )));
         }
-        if self.checkpoints.is_empty() {
-            return Err(bad("`checkpoints` must not be empty"));
+        let m = &self.measure;
+        if m.checkpoints.is_empty() {
+            return Err(bad("`measure.checkpoints` must not be empty"));
         }
-        if self.checkpoints[0] == 0 || self.checkpoints.windows(2).any(|w| w[1] <= w[0]) {
+        if m.checkpoints[0] == 0 || m.checkpoints.windows(2).any(|w| w[1] <= w[0]) {
             return Err(bad(format!(
-                "`checkpoints` must be positive and strictly increasing, got {:?}",
-                self.checkpoints
+                "`measure.checkpoints` must be positive and strictly increasing, got {:?}",
+                m.checkpoints
             )));
         }
-        positive("sample_hz", self.sample_hz)?;
-        let every = 1.0 / (self.sample_hz * DT);
+        positive("measure.sample_hz", m.sample_hz)?;
+        let every = 1.0 / (m.sample_hz * DT);
         if every < 1.0 || (every - every.round()).abs() > 1e-9 {
             return Err(bad(format!(
-                "`sample_hz` must divide the 1000 Hz loop rate, got {}",
-                self.sample_hz
+                "`measure.sample_hz` must divide the 1000 Hz loop rate, got {}",
+                m.sample_hz
             )));
         }
-        if !(self.prior_error.is_finite() && self.prior_error > -1.0) {
+        self.model.validate()?;
+        self.gains.validate(true)?;
+        let prior = self.model.prior.as_deref().unwrap_or("");
+        if !matches!(prior, "full" | "gravity" | "none") {
             return Err(bad(format!(
-                "`prior_error` must be finite and above -1, got {}",
-                self.prior_error
+                "`model.prior` must be `full`, `gravity` or `none`, got `{prior}`"
             )));
         }
-        positive("radius", self.radius)?;
-        positive("stroke_time", self.stroke_time)?;
-        positive("omega", self.omega)?;
-        positive("torque_limit", self.torque_limit)?;
-        if !matches!(self.prior.as_str(), "full" | "gravity" | "none") {
-            return Err(bad(format!(
-                "`prior` must be `full`, `gravity` or `none`, got `{}`",
-                self.prior
-            )));
-        }
+        let capacity = self.gp_config()?.capacity.unwrap_or(0);
         for (key, v) in [
-            ("capacity", self.capacity),
-            ("queries", self.queries),
-            ("rounds", self.rounds),
+            ("gp.capacity", capacity),
+            ("measure.queries", m.queries),
+            ("measure.rounds", m.rounds),
         ] {
             if v == 0 {
                 return Err(bad(format!("`{key}` must be at least 1")));
             }
         }
-        limits::gp_capacity("capacity", self.capacity)?;
-        limits::count("queries", self.queries, limits::MAX_QUERIES, "MAX_QUERIES")?;
-        limits::count("rounds", self.rounds, limits::MAX_ROUNDS, "MAX_ROUNDS")?;
-        let last = self.checkpoints[self.checkpoints.len() - 1];
+        limits::gp_capacity("gp.capacity", capacity)?;
+        limits::count("measure.queries", m.queries, limits::MAX_QUERIES, "MAX_QUERIES")?;
+        limits::count("measure.rounds", m.rounds, limits::MAX_ROUNDS, "MAX_ROUNDS")?;
+        let last = m.checkpoints[m.checkpoints.len() - 1];
         if last > limits::MAX_TRAINING_POINTS {
             return Err(bad(format!(
-                "`checkpoints` ends at {last} training points, more than \
+                "`measure.checkpoints` ends at {last} training points, more than \
                  MAX_TRAINING_POINTS = {}",
                 limits::MAX_TRAINING_POINTS
             )));
@@ -218,17 +222,17 @@ impl TimingConfig {
         let every = every.round() as usize;
         // The data run: `last * every` ticks of training data, then one asterisk cycle of
         // held-out points.
-        let cycle = limits::trajectory("stroke_time", 16.0 * self.stroke_time)?;
-        if self.queries as u64 > cycle {
+        let cycle = limits::trajectory("trajectory.stroke_time", 16.0 * self.trajectory.stroke_time)?;
+        if m.queries as u64 > cycle {
             return Err(bad(format!(
-                "`queries` = {} is more than the {cycle} ticks of one asterisk cycle they are \
-                 taken from",
-                self.queries
+                "`measure.queries` = {} is more than the {cycle} ticks of one asterisk cycle \
+                 they are taken from",
+                m.queries
             )));
         }
         let mut b = limits::Budget::default();
         b.add(
-            "checkpoints x (1000 / sample_hz)",
+            "measure.checkpoints x (1000 / measure.sample_hz)",
             last as u64,
             every as u64,
         )?;
@@ -236,12 +240,27 @@ impl TimingConfig {
         Ok(every)
     }
 
+    /// The GP settings (`[gp]`).
+    fn gp_config(&self) -> Result<invdyn_sogp::GpConfig, ExperimentError> {
+        let (gp, hyper_init) = gp_section(Some(&self.gp))?;
+        if hyper_init != HyperInit::default() {
+            return Err(bad("`gp.hyper_init`: this experiment starts from the data"));
+        }
+        Ok(gp)
+    }
+
+    /// The learners' prior (validated).
+    fn prior(&self) -> &str {
+        self.model.prior.as_deref().unwrap_or("none")
+    }
+
     /// The checkpoints of this run (divided by `quick_divisor` in quick mode).
     fn checkpoints(&self, quick: bool) -> Result<Vec<usize>, ExperimentError> {
         if !quick {
-            return Ok(self.checkpoints.clone());
+            return Ok(self.measure.checkpoints.clone());
         }
         let c: Vec<usize> = self
+            .measure
             .checkpoints
             .iter()
             .map(|&c| ((c as f64 / self.quick_divisor).round() as usize).max(1))
@@ -382,106 +401,88 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-/// Runs the closed loop and collects the training stream and the held-out points.
+/// Runs the closed loop (PD + feedforward with the erroneous model, learning nothing)
+/// through [`super::runner`] and collects the training stream and the held-out points.
 fn collect(
     cfg: &TimingConfig,
     plant_model: &Model,
     ff_model: &Model,
     points: usize,
     every: usize,
-) -> Result<Data, ExperimentError> {
+    progress: &Progress,
+    log: Option<LogSettings>,
+) -> Result<(Data, RunRecord), ExperimentError> {
     let n = plant_model.dof();
-    let mut ws = Workspace::new(plant_model);
-    let centre = forward_kinematics(plant_model, &mut ws, &cfg.centre_q)
-        .map_err(ExperimentError::dynamics)?;
-    let star = Asterisk {
-        centre: centre.translation.vector,
-        radius: cfg.radius,
-        stroke_time: cfg.stroke_time,
-        first_direction: 0.0,
-        orientation: Some(centre.rotation),
-    };
-    let traj = to_joint_space(plant_model, &star, &cfg.centre_q, &IkConversion::default())
-        .map_err(ExperimentError::sim)?;
-    let config = ControllerConfig {
-        period_s: DT,
-        gains: torque_gains(plant_model, &cfg.centre_q, cfg.omega, 1.0)?,
-        fallback_gains: None,
-        limits: vec![cfg.torque_limit; n],
-        max_model_output: None,
-        schedule: Schedule {
-            learn: false,
-            ..Schedule::default()
-        },
-    };
-    let model = |m: &Model| -> Result<Box<dyn InverseModel>, ExperimentError> {
-        Ok(Box::new(
-            RbdModel::new(m.clone(), Output::Torque).map_err(ExperimentError::control)?,
-        ))
-    };
-    let mut ctl = Controller::new(
-        config,
-        Law::Feedforward(model(ff_model)?),
-        Some(model(ff_model)?),
-        learning_clock(),
-    )
-    .map_err(ExperimentError::control)?;
-    let pcfg = PlantConfig {
-        coulomb: CoulombModel::default(),
-        ..PlantConfig::default()
-    };
-    let mut plant = Plant::new(plant_model.clone(), pcfg).map_err(ExperimentError::sim)?;
-    plant
-        .reset(traj.sample(0).0, traj.sample(0).1)
-        .map_err(ExperimentError::sim)?;
-    let mut sensors =
-        Sensors::new(plant_model, DT, SensorConfig::default()).map_err(ExperimentError::sim)?;
-    let mut m = Measurement::zeros(n);
-    let mut u = vec![0.0; n];
+    let traj = cfg.trajectory.tabulate(plant_model)?;
     let train_ticks = points * every;
     let cycle = traj.len();
+    let rig = Rig {
+        plants: vec![plant_model.clone()],
+        plant_config: PlantConfig {
+            coulomb: CoulombModel::default(),
+            ..PlantConfig::default()
+        },
+        sensors: SensorConfig::default(),
+        model: ff_model.clone(),
+        output: Output::Torque,
+        gains: torque_gains(
+            plant_model,
+            &cfg.trajectory.centre_q,
+            cfg.gains.omega,
+            cfg.gains.zeta,
+        )?,
+        gains_ct: Gains::from_natural_frequency(n, cfg.gains.ct_omega(), cfg.gains.zeta),
+        limits: vec![cfg.gains.limit(); n],
+        costs: LEARNING_COSTS,
+        // The learners' inputs: the measured state and acceleration.
+        acceleration: TrainingAcceleration::Measured,
+        adaptive: AdaptiveConfig::default(),
+        trajectories: vec![traj.clone()],
+        tool_paths: vec![None],
+        payload_site: nalgebra::Vector3::zeros(),
+        babbling: None,
+        gp_babbling_every: 1,
+        hyper_batch: None,
+        scale: 1.0,
+        progress: progress.clone(),
+        log,
+    };
+    let spec = RunSpec::new(
+        "data run",
+        ControllerSpec::new(Law::Feedforward).with_fallback(Some(Prior::Rbd)),
+        vec![
+            Phase::ticks(0, train_ticks + cycle)
+                .learning(false)
+                .recording(Record {
+                    samples: true,
+                    ..Record::default()
+                }),
+        ],
+    );
+    let mut record = runner::run(&rig, &spec, 0)?;
+    let (xs, ys) = record.phases[0]
+        .samples
+        .take()
+        .ok_or_else(|| bad("the data run kept no samples"))?;
     let mut data = Data {
-        desired: traj.clone(),
+        desired: traj,
         x: Vec::with_capacity(points * 3 * n),
         y: Vec::with_capacity(points * n),
-        test_x: Vec::with_capacity(cfg.queries * 3 * n),
-        test_y: Vec::with_capacity(cfg.queries * n),
+        test_x: Vec::with_capacity(cfg.measure.queries * 3 * n),
+        test_y: Vec::with_capacity(cfg.measure.queries * n),
     };
-    // Held-out ticks: `queries` evenly spaced over the cycle after the training data.
-    let mut next_test = 0usize;
-    let test_tick = |i: usize| train_ticks + i * cycle / cfg.queries;
-    for k in 0..train_ticks + cycle {
-        let (q, qd, qdd) = traj.sample(k);
-        sensors
-            .measure(plant.q(), plant.qd(), plant.qdd(), &mut m)
-            .map_err(ExperimentError::sim)?;
-        ctl.tick(
-            invdyn_controller::Reference { q, qd, qdd },
-            invdyn_controller::Measured {
-                q: &m.q,
-                qd: &m.qd,
-                qdd: &m.qdd,
-            },
-            &mut u,
-        )
-        .map_err(ExperimentError::control)?;
-        let train = k < train_ticks && k.is_multiple_of(every);
-        let test = next_test < cfg.queries && k == test_tick(next_test);
-        if train || test {
-            let (xs, ys) = if train {
-                (&mut data.x, &mut data.y)
-            } else {
-                next_test += 1;
-                (&mut data.test_x, &mut data.test_y)
-            };
-            xs.extend_from_slice(&m.q);
-            xs.extend_from_slice(&m.qd);
-            xs.extend_from_slice(&m.qdd);
-            ys.extend_from_slice(&u);
-        }
-        plant.step(&u).map_err(ExperimentError::sim)?;
+    // Training points every `every` ticks; held-out points: `queries` evenly spaced over
+    // the cycle after the training data.
+    for k in (0..train_ticks).step_by(every) {
+        data.x.extend_from_slice(&xs[k]);
+        data.y.extend_from_slice(&ys[k]);
     }
-    Ok(data)
+    for i in 0..cfg.measure.queries {
+        let k = train_ticks + i * cycle / cfg.measure.queries;
+        data.test_x.extend_from_slice(&xs[k]);
+        data.test_y.extend_from_slice(&ys[k]);
+    }
+    Ok((data, record))
 }
 
 /// Deterministic state of the three learners at one checkpoint.
@@ -511,29 +512,23 @@ fn prepare(text: &str, opts: &RunOptions) -> Result<Prepared, ExperimentError> {
     let every = cfg.validate()?;
     let checkpoints = cfg.checkpoints(opts.quick)?;
     let rounds = if opts.quick {
-        ((cfg.rounds as f64 / cfg.quick_divisor).ceil() as usize).max(3)
+        ((cfg.measure.rounds as f64 / cfg.quick_divisor).ceil() as usize).max(3)
     } else {
-        cfg.rounds
+        cfg.measure.rounds
     };
     let plant_model = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
     let n = plant_model.dof();
-    if cfg.centre_q.len() != n || cfg.centre_q.iter().any(|v| !v.is_finite()) {
-        return Err(bad(format!(
-            "`centre_q` must have {n} finite values for `{}`, got {:?}",
-            cfg.robot, cfg.centre_q
-        )));
-    }
+    cfg.trajectory.validate(n, &cfg.robot)?;
     let lwpr_text = toml::to_string(&cfg.lwpr).map_err(|e| bad(format!("[lwpr]: {e}")))?;
     let lwpr_cfg =
         LwprConfig::from_toml_str(&lwpr_text).map_err(|e| bad(format!("[lwpr]: {e}")))?;
     check_lwpr("[lwpr]", &lwpr_cfg, 3 * n, n)?;
     let probe = invdyn_sogp::GpConfig {
-        capacity: Some(cfg.capacity),
         seed: opts.seed,
-        ..invdyn_sogp::GpConfig::default()
+        ..cfg.gp_config()?
     };
-    invdyn_sogp::Spgp::new(probe.clone(), 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
-    invdyn_sogp::Sogp::new(probe, 3 * n, n).map_err(|e| bad(format!("capacity: {e}")))?;
+    invdyn_sogp::Spgp::new(probe.clone(), 3 * n, n).map_err(|e| bad(format!("gp: {e}")))?;
+    invdyn_sogp::Sogp::new(probe, 3 * n, n).map_err(|e| bad(format!("gp: {e}")))?;
     Ok(Prepared {
         cfg,
         every,
@@ -561,24 +556,30 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         mut lwpr_cfg,
     } = prepare(text, opts)?;
     let n = plant_model.dof();
-    let ff_model = prior_model(&plant_model, cfg.prior_error, false)?;
-    let prior = match cfg.prior.as_str() {
+    let ff_model = prior_model(&plant_model, cfg.model.error, false)?;
+    let prior = match cfg.prior() {
         "full" => Some(ff_model.clone()),
-        "gravity" => Some(prior_model(&plant_model, cfg.prior_error, true)?),
+        "gravity" => Some(prior_model(&plant_model, cfg.model.error, true)?),
         _ => None,
     };
-    let progress = opts.progress.then(|| {
-        let p = indicatif::ProgressBar::new_spinner();
-        p.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} {msg}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-        );
-        p.set_message("simulating the asterisk");
-        p.enable_steady_tick(Duration::from_millis(200));
-        p
-    });
     let last = *checkpoints.last().unwrap_or(&0);
-    let data = collect(&cfg, &plant_model, &ff_model, last, every)?;
+    // Progress: the data run's ticks, then every training point.
+    let cycle_ticks = (16.0 * cfg.trajectory.stroke_time / DT).round() as u64;
+    let progress = Progress::from_options(
+        opts,
+        last as u64 * every as u64 + cycle_ticks + last as u64,
+        "steps",
+    );
+    progress.message("simulating the asterisk");
+    let (data, data_run) = collect(
+        &cfg,
+        &plant_model,
+        &ff_model,
+        last,
+        every,
+        &progress,
+        opts.out.as_ref().map(|_| LogSettings::default()),
+    )?;
     resolve_lwpr_norm(&mut lwpr_cfg, &data.desired)?;
 
     // The learners, as chapter 5 builds them.
@@ -589,10 +590,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         .map_err(ExperimentError::control)?;
     let mut l = Lwpr::new(lwpr_cfg, 3 * n, n).map_err(ExperimentError::learner)?;
     let gp_cfg = invdyn_sogp::GpConfig {
-        capacity: Some(cfg.capacity),
         seed: opts.seed,
-        ..invdyn_sogp::GpConfig::default()
+        ..cfg.gp_config()?
     };
+    let capacity = gp_cfg.capacity.unwrap_or_default();
     let mut sp =
         invdyn_sogp::Spgp::new(gp_cfg.clone(), 3 * n, n).map_err(ExperimentError::learner)?;
     let mut so = invdyn_sogp::Sogp::new(gp_cfg, 3 * n, n).map_err(ExperimentError::learner)?;
@@ -621,7 +622,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let mut sizes: Vec<Sizes> = Vec::with_capacity(k);
     // calls[learner][checkpoint]
     let mut calls: Vec<Vec<Calls>> = (0..3).map(|_| Vec::with_capacity(k)).collect();
-    let mut pass = Vec::with_capacity(cfg.queries);
+    let mut pass = Vec::with_capacity(cfg.measure.queries);
     let mut next = 0usize;
     for i in 0..last {
         let x = &data.x[i * 3 * n..(i + 1) * 3 * n];
@@ -629,16 +630,15 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         lwpr.update(x, y).map_err(ExperimentError::control)?;
         spgp.update(x, y).map_err(ExperimentError::control)?;
         sogp.update(x, y).map_err(ExperimentError::control)?;
-        if cfg.learn_every > 0 && (i + 1).is_multiple_of(cfg.learn_every) {
+        if cfg.measure.learn_every > 0 && (i + 1).is_multiple_of(cfg.measure.learn_every) {
             spgp.background_step().map_err(ExperimentError::control)?;
             sogp.background_step().map_err(ExperimentError::control)?;
         }
+        progress.inc(1);
         if i + 1 != checkpoints[next] {
             continue;
         }
-        if let Some(p) = &progress {
-            p.set_message(format!("timing predictions at {} points", i + 1));
-        }
+        progress.message(&format!("timing predictions at {} points", i + 1));
         // Clones: the measurement must not change the trained models.
         let mut models: [Box<dyn InverseModel>; 3] = [
             Box::new(LwprModel::new(lwpr.lwpr().clone())),
@@ -706,9 +706,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         }
         None => None,
     };
-    if let Some(p) = &progress {
-        p.finish_and_clear();
-    }
+    progress.finish();
 
     let columns: Vec<String> = checkpoints.iter().map(|&c| label(c)).collect();
     let times: Vec<Vec<f64>> = calls
@@ -741,11 +739,11 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             sizes.iter().map(|s| s.lwpr_rfs as f64).collect(),
         ),
         size_row(
-            format!("SPGP pseudo-inputs (per output, M = {})", cfg.capacity),
+            format!("SPGP pseudo-inputs (per output, M = {})", capacity),
             sizes.iter().map(|s| s.spgp_m).collect(),
         ),
         size_row(
-            format!("SOGP basis vectors (per output, M = {})", cfg.capacity),
+            format!("SOGP basis vectors (per output, M = {})", capacity),
             sizes.iter().map(|s| s.sogp_m).collect(),
         ),
     ];
@@ -840,33 +838,31 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             }
         ));
     }
-    if let Some(p) = &progress {
+    if opts.progress {
         // Shown on the console, since the claims' verdict is not part of the
         // deterministic notes the CLI prints.
-        p.suspend(|| {
-            for t in &timing_notes {
-                eprintln!("timing: {t}");
-            }
-        });
+        for t in &timing_notes {
+            eprintln!("timing: {t}");
+        }
     }
     let mut notes = vec![
         format!(
             "data: PUMA 560 with RTB friction tracking the asterisk (rays of {} m, strokes of {} s) under PD + feedforward with the RBD model at +{} % parameter error; every {}th tick of the 1 kHz loop is a training point ({} Hz), {} held-out points from the cycle after",
-            cfg.radius,
-            cfg.stroke_time,
-            cfg.prior_error * 100.0,
+            cfg.trajectory.radius,
+            cfg.trajectory.stroke_time,
+            cfg.model.error * 100.0,
             every,
-            cfg.sample_hz,
-            cfg.queries
+            cfg.measure.sample_hz,
+            cfg.measure.queries
         ),
         format!(
             "learners: LWPR, SPGP and SOGP (M = {}) with the {} prior, fed the same stream; one GP background step (NCG evaluation) every {} points; timed through the controller's predict (mean only, prior included) on clones, per point the fastest of {} calls",
-            cfg.capacity,
-            match cfg.prior.as_str() {
+            capacity,
+            match cfg.prior() {
                 "none" => "no",
                 p => p,
             },
-            cfg.learn_every,
+            cfg.measure.learn_every,
             rounds
         ),
         "the thesis gives Figure 5.8 only as a plot (no numbers); its claims: LWPR lowest and roughly constant, SOGP below SPGP, SPGP growing much faster with the data as it is processed in batches".into(),
@@ -881,7 +877,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             last.lwpr_rfs,
             checkpoints[k - 1],
             last.lwpr_rfs as f64 / first.lwpr_rfs.max(1) as f64,
-            cfg.capacity,
+            capacity,
             first.sogp_m,
             checkpoints[0]
         ));
@@ -903,6 +899,29 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     for (name, t) in LEARNERS.iter().zip(&times) {
         signals.insert(format!("prediction_time/{name}"), json!(t));
     }
+    // The log: the data run, then the prediction times at the data run's time of each
+    // checkpoint.
+    let log_path = match &opts.out {
+        Some(dir) => {
+            let series = Series {
+                topic: "/prediction_time".into(),
+                fields: std::iter::once("points".to_string())
+                    .chain(LEARNERS.iter().map(|l| format!("{l}_us")))
+                    .collect(),
+                rows: checkpoints
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &c)| {
+                        let mut row = vec![c as f64];
+                        row.extend(times.iter().map(|t| t.get(k).copied().unwrap_or(f64::NAN)));
+                        ((c * every) as f64 * DT, row)
+                    })
+                    .collect(),
+            };
+            Some(super::run_log::write_with(dir, &[&data_run], &[series])?)
+        }
+        None => None,
+    };
     let per_learner = |f: &dyn Fn(&Calls) -> Value| -> serde_json::Map<String, Value> {
         LEARNERS
             .iter()
@@ -927,6 +946,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "not_reproduced": size_table.disagreements(),
         "notes": notes,
         "signals": signals,
+        "log": log_path.as_ref().map(|p| p.display().to_string()),
+        "ticks": { "data run": data_run.ticks.0 },
         "timing": {
             "wall_s": wall.elapsed().as_secs_f64(),
             "table": table,
@@ -945,7 +966,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     Ok(Outcome {
         table,
         summary,
-        log_path: None,
+        log_path,
     })
 }
 

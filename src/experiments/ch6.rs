@@ -6,7 +6,7 @@
 //! The thesis ran FF and LWPR on the real arm and SOGP in simulation; here everything
 //! is simulated. The "true" arm is the shipped `crs_a460` model (its dynamic parameters
 //! are assumed values, see `crates/dynamics/tests/data/README.md`); the controllers' model is the same
-//! arm with a documented error (`model_error` on every inertial, friction and rotor
+//! arm with a documented error (`model.error` on every inertial, friction and rotor
 //! parameter), standing in for the thesis' inaccurate identified model.
 //!
 //! * `ff-vs-ct` (Table 6.1): FF with offline desired derivatives against CT on
@@ -52,6 +52,8 @@ use super::ch6_runs::{
     Bench, Ctl, DT, Init, Learner, Phase, RunResult, RunSpec, Samples, tool_path,
 };
 use super::progress::Progress;
+use super::definition::{Gains as GainsSection, Kind, ModelSection, Rates, gp_section};
+use super::hyper_init::HyperInit;
 use super::run_log::LogSettings;
 use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
@@ -72,20 +74,22 @@ pub struct BabblingConfig {
     pub amplitude: f64,
     /// Sinusoid base frequency, Hz.
     pub frequency: f64,
+    /// The SOGP takes every this-many-th babbling point (thesis: 10).
+    pub gp_every: usize,
 }
 
 /// The TOML definition of a chapter-6 experiment.
 ///
-/// Validated whole before anything is simulated: `lwpr_hz`, `sogp_hz` and `hyper_hz` in
+/// Validated whole before anything is simulated: the `[rates]` in
 /// `(0, MAX_RATE_HZ]`, `period`, `fast_period` and the babbling run at most
-/// [`limits::MAX_TRAJECTORY_S`], `capacity` at most [`limits::MAX_GP_CAPACITY`], and all
+/// [`limits::MAX_TRAJECTORY_S`], `gp.capacity` at most [`limits::MAX_GP_CAPACITY`], and all
 /// runs of the table at most [`limits::MAX_SIMULATED_TICKS`] ticks (see
 /// [`super::limits`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ch6Config {
     /// Always `ch6`.
-    pub kind: String,
+    pub kind: Kind,
     /// Experiment name.
     pub name: String,
     /// `ff-vs-ct`, `init`, `pd`, `payload` or `fast`.
@@ -94,59 +98,74 @@ pub struct Ch6Config {
     pub robot: String,
     /// `--quick` divides cycle counts and babbling points by this (at least 2 cycles).
     pub quick_divisor: f64,
-    /// Relative error of every inertial, friction and rotor parameter of the controllers'
-    /// model.
-    pub model_error: f64,
-    /// IK seed of the figure-8's start.
-    pub ik_seed: Vec<f64>,
-    /// `T_c` of the figure-8, s (thesis: 8).
-    pub period: f64,
-    /// The figure-8: `as-printed` (default: eq. 6.1 as printed, a parabolic arch) or
-    /// `lissajous` (the eight of the thesis' Figure 6.2, in the same box).
-    #[serde(default)]
-    pub shape: Figure8Shape,
-    /// `T_c` of the fast figure-8, s (thesis: 5).
-    pub fast_period: f64,
-    /// Cycles of learning (thesis: 50).
-    pub cycles: usize,
-    /// Cycles on the fast figure-8.
-    pub fast_cycles: usize,
-    /// Cycles of the FF-vs-CT comparison (the last one is reported).
-    pub ffct_cycles: usize,
-    /// Natural frequency of the PD/FF error dynamics, rad/s.
-    pub omega: f64,
-    /// Damping ratio.
-    pub zeta: f64,
-    /// Natural frequency of CT's error dynamics, rad/s.
-    pub ct_omega: f64,
-    /// LWPR update rate, Hz (thesis: 100).
-    pub lwpr_hz: f64,
-    /// SOGP update rate, Hz (thesis: 10).
-    pub sogp_hz: f64,
-    /// SOGP hyperparameter rate, Hz (thesis: 1).
-    pub hyper_hz: f64,
-    /// SOGP basis vectors (thesis: 35).
-    pub capacity: usize,
-    /// Payload masses, kg (thesis: 1.1 and 1.6).
-    pub payloads: Vec<f64>,
-    /// Rated payload, kg (thesis: 2).
-    pub rated_payload: f64,
-    /// SOGP takes every this-many-th babbling point (thesis: 10).
-    pub sogp_babbling_every: usize,
+    /// `error`: the relative error of every inertial, friction and rotor parameter of
+    /// the controllers' model.
+    pub model: ModelSection,
+    /// The figure-8 of (6.1).
+    pub trajectory: Ch6Trajectory,
+    /// Error dynamics: `omega`, `zeta` (PD, FF, learners), `ct_omega` (CT); voltage
+    /// control saturates at the motors' rated voltage (no `limit`).
+    pub gains: GainsSection,
+    /// `lwpr_hz` (thesis: 100), `gp_hz` (SOGP updates, thesis: 10), `hyper_hz` (SOGP
+    /// hyperparameter steps, thesis: 1).
+    pub rates: Rates,
+    /// Cycles of every phase.
+    pub durations: Ch6Durations,
+    /// The payloads of the `payload` table.
+    pub plant: Ch6Plant,
     /// Encoders and differentiation filters.
     pub sensors: SensorConfig,
     /// Motor babbling.
     pub babbling: BabblingConfig,
     /// LWPR parameters.
     pub lwpr: toml::Value,
-    /// SOGP parameters (GpConfig fields; `capacity` is set from above).
-    #[serde(default)]
-    pub sogp: Option<toml::Value>,
+    /// SOGP parameters (`GpConfig` keys; `capacity` required, thesis: 35).
+    pub gp: toml::Value,
     /// Confidence blend of the `init` table's extra `MB blended` runs (`scale`: per
     /// joint, the learner uncertainty in V at which learner and model weigh equally);
     /// none: no blended runs.
     #[serde(default)]
     pub blend: Option<Blend>,
+}
+
+/// Chapter 6's `[trajectory]`: the figure-8 of (6.1) at two speeds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ch6Trajectory {
+    /// Always `figure8`.
+    pub kind: String,
+    /// IK seed of the figure-8's start.
+    pub ik_seed: Vec<f64>,
+    /// `as-printed` (default: eq. 6.1 as printed, a parabolic arch) or `lissajous` (the
+    /// eight of the thesis' Figure 6.2, in the same box).
+    #[serde(default)]
+    pub shape: Figure8Shape,
+    /// `T_c` of the figure-8, s (thesis: 8).
+    pub period: f64,
+    /// `T_c` of the fast figure-8, s (thesis: 5).
+    pub fast_period: f64,
+}
+
+/// Chapter 6's `[durations]`, in cycles.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ch6Durations {
+    /// Cycles of learning (thesis: 50).
+    pub cycles: usize,
+    /// Cycles on the fast figure-8.
+    pub fast_cycles: usize,
+    /// Cycles of the FF-vs-CT comparison (the last one is reported).
+    pub ffct_cycles: usize,
+}
+
+/// Chapter 6's `[plant]`: the payloads at the flange.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ch6Plant {
+    /// Payload masses, kg (thesis: 1.1 and 1.6).
+    pub payloads_kg: Vec<f64>,
+    /// Rated payload, kg (thesis: 2).
+    pub rated_payload: f64,
 }
 
 fn cfg_err(e: impl std::fmt::Display) -> ExperimentError {
@@ -268,9 +287,9 @@ impl Ch6Config {
     /// learner is built once), and the ticks of all runs against
     /// [`limits::MAX_SIMULATED_TICKS`]. Returns the ticks the runs will simulate.
     fn validate(&self, quick: bool) -> Result<u64, ExperimentError> {
-        use limits::{all_finite, bad, non_negative, positive, rate};
-        if self.kind != "ch6" {
-            return Err(bad(format!("`kind` must be `ch6`, got `{}`", self.kind)));
+        use limits::{all_finite, bad, non_negative, positive};
+        if self.kind != Kind::Ch6 {
+            return Err(bad(format!("kind `{}` is not `ch6`", self.kind.as_str())));
         }
         let table = self.table.as_str();
         if !matches!(table, "ff-vs-ct" | "init" | "pd" | "payload" | "fast") {
@@ -279,43 +298,51 @@ impl Ch6Config {
             )));
         }
         limits::quick_divisor(self.quick_divisor)?;
-        if !(self.model_error.is_finite() && self.model_error > -1.0) {
+        self.model.validate()?;
+        if self.trajectory.kind != "figure8" {
             return Err(bad(format!(
-                "`model_error` must be finite and > -1, got {}",
-                self.model_error
+                "`trajectory.kind` is `{}`; chapter 6 runs on `figure8`",
+                self.trajectory.kind
             )));
         }
-        all_finite("ik_seed", &self.ik_seed)?;
-        let ls = limits::trajectory("period", self.period)?;
-        let lf = limits::trajectory("fast_period", self.fast_period)?;
+        all_finite("trajectory.ik_seed", &self.trajectory.ik_seed)?;
+        let ls = limits::trajectory("trajectory.period", self.trajectory.period)?;
+        let lf = limits::trajectory("trajectory.fast_period", self.trajectory.fast_period)?;
         for (key, c) in [
-            ("cycles", self.cycles),
-            ("fast_cycles", self.fast_cycles),
-            ("ffct_cycles", self.ffct_cycles),
+            ("durations.cycles", self.durations.cycles),
+            ("durations.fast_cycles", self.durations.fast_cycles),
+            ("durations.ffct_cycles", self.durations.ffct_cycles),
         ] {
             if c == 0 {
                 return Err(bad(format!("`{key}` must be at least 1")));
             }
         }
-        positive("omega", self.omega)?;
-        positive("zeta", self.zeta)?;
-        positive("ct_omega", self.ct_omega)?;
-        rate("lwpr_hz", self.lwpr_hz)?;
-        rate("sogp_hz", self.sogp_hz)?;
-        rate("hyper_hz", self.hyper_hz)?;
-        limits::gp_capacity("capacity", self.capacity)?;
-        for (i, p) in self.payloads.iter().enumerate() {
-            non_negative(&format!("payloads[{i}]"), *p)?;
+        self.gains.validate(false)?;
+        if self.gains.limit.is_some() {
+            return Err(bad(
+                "`gains.limit`: chapter 6's voltages saturate at the motors' rated voltage",
+            ));
         }
-        if table == "payload" && self.payloads.len() != 2 {
+        for key in ["lwpr_hz", "gp_hz", "hyper_hz"] {
+            self.rates.get(key)?;
+        }
+        let capacity = self
+            .gp_config()?
+            .capacity
+            .ok_or_else(|| bad("`gp.capacity` is needed (thesis: 35)"))?;
+        limits::gp_capacity("gp.capacity", capacity)?;
+        for (i, p) in self.plant.payloads_kg.iter().enumerate() {
+            non_negative(&format!("plant.payloads_kg[{i}]"), *p)?;
+        }
+        if table == "payload" && self.plant.payloads_kg.len() != 2 {
             return Err(bad(format!(
-                "`payloads` needs two masses for table `payload` (thesis: 1.1 and 1.6 kg), got {}",
-                self.payloads.len()
+                "`plant.payloads_kg` needs two masses for table `payload` (thesis: 1.1 and 1.6 kg), got {}",
+                self.plant.payloads_kg.len()
             )));
         }
-        positive("rated_payload", self.rated_payload)?;
-        if self.sogp_babbling_every == 0 {
-            return Err(bad("`sogp_babbling_every` must be at least 1"));
+        positive("plant.rated_payload", self.plant.rated_payload)?;
+        if self.babbling.gp_every == 0 {
+            return Err(bad("`babbling.gp_every` must be at least 1"));
         }
         let b = &self.babbling;
         non_negative("babbling.margin", b.margin)?;
@@ -346,11 +373,11 @@ impl Ch6Config {
         }
         limits::gp_learner("sogp", &self.gp_config()?, 9, 3)?;
         // The ticks of every run of the table.
-        let cycles = self.shorten(self.cycles, quick) as u64;
-        let fast = self.shorten(self.fast_cycles, quick) as u64;
+        let cycles = self.shorten(self.durations.cycles, quick) as u64;
+        let fast = self.shorten(self.durations.fast_cycles, quick) as u64;
         let mut budget = limits::Budget::default();
         match table {
-            "ff-vs-ct" => budget.add("ffct_cycles", 2 * self.ffct_cycles as u64, ls)?,
+            "ff-vs-ct" => budget.add("ffct_cycles", 2 * self.durations.ffct_cycles as u64, ls)?,
             "init" => {
                 budget.add("babbling", 1, babbling_len)?;
                 budget.add("cycles", 6 * cycles, ls)?;
@@ -376,14 +403,14 @@ impl Ch6Config {
         Ok(budget.total())
     }
 
-    /// The SOGP settings: the `[sogp]` table (GpConfig keys) with `capacity` from above.
+    /// The SOGP settings: the `[gp]` table (`GpConfig` keys).
     fn gp_config(&self) -> Result<GpConfig, ExperimentError> {
-        let mut gp = match &self.sogp {
-            Some(v) => GpConfig::from_toml_str(&toml::to_string(v).map_err(cfg_err)?)
-                .map_err(|e| cfg_err(format!("sogp: {e}")))?,
-            None => GpConfig::default(),
-        };
-        gp.capacity = Some(self.capacity);
+        let (gp, hyper_init) = gp_section(Some(&self.gp))?;
+        if hyper_init != HyperInit::default() {
+            return Err(limits::bad(
+                "`gp.hyper_init`: chapter 6 initialises by `init` (RBD, gravity, babbling)",
+            ));
+        }
         Ok(gp)
     }
 }
@@ -410,8 +437,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let (cfg, total_ticks) = prepare(text, opts)?;
     let progress = Progress::new(opts.progress, total_ticks, "ticks");
     progress.message(&cfg.name);
-    let cycles = cfg.shorten(cfg.cycles, opts.quick);
-    let fast_cycles = cfg.shorten(cfg.fast_cycles, opts.quick);
+    let cycles = cfg.shorten(cfg.durations.cycles, opts.quick);
+    let fast_cycles = cfg.shorten(cfg.durations.fast_cycles, opts.quick);
     let full = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
     if full.dof() < 3 {
         return Err(cfg_err("chapter 6 needs a robot with at least 3 joints"));
@@ -428,20 +455,20 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         .translation
         .vector;
     let model = plant
-        .with_parameter_error(cfg.model_error, invdyn_dynamics::ParameterError::ALL)
+        .with_parameter_error(cfg.model.error, invdyn_dynamics::ParameterError::ALL)
         .map_err(ExperimentError::dynamics)?;
     let conv = IkConversion::default();
     let slow_traj = to_joint_space(
         &plant,
-        &Figure8::thesis_ch6(cfg.period).with_shape(cfg.shape),
-        &cfg.ik_seed,
+        &Figure8::thesis_ch6(cfg.trajectory.period).with_shape(cfg.trajectory.shape),
+        &cfg.trajectory.ik_seed,
         &conv,
     )
     .map_err(ExperimentError::sim)?;
     let fast_traj = to_joint_space(
         &plant,
-        &Figure8::thesis_ch6(cfg.fast_period).with_shape(cfg.shape),
-        &cfg.ik_seed,
+        &Figure8::thesis_ch6(cfg.trajectory.fast_period).with_shape(cfg.trajectory.shape),
+        &cfg.trajectory.ik_seed,
         &conv,
     )
     .map_err(ExperimentError::sim)?;
@@ -452,7 +479,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     resolve_lwpr_norm(&mut lwpr, &slow_traj)?;
     let gp = cfg.gp_config()?;
     // Every payload on the plant, checked before any run (the runs attach them).
-    for (i, &p) in cfg.payloads.iter().enumerate() {
+    for (i, &p) in cfg.plant.payloads_kg.iter().enumerate() {
         if p > 0.0 {
             plant
                 .with_point_payload(p, flange)
@@ -465,17 +492,17 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let mut bench = Bench {
         slow_path: tool_path(&plant, &slow_traj)?,
         fast_path: tool_path(&plant, &fast_traj)?,
-        gains_v: voltage_gains(&model, &centre, cfg.omega, cfg.zeta)?,
-        gains_ct: Gains::from_natural_frequency(3, cfg.ct_omega, cfg.zeta),
+        gains_v: voltage_gains(&model, &centre, cfg.gains.omega, cfg.gains.zeta)?,
+        gains_ct: Gains::from_natural_frequency(3, cfg.gains.ct_omega(), cfg.gains.zeta),
         sensors: cfg.sensors.clone(),
         flange,
         lwpr,
         gp,
-        lwpr_hz: cfg.lwpr_hz,
-        sogp_hz: cfg.sogp_hz,
-        hyper_hz: cfg.hyper_hz,
+        lwpr_hz: cfg.rates.get("lwpr_hz")?,
+        sogp_hz: cfg.rates.get("gp_hz")?,
+        hyper_hz: cfg.rates.get("hyper_hz")?,
         babbling: None,
-        sogp_babbling_every: cfg.sogp_babbling_every,
+        sogp_babbling_every: cfg.babbling.gp_every,
         blend: cfg.blend.clone(),
         progress: progress.clone(),
         log: opts.out.as_ref().map(|_| LogSettings::default()),
@@ -487,25 +514,28 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let mut notes = vec![
         format!(
             "plant: CRS A460 joints 1-3 (wrist locked at 0, tool at the wrist centre), motor-voltage input, RK4 at 1 kHz; controllers' model: the plant with +{} % on every inertial, friction and rotor-inertia parameter (the thesis' identified model was inaccurate by an unknown amount)",
-            cfg.model_error * 100.0
+            cfg.model.error * 100.0
         ),
         format!(
             "sensors: encoders quantised at 4 x lines x gear counts per revolution, velocity and acceleration by differences through 2nd-order Butterworth filters at {} Hz; gains: PD/FF/learners error dynamics at {} rad/s (voltage gains = torque gains / (g_r k_m / r_a)), CT at {} rad/s (our choices; the thesis gives none)",
             cfg.sensors
                 .cutoff_hz
                 .map_or("no".to_string(), |c| c.to_string()),
-            cfg.omega,
-            cfg.ct_omega
+            cfg.gains.omega,
+            cfg.gains.ct_omega()
         ),
         format!(
             "learners learn (6.2) (q, qd, qdd_d) -> v_m from the measured state and the applied voltage: LWPR at {} Hz, SOGP at {} Hz with hyperparameter steps at {} Hz and {} BVs; LWPR is simulated here too (the thesis ran it on the real arm)",
-            cfg.lwpr_hz, cfg.sogp_hz, cfg.hyper_hz, cfg.capacity
+            bench.lwpr_hz,
+            bench.sogp_hz,
+            bench.hyper_hz,
+            bench.gp.capacity.unwrap_or_default()
         ),
     ];
     if opts.quick {
         notes.push(format!(
             "quick mode: {cycles} cycles instead of {} (fast: {fast_cycles}), babbling points divided by {}",
-            cfg.cycles, cfg.quick_divisor
+            cfg.durations.cycles, cfg.quick_divisor
         ));
     }
     let seed = opts.seed;
@@ -513,7 +543,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let mut extra = serde_json::Map::new();
     let (table, runs): (Table, Vec<RunResult>) = match cfg.table.as_str() {
         "ff-vs-ct" => {
-            let c = cfg.ffct_cycles;
+            let c = cfg.durations.ffct_cycles;
             let specs = [("FF", Ctl::Ff), ("CT", Ctl::Ct)].map(|(l, ctl)| RunSpec {
                 label: l.into(),
                 ctl,
@@ -556,8 +586,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                 data.0.len(),
                 babbling_points(&cfg, opts.quick),
                 cfg.babbling.margin,
-                cfg.sogp_babbling_every,
-                data.0.len().div_ceil(cfg.sogp_babbling_every.max(1))
+                cfg.babbling.gp_every,
+                data.0.len().div_ceil(cfg.babbling.gp_every.max(1))
             ));
             extra.insert("babbling_points".into(), json!(data.0.len()));
             bench.babbling = Some(Arc::new(data));
@@ -663,12 +693,12 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             )
         }
         "payload" => {
-            if cfg.payloads.len() != 2 {
+            if cfg.plant.payloads_kg.len() != 2 {
                 return Err(cfg_err(
                     "payloads needs two masses (thesis: 1.1 and 1.6 kg)",
                 ));
             }
-            let (p1, p2) = (cfg.payloads[0], cfg.payloads[1]);
+            let (p1, p2) = (cfg.plant.payloads_kg[0], cfg.plant.payloads_kg[1]);
             let mut specs = Vec::new();
             for l in [Learner::Lwpr, Learner::Sogp] {
                 let mut a = learned(l, Init::Rbd, vec![slow(cycles, 0.0)], false);
@@ -694,7 +724,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                 });
             }
             let runs = bench.run_all(&specs, seed)?;
-            let pct = |p: f64| format!("{:.0}%", 100.0 * p / cfg.rated_payload);
+            let pct = |p: f64| format!("{:.0}%", 100.0 * p / cfg.plant.rated_payload);
             let mut rows = Vec::new();
             let mut settle = serde_json::Map::new();
             for (li, l) in [Learner::Lwpr, Learner::Sogp].into_iter().enumerate() {
@@ -793,7 +823,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             }
             notes.push(format!(
                 "each learner first learns {cycles} cycles at T_c = {} s, then follows T_c = {} s for {fast_cycles} cycles (Initial/Final: first/last fast cycle)",
-                cfg.period, cfg.fast_period
+                cfg.trajectory.period, cfg.trajectory.fast_period
             ));
             (
                 task_table(

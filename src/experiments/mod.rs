@@ -48,6 +48,7 @@ pub mod ch6_runs;
 pub mod claims;
 pub mod closed_loop;
 mod cycles;
+pub mod definition;
 pub mod hyper_init;
 pub mod limits;
 pub mod plan;
@@ -63,6 +64,8 @@ pub mod thesis;
 use std::path::{Path, PathBuf};
 
 use serde_json::Value;
+
+use definition::Kind;
 
 pub use report::{Row, Table};
 
@@ -256,6 +259,20 @@ pub fn run(name: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
                     p.display()
                 )));
             }
+            // A shipped experiment's edited copy keeps its kind.
+            if let Some(shipped) = EXPERIMENTS.iter().find(|e| e.name == name) {
+                let want = definition::kind(shipped.config)?;
+                let got = definition::kind(&text)
+                    .map_err(|e| ExperimentError::Config(format!("{}: {e}", p.display())))?;
+                if got != want {
+                    return Err(ExperimentError::Config(format!(
+                        "{} has kind `{}`, but `{name}` is a `{}` experiment",
+                        p.display(),
+                        got.as_str(),
+                        want.as_str()
+                    )));
+                }
+            }
             text
         }
         None => EXPERIMENTS
@@ -334,18 +351,6 @@ fn finite_table(t: &Table) -> Result<(), ExperimentError> {
     Ok(())
 }
 
-/// Which runner a definition selects.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    Ch4,
-    Ch5,
-    Timing,
-    Ch6,
-    Claims,
-}
-
-/// A definition's `kind` key picks its runner (`prediction-time`, `ch6`, `claims`);
-/// without one, chapter-5 definitions carry a `prior` key and the others are chapter 4's.
 /// The experiment a definition (TOML text) defines: its top-level `name`.
 pub fn definition_name(text: &str) -> Result<String, ExperimentError> {
     let value: toml::Value =
@@ -361,43 +366,25 @@ pub fn definition_name(text: &str) -> Result<String, ExperimentError> {
     }
 }
 
-fn kind(text: &str) -> Result<Kind, ExperimentError> {
-    let value: toml::Value =
-        toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
-    match value.get("kind") {
-        None if value.get("prior").is_some() => Ok(Kind::Ch5),
-        None => Ok(Kind::Ch4),
-        Some(k) => match k.as_str() {
-            Some("prediction-time") => Ok(Kind::Timing),
-            Some("ch6") => Ok(Kind::Ch6),
-            Some("claims") => Ok(Kind::Claims),
-            _ => Err(ExperimentError::Config(format!(
-                "kind `{}` is not one of: prediction-time, ch6, claims",
-                k.as_str().map_or_else(|| k.to_string(), str::to_string)
-            ))),
-        },
-    }
-}
-
 /// Checks a definition (TOML text) whole, as `run` does before simulating anything:
 /// types, ranges, finiteness, consistency, learner settings and the simulated ticks
 /// against [`limits`].
 pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
     limits::seeds(opts.seeds)?;
-    match kind(text)? {
+    match definition::kind(text)? {
         Kind::Ch4 => ch4::check(text, opts),
         Kind::Ch5 => ch5::check(text, opts),
-        Kind::Timing => ch5_timing::check(text, opts),
+        Kind::PredictionTime => ch5_timing::check(text, opts),
         Kind::Ch6 => ch6::check(text, opts),
         Kind::Claims => claims::check(text),
     }
 }
 
 fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
-    match kind(text)? {
+    match definition::kind(text)? {
         Kind::Ch4 => ch4::run(text, opts),
         Kind::Ch5 => ch5::run(text, opts),
-        Kind::Timing => ch5_timing::run(text, opts),
+        Kind::PredictionTime => ch5_timing::run(text, opts),
         Kind::Ch6 => ch6::run(text, opts),
         Kind::Claims => claims::run(text, opts),
     }

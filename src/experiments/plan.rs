@@ -124,6 +124,8 @@ pub enum Length {
     Cycles(usize),
     /// Seconds of simulated time, divided by the `--quick` divisor (at least one tick).
     Seconds(f64),
+    /// So many ticks, exactly.
+    Ticks(usize),
 }
 
 /// Where a phase starts on its trajectory.
@@ -161,8 +163,9 @@ pub struct Record {
     /// The share of the needed torque along the desired path that the controller's
     /// model output supplies (thesis 4.3).
     pub share: bool,
-    /// The training samples a learner would see, one per tick: `[q, qd, qdd_d]` as
-    /// measured (desired acceleration) and the applied command (motor babbling, 6.3.2).
+    /// The training samples a learner would see, one per tick: `[q, qd, qdd]` as
+    /// measured, with the acceleration the rig's controllers train on (measured or
+    /// desired), and the applied command (e.g. motor babbling, 6.3.2).
     pub samples: bool,
 }
 
@@ -206,6 +209,14 @@ impl Phase {
     pub fn seconds(trajectory: usize, seconds: f64) -> Self {
         Self {
             length: Length::Seconds(seconds),
+            ..Self::cycles(trajectory, 0)
+        }
+    }
+
+    /// `ticks` ticks of trajectory `trajectory`, learning.
+    pub fn ticks(trajectory: usize, ticks: usize) -> Self {
+        Self {
+            length: Length::Ticks(ticks),
             ..Self::cycles(trajectory, 0)
         }
     }

@@ -127,9 +127,30 @@ pub fn topic_segment(label: &str) -> String {
     out.trim_matches('_').to_string()
 }
 
+/// A channel of an experiment's own, beside the runs' (e.g. chapter 5's prediction
+/// times): messages of scalar fields at times on the log's axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    /// Topic (no spaces).
+    pub topic: String,
+    /// Field names.
+    pub fields: Vec<String>,
+    /// `(time s, one value per field)`.
+    pub rows: Vec<(f64, Vec<f64>)>,
+}
+
 /// Writes the log of `runs` (in this order) to `dir/run.mcap`, under a temporary name
 /// renamed when complete. Runs without a trace are left out.
 pub fn write(dir: &Path, runs: &[&RunRecord]) -> Result<PathBuf, ExperimentError> {
+    write_with(dir, runs, &[])
+}
+
+/// As [`write`], with the experiment's own channels `extra` after the runs.
+pub fn write_with(
+    dir: &Path,
+    runs: &[&RunRecord],
+    extra: &[Series],
+) -> Result<PathBuf, ExperimentError> {
     std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
     let file = crate::atomic::TempFile::new(&dir.join("run.mcap"));
     let mut log = McapLog::create(file.path()).map_err(ExperimentError::sim)?;
@@ -199,6 +220,14 @@ pub fn write(dir: &Path, runs: &[&RunRecord]) -> Result<PathBuf, ExperimentError
             .map_err(sim)?;
         }
         offset += end;
+    }
+    for series in extra {
+        let fields: Vec<&str> = series.fields.iter().map(String::as_str).collect();
+        let ch = log.add_channel(&series.topic, &fields).map_err(sim)?;
+        for (t, row) in &series.rows {
+            let values: Vec<&[f64]> = row.iter().map(std::slice::from_ref).collect();
+            log.write(ch, *t, &values).map_err(sim)?;
+        }
     }
     log.finish().map_err(sim)?;
     file.commit().map_err(ExperimentError::io)

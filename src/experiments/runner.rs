@@ -19,7 +19,7 @@
 //! of desired and measured state, command, prediction, learner statistics and latency
 //! for the MCAP log ([`super::run_log`]).
 
-use invdyn_controller::{Counters, TickReport};
+use invdyn_controller::{Counters, TickReport, TrainingAcceleration};
 use invdyn_dynamics::{Inertial, Workspace, forward_kinematics, inverse_dynamics};
 use invdyn_sim::{Plant, SensorConfig, Sensors};
 use nalgebra::Matrix3;
@@ -147,6 +147,7 @@ pub fn phase_ticks(rig: &Rig, length: Length, cycle: usize) -> usize {
     match length {
         Length::Cycles(c) => c * cycle,
         Length::Seconds(s) => ((s / rig.scale) / DT).round().max(1.0) as usize,
+        Length::Ticks(t) => t,
     }
 }
 
@@ -166,6 +167,7 @@ struct PhaseState<'r> {
     task_sq: [f64; 3],
     task_count: usize,
     samples: Option<Samples>,
+    desired_acceleration: bool,
     error: Option<ExperimentError>,
 }
 
@@ -247,7 +249,7 @@ pub fn run(rig: &Rig, spec: &RunSpec, seed: u64) -> Result<RunRecord, Experiment
         .iter()
         .map(|p| match p.length {
             Length::Cycles(c) => c,
-            Length::Seconds(_) => 0,
+            Length::Seconds(_) | Length::Ticks(_) => 0,
         })
         .sum();
     let (mut first_path, mut last_path) = (Vec::new(), Vec::new());
@@ -315,6 +317,7 @@ pub fn run(rig: &Rig, spec: &RunSpec, seed: u64) -> Result<RunRecord, Experiment
                     Vec::with_capacity(ticks.min(MAX_RESERVED)),
                 )
             }),
+            desired_acceleration: rig.acceleration == TrainingAcceleration::Desired,
             error: None,
         };
         let first_cycle = all_cycles.len() + cycles.cycles.len();
@@ -462,7 +465,11 @@ fn observe(
         let mut x = Vec::with_capacity(3 * n);
         x.extend_from_slice(&t.measured.q);
         x.extend_from_slice(&t.measured.qd);
-        x.extend_from_slice(t.qdd_des);
+        x.extend_from_slice(if st.desired_acceleration {
+            t.qdd_des
+        } else {
+            &t.measured.qdd
+        });
         xs.push(x);
         ys.push(t.command.to_vec());
     }

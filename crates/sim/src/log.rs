@@ -190,8 +190,3 @@ fn number(buf: &mut Vec<u8>, v: f64) {
         buf.extend_from_slice(b"null");
     }
 }
-// TEMP STUB
-impl<W: std::io::Write + std::io::Seek> McapLog<W> {
-    /// stub
-    pub fn write_metadata(&mut self, _name: &str, _entries: &[(&str, &str)]) -> Result<()> { Ok(()) }
-}
