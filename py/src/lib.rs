@@ -7,7 +7,8 @@
 //! * [`robot::Robot`]: `invdyn_dynamics::Model` (RNE, M, C, G, forward dynamics, FK,
 //!   Jacobian, IK, model edits), single samples `(n,)` or batches `(N, n)`.
 //! * [`learners`]: `Lwpr`, `Sogp`, `Spgp`, `Gpr`, with a `Robot` as optional prior.
-//! * [`log::read_log`]: an MCAP log written by `invdyn_sim::McapLog` as numpy arrays.
+//! * [`log::read_log`]: an MCAP log written by `invdyn_sim::McapLog` as numpy arrays, with
+//!   its Metadata records and run segments.
 //! * [`experiments`]: the thesis' experiments (`invdyn.experiments()`, `invdyn.run(...)`
 //!   through `experiments::run_experiment`), run with the GIL released.
 //!

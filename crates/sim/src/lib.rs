@@ -49,6 +49,6 @@ pub mod trajectory;
 pub use error::{Result, SimError};
 pub use friction::CoulombModel;
 pub use integrator::Integrator;
-pub use log::{Channel, McapLog};
+pub use log::{Channel, LogCompression, McapLog};
 pub use plant::{Actuation, Plant, PlantConfig};
 pub use sensors::{Measurement, SensorConfig, Sensors};

@@ -6,7 +6,11 @@
 //! message encoding `json` and a `jsonschema` schema describing the fields, so every
 //! reader decodes them without extra code. Non-finite numbers are written as `null`.
 //! Log time is the simulated time in nanoseconds. Chunks are zstd-compressed (every
-//! MCAP reader decompresses them: Foxglove, the `mcap` package, `invdyn.read_log`).
+//! MCAP reader decompresses them: Foxglove, the `mcap` package, `invdyn.read_log`), or
+//! left uncompressed with [`LogCompression::None`].
+//!
+//! One file may hold several runs, one after the other, each a *segment* marked by an
+//! MCAP Metadata record (see [`McapLog::write_metadata`] and [`McapLog::mark_run`]).
 //!
 //! Encoding a message reuses one buffer and formats numbers without allocating; after
 //! the first messages the only allocations are the MCAP writer's own chunk buffering.
@@ -26,6 +30,19 @@ pub struct Channel {
     index: usize,
     fields: usize,
 }
+
+/// How an [`McapLog`] stores its chunks of messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogCompression {
+    /// zstd (the default): run logs are mostly repeated JSON keys and shrink about tenfold.
+    #[default]
+    Zstd,
+    /// Uncompressed chunks, for readers without zstd.
+    None,
+}
+
+/// The name of the Metadata record that starts a run's segment ([`McapLog::mark_run`]).
+pub const RUN_METADATA: &str = "run";
 
 /// An MCAP log being written.
 pub struct McapLog<W: Write + Seek> {
@@ -51,17 +68,32 @@ fn log_err(e: impl std::fmt::Display) -> SimError {
 impl McapLog<BufWriter<File>> {
     /// Creates (or truncates) an MCAP file.
     pub fn create(path: &Path) -> Result<Self> {
+        Self::create_with_compression(path, LogCompression::Zstd)
+    }
+
+    /// Creates (or truncates) an MCAP file whose chunks are stored as `compression` says.
+    pub fn create_with_compression(path: &Path, compression: LogCompression) -> Result<Self> {
         let file =
             File::create(path).map_err(|e| SimError::Log(format!("{}: {e}", path.display())))?;
-        Self::new(BufWriter::new(file))
+        Self::with_compression(BufWriter::new(file), compression)
     }
 }
 
 impl<W: Write + Seek> McapLog<W> {
-    /// Starts a log on any seekable writer (a file, or a `Cursor<Vec<u8>>` in tests).
+    /// Starts a log on any seekable writer (a file, or a `Cursor<Vec<u8>>` in tests), with
+    /// zstd-compressed chunks.
     pub fn new(w: W) -> Result<Self> {
+        Self::with_compression(w, LogCompression::Zstd)
+    }
+
+    /// Starts a log on any seekable writer whose chunks are stored as `compression` says.
+    pub fn with_compression(w: W, compression: LogCompression) -> Result<Self> {
+        let compression = match compression {
+            LogCompression::Zstd => Some(mcap::Compression::Zstd),
+            LogCompression::None => None,
+        };
         let writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
+            .compression(compression)
             .profile("invdyn")
             .create(w)
             .map_err(log_err)?;
@@ -147,6 +179,78 @@ impl<W: Write + Seek> McapLog<W> {
             .map_err(log_err)?;
         self.sequence = self.sequence.wrapping_add(1);
         Ok(())
+    }
+
+    /// Writes an MCAP Metadata record `name` holding the string pairs `entries` (their
+    /// order is not kept: MCAP stores a map). The writer closes the current chunk first,
+    /// so the record lies between the messages before and after it in the file; readers
+    /// also find it through the summary's metadata index.
+    ///
+    /// The project marks the runs of one log this way: before a run's first message it
+    /// writes a record named [`RUN_METADATA`] (`run`) with the keys `label` (the run's
+    /// row label), `index` (0, 1, ... in file order) and `start_s` (the log time of the
+    /// run's first message, s; the runs of a file follow one another in log time), see
+    /// [`McapLog::mark_run`]. `invdyn.read_log` returns every record as
+    /// `{"name": name, **entries}` and the `run` records as the log's segments.
+    ///
+    /// Refuses an empty `name`, an empty or repeated key, and the key `name` (which
+    /// `invdyn.read_log` uses for the record's name).
+    pub fn write_metadata(&mut self, name: &str, entries: &[(&str, &str)]) -> Result<()> {
+        if name.is_empty() {
+            return Err(invalid("metadata name", "must not be empty"));
+        }
+        let mut metadata = BTreeMap::new();
+        for (key, value) in entries {
+            if key.is_empty() {
+                return Err(invalid(
+                    "metadata entries",
+                    format!("record `{name}` has an empty key"),
+                ));
+            }
+            if *key == "name" {
+                return Err(invalid(
+                    "metadata entries",
+                    format!("record `{name}` has the key `name`, reserved for the record's name"),
+                ));
+            }
+            if metadata
+                .insert(key.to_string(), value.to_string())
+                .is_some()
+            {
+                return Err(invalid(
+                    "metadata entries",
+                    format!("record `{name}` repeats the key `{key}`"),
+                ));
+            }
+        }
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: name.to_string(),
+                metadata,
+            })
+            .map_err(log_err)
+    }
+
+    /// Starts the segment of run number `index` labelled `label`, whose first message has
+    /// log time `start_s` seconds: the [`RUN_METADATA`] record of
+    /// [`McapLog::write_metadata`], with `index` in decimal and `start_s` formatted so that
+    /// it reads back exactly. Refuses an empty label and a negative or non-finite start.
+    pub fn mark_run(&mut self, label: &str, index: usize, start_s: f64) -> Result<()> {
+        if label.is_empty() {
+            return Err(invalid("run label", "must not be empty"));
+        }
+        if !(start_s.is_finite() && start_s >= 0.0) {
+            return Err(invalid(
+                "run start",
+                format!("{start_s} s for run `{label}`: must be finite and at least 0"),
+            ));
+        }
+        let index = index.to_string();
+        let start = format!("{start_s:?}");
+        self.write_metadata(
+            RUN_METADATA,
+            &[("label", label), ("index", &index), ("start_s", &start)],
+        )
     }
 
     /// Finishes the file (summary and index); returns the underlying writer's result.

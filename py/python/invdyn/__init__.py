@@ -8,7 +8,8 @@ algorithm lives in Python.
   ``forward_dynamics``, ``fkine``, ``jacobian``, ``ik`` and the model edits.
 * :class:`Lwpr`, :class:`Sogp`, :class:`Spgp`, :class:`Gpr` -- learners with ``update``,
   ``predict``, ``save`` / ``load`` and an optional ``prior=robot``.
-* :func:`read_log` -- an MCAP log as a dict of numpy arrays.
+* :func:`read_log` -- an MCAP log as a dict of numpy arrays (a :class:`Log`, which also
+  holds the file's Metadata records and the segments of its runs).
 * :func:`experiments`, :func:`run` -- the thesis' experiments: ``run(name, quick=True)``
   returns a :class:`RunResult` with the table, the JSON summary and the signals as numpy
   arrays; :mod:`invdyn.plot` draws the thesis' figures from it (needs matplotlib).
@@ -32,8 +33,8 @@ from ._invdyn import (
     __git_commit__,
     __version__,
     experiments,
-    read_log,
 )
+from ._log import Log, read_log
 from ._run import RunResult, Table, run
 
 if TYPE_CHECKING:
@@ -42,6 +43,7 @@ if TYPE_CHECKING:
 __all__ = [
     "Gpr",
     "InvdynError",
+    "Log",
     "Lwpr",
     "Robot",
     "RunResult",

@@ -284,8 +284,14 @@ class Gpr(_Gp):
         text: str, *, prior: Optional[Robot] = None, prior_output: _PriorOutput = "torque"
     ) -> "Gpr": ...
 
-def read_log(path: _PathLike) -> Dict[str, Dict[str, _Array]]:
-    """An MCAP log as ``{topic: {"t": (N,), field: (N, k)}}``; nulls become NaN."""
+def read_log(
+    path: _PathLike,
+) -> Tuple[Dict[str, Dict[str, _Array]], List[Dict[str, str]], List[Dict[str, Any]]]:
+    """An MCAP log (zstd or uncompressed chunks) as ``(topics, metadata, segments)``:
+    ``{topic: {"t": (N,), field: (N, k)}}`` (nulls become NaN), every Metadata record as
+    ``{"name": name, **entries}`` in file order, and the ``run`` records as
+    ``{"name": "run", "label": str, "index": int, "start_s": float, **entries}``. Use
+    :func:`invdyn.read_log`, which wraps them in an :class:`invdyn.Log`."""
 
 def experiments() -> Dict[str, str]:
     """``{name: description}`` of every shipped experiment (thesis tables and figures)."""
