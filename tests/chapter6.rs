@@ -225,6 +225,19 @@ fn claims_report_evaluates_every_claim() {
         .map(|v| v.as_str().unwrap())
         .collect();
     assert_eq!(listed, failed);
+    let unjudged: Vec<&str> = claims
+        .iter()
+        .filter(|c| c["reproduced"].is_null())
+        .map(|c| c["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(o.summary["not_evaluated"], serde_json::json!(unjudged));
+    // Every claim carries the thesis' words, and Simulation III is judged.
+    assert!(
+        claims
+            .iter()
+            .all(|c| !c["words"].as_str().unwrap().is_empty())
+    );
+    assert!(claims.iter().any(|c| c["id"] == "4.6"));
     assert_eq!(
         o.summary["reproduced"].as_u64().unwrap() as usize,
         claims.iter().filter(|c| c["reproduced"] == true).count()

@@ -1,15 +1,27 @@
-//! `thesis-claims`: runs the chapter 4-6 experiments and states, for each claim of the
-//! thesis' chapter summaries (4.4, 5.4, 6.3, 7.1), whether our simulation reproduces it,
-//! with the numbers it was judged on.
+//! `thesis-claims`: runs the chapter 4-6 experiments and states, for each claim the
+//! thesis makes about its results (sections 4.3-4.4, 5.3.2, 6.3, 7.1), whether our
+//! simulation reproduces it, with the numbers it was judged on.
 //!
-//! A claim is an inequality between cells of our tables (the same cells the thesis
-//! argues from); it is "reproduced" when our numbers satisfy it. The experiments run
-//! with the options given (`--quick` runs the quick variants, whose verdicts can differ
-//! from the full runs'), in parallel on the bounded pool of [`super::pool`]. The
-//! prediction-time claim is judged on wall-clock measurements and so may change from run
-//! to run; its verdict is kept under `timing`.
+//! The claims are data: the `[[claim]]` entries of the report's definition
+//! (`experiments/thesis-claims.toml`, whose header documents the format). Each has its
+//! id, the thesis' section and words, our reading of it, whether it is the thesis' or
+//! about an addition of ours, and a test on cells of our outcomes: `less` (every pair
+//! `a < b`), `within` (every pair within a factor), `below` (every cell under a bound)
+//! or `spread` (largest / smallest cell under a bound); a factor or bound is a
+//! `tolerance` whose source (`thesis` or `ours`) and reason are stated. The definition
+//! is parsed and checked whole before anything runs ([`check`]): unknown tests, a
+//! tolerance missing or out of place, bad cell references, duplicate ids and claims
+//! naming an experiment the report does not run are refused.
+//!
+//! A claim is "reproduced" when our numbers satisfy it, not evaluated when a number it
+//! needs is missing (the evidence says which). The experiments run with the options
+//! given (`--quick` runs the quick variants, whose verdicts can differ from the full
+//! runs'), in parallel on the bounded pool of [`super::pool`]. Only the thesis' claims
+//! are counted (`reproduced`, `evaluated`, `not_reproduced`, `not_evaluated`); ours are
+//! listed apart (`own_claims`). A claim judged on wall-clock figures (the prediction
+//! time of Figure 5.8) may change from run to run; its verdict is kept under `timing`.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -26,9 +38,108 @@ pub struct ClaimsConfig {
     pub kind: String,
     /// Name.
     pub name: String,
-    /// The experiments run (a claim whose experiment is missing is reported as not
-    /// evaluated).
+    /// The experiments run; every experiment a claim names must be one of them.
     pub experiments: Vec<String>,
+    /// The claims (`[[claim]]`), in the report's order.
+    #[serde(default)]
+    pub claim: Vec<ClaimSpec>,
+}
+
+/// One claim as the definition writes it (see the header of
+/// `experiments/thesis-claims.toml`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClaimSpec {
+    /// Short id, unique, e.g. `6.9`.
+    pub id: String,
+    /// Where the thesis says it (section, tables, figures).
+    pub section: String,
+    /// The thesis' words, verbatim (or, where it makes the point only by a table, that
+    /// table's cells).
+    pub words: String,
+    /// What we judge, in our words: the report's row label (after the id).
+    pub claim: String,
+    /// A claim of the thesis (`true`), or about an addition of ours (`false`: reported
+    /// apart, never counted).
+    pub thesis: bool,
+    /// `less`, `within`, `below` or `spread`.
+    pub test: String,
+    /// The factor (`within`) or bound (`below`, `spread`); none for `less`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+    /// Whose tolerance it is: `thesis` (its own criterion) or `ours`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance_source: Option<String>,
+    /// Why the tolerance has this value.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance_why: Option<String>,
+    /// The bound's name in the evidence (default: the number).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance_label: Option<String>,
+    /// The name of the spread in the evidence (`spread` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// Judged on wall-clock figures (the verdict goes under `timing`).
+    #[serde(default)]
+    pub wall_clock: bool,
+    /// The default experiment of the claim's cells.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment: Option<String>,
+    /// The pairs `[a, b]` of `less` and `within`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pairs: Option<Vec<Vec<CellSpec>>>,
+    /// The cells of `below` and `spread`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cells: Option<Vec<CellSpec>>,
+}
+
+/// A number a claim is judged on, as the definition writes it: a table cell (`row` and
+/// `column`), a number of the summary (`summary`, a JSON pointer) or the last value of a
+/// summary signal (`signal`), of `experiment` (default: the claim's).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellSpec {
+    /// Its name in the evidence.
+    pub label: String,
+    /// The experiment (default: the claim's `experiment`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub experiment: Option<String>,
+    /// The first row whose label starts with this.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub row: Option<String>,
+    /// The row's column: a 0-based index or `"avg"` (the last column).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub column: Option<ColumnSpec>,
+    /// A JSON pointer into the experiment's summary, e.g.
+    /// `/settling_cycles/LWPR/after_removal`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub summary: Option<String>,
+    /// A summary signal (e.g. `prediction_time/LWPR`): its last value.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub signal: Option<String>,
+}
+
+/// A column as the definition writes it (checked by [`check`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ColumnSpec {
+    /// A 0-based index.
+    Index(i64),
+    /// `"avg"`: the last column.
+    Name(String),
+    /// Anything else (refused).
+    Other(toml::Value),
+}
+
+/// The tolerance a claim was judged with.
+#[derive(Debug, Clone, Serialize)]
+pub struct Tolerance {
+    /// The factor or bound.
+    pub value: f64,
+    /// `thesis` (the thesis' own criterion) or `ours`.
+    pub source: String,
+    /// Why this value.
+    pub why: String,
 }
 
 /// One claim and our verdict.
@@ -38,12 +149,17 @@ pub struct Claim {
     pub id: String,
     /// Where the thesis says it.
     pub source: String,
-    /// The claim, in the thesis' words or close to them.
+    /// The claim as we judge it, in our words.
     pub claim: String,
+    /// The thesis' words.
+    pub words: String,
     /// `Some(true)`: reproduced; `Some(false)`: not; `None`: not evaluated.
     pub reproduced: Option<bool>,
     /// The numbers it was judged on.
     pub evidence: String,
+    /// The tolerance of a `within`, `below` or `spread` test.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<Tolerance>,
     /// Whether the verdict rests on wall-clock figures.
     pub wall_clock: bool,
     /// A claim of the thesis (`true`), or one about an addition of ours, reported
@@ -53,593 +169,514 @@ pub struct Claim {
 
 type Outcomes = BTreeMap<String, Outcome>;
 
-/// The cell of `experiment`'s row whose label starts with `row`, column `col`.
-fn cell(o: &Outcomes, experiment: &str, row: &str, col: usize) -> Option<f64> {
-    o.get(experiment)?
-        .table
-        .rows
-        .iter()
-        .find(|r| r.label.starts_with(row))?
-        .ours
-        .get(col)
-        .copied()
-        .flatten()
+/// A column of a table row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Column {
+    Index(usize),
+    /// The last column (the average).
+    Avg,
 }
 
-/// The share of the needed torque (%) below which LWPR's prediction counts as the
-/// thesis' "~0" (claim 4.5): a bound of ours.
-const NEAR_ZERO_SHARE: f64 = 10.0;
-
-/// The last column (the average) of a row.
-fn avg(o: &Outcomes, experiment: &str, row: &str) -> Option<f64> {
-    let t = &o.get(experiment)?.table;
-    cell(o, experiment, row, t.columns.len() - 1)
+/// Where a number comes from.
+#[derive(Debug, Clone, PartialEq)]
+enum Source {
+    Cell {
+        experiment: String,
+        row: String,
+        column: Column,
+    },
+    Summary {
+        experiment: String,
+        pointer: String,
+    },
+    Signal {
+        experiment: String,
+        name: String,
+    },
 }
 
-struct Builder<'a> {
-    o: &'a Outcomes,
-    claims: Vec<Claim>,
+/// A checked number reference with its name in the evidence.
+#[derive(Debug, Clone, PartialEq)]
+struct Ref {
+    label: String,
+    source: Source,
 }
 
-impl Builder<'_> {
-    /// Claim `a < b` for every pair, with the labels naming the numbers.
-    fn less(
-        &mut self,
-        id: &str,
-        source: &str,
-        claim: &str,
-        pairs: &[(&str, Option<f64>, &str, Option<f64>)],
-    ) {
-        self.judge(id, source, claim, pairs, |la, a, lb, b| {
-            Some((
-                a < b,
-                format!("{la} {a:.2} {} {lb} {b:.2}", if a < b { "<" } else { ">=" }),
-            ))
-        });
-    }
+/// A checked test.
+#[derive(Debug, Clone, PartialEq)]
+enum Test {
+    /// Every pair `a < b`.
+    Less(Vec<(Ref, Ref)>),
+    /// Every pair within `factor` of each other.
+    Within { factor: f64, pairs: Vec<(Ref, Ref)> },
+    /// Every cell below `bound` (named `name` in the evidence).
+    Below {
+        bound: f64,
+        name: String,
+        cells: Vec<Ref>,
+    },
+    /// Largest / smallest cell below `bound` (the ratio named `label`, the bound `name`).
+    Spread {
+        bound: f64,
+        name: String,
+        label: String,
+        cells: Vec<Ref>,
+    },
+}
 
-    /// Claim `a` within a factor `factor` of `b` (either way) for every pair: the
-    /// thesis' "very similar", with a bound of ours stated in the claim.
-    fn within(
-        &mut self,
-        id: &str,
-        source: &str,
-        claim: &str,
-        factor: f64,
-        pairs: &[(&str, Option<f64>, &str, Option<f64>)],
-    ) {
-        self.judge(id, source, claim, pairs, |la, a, lb, b| {
-            (a > 0.0 && b > 0.0).then(|| {
-                let r = a / b;
-                let inside = r.max(1.0 / r) <= factor;
-                (
-                    inside,
-                    format!(
-                        "{la} {a:.2} / {lb} {b:.2} = {r:.2} ({} {factor}x)",
-                        if inside { "within" } else { "not within" }
-                    ),
-                )
-            })
-        });
-    }
+/// A checked claim, ready to be judged.
+#[derive(Debug, Clone)]
+struct Checked {
+    id: String,
+    section: String,
+    words: String,
+    claim: String,
+    thesis: bool,
+    wall_clock: bool,
+    tolerance: Option<Tolerance>,
+    test: Test,
+}
 
-    /// A claim judged pair by pair: `test(label_a, a, label_b, b)` gives whether the
-    /// pair holds and its evidence, or `None` when it cannot be judged. The claim is
-    /// reproduced if every pair holds, not evaluated if a number is missing or a pair
-    /// cannot be judged.
-    fn judge(
-        &mut self,
-        id: &str,
-        source: &str,
-        claim: &str,
-        pairs: &[(&str, Option<f64>, &str, Option<f64>)],
-        test: impl Fn(&str, f64, &str, f64) -> Option<(bool, String)>,
-    ) {
-        let mut ok = Some(true);
-        let mut ev = Vec::new();
-        for (la, a, lb, b) in pairs {
-            match a.zip(*b).and_then(|(a, b)| test(la, a, lb, b)) {
-                Some((holds, evidence)) => {
-                    if !holds {
-                        ok = ok.map(|_| false);
-                    }
-                    ev.push(evidence);
-                }
-                None => {
-                    ok = None;
-                    ev.push(format!("{la} vs {lb}: not run"));
-                }
+/// The test kinds a claim may name.
+const TESTS: &str = "less, within, below, spread";
+
+/// The number `s` refers to in the outcomes, or why there is none.
+fn value(o: &Outcomes, s: &Source) -> Result<f64, String> {
+    let outcome = |e: &str| o.get(e).ok_or_else(|| format!("`{e}` was not run"));
+    match s {
+        Source::Cell {
+            experiment,
+            row,
+            column,
+        } => {
+            let t = &outcome(experiment)?.table;
+            let r = t
+                .rows
+                .iter()
+                .find(|r| r.label.starts_with(row.as_str()))
+                .ok_or_else(|| format!("`{experiment}` has no row starting `{row}`"))?;
+            let c = match column {
+                Column::Index(c) => *c,
+                Column::Avg => t
+                    .columns
+                    .len()
+                    .checked_sub(1)
+                    .ok_or_else(|| format!("`{experiment}`'s table has no columns"))?,
+            };
+            match r.ours.get(c) {
+                Some(Some(v)) => Ok(*v),
+                Some(None) => Err(format!(
+                    "`{experiment}` row `{}` column {c} is blank",
+                    r.label
+                )),
+                None => Err(format!(
+                    "`{experiment}` row `{}` has no column {c} ({} columns)",
+                    r.label,
+                    r.ours.len()
+                )),
             }
         }
-        self.claims.push(Claim {
-            id: id.into(),
-            source: source.into(),
-            claim: claim.into(),
-            reproduced: ok,
-            evidence: ev.join("; "),
-            wall_clock: false,
-            thesis: true,
-        });
+        Source::Summary {
+            experiment,
+            pointer,
+        } => outcome(experiment)?
+            .summary
+            .pointer(pointer)
+            .and_then(serde_json::Value::as_f64)
+            .ok_or_else(|| format!("`{experiment}`'s summary has no number at `{pointer}`")),
+        Source::Signal { experiment, name } => outcome(experiment)?
+            .summary
+            .get("signals")
+            .and_then(|s| s.get(name))
+            .and_then(serde_json::Value::as_array)
+            .and_then(|v| v.last())
+            .and_then(serde_json::Value::as_f64)
+            .ok_or_else(|| {
+                format!("`{experiment}`'s summary has no signal `{name}` with a last value")
+            }),
     }
+}
 
-    /// As [`Builder::less`], for a claim about an addition of ours (not the thesis').
-    fn less_ours(
-        &mut self,
-        id: &str,
-        source: &str,
-        claim: &str,
-        pairs: &[(&str, Option<f64>, &str, Option<f64>)],
-    ) {
-        self.less(id, source, claim, pairs);
-        if let Some(c) = self.claims.last_mut() {
-            c.thesis = false;
+/// `a < b` as evidence: `{la} {a} < {lb} {b}` (or `>=`).
+fn ordered(la: &str, a: f64, lb: &str, b: f64) -> (bool, String) {
+    (
+        a < b,
+        format!("{la} {a:.2} {} {lb} {b:.2}", if a < b { "<" } else { ">=" }),
+    )
+}
+
+/// Judges every part of a claim: each gives whether it holds and its evidence, or why
+/// it cannot be judged. Reproduced if every part holds, not evaluated if one cannot be
+/// judged.
+fn judge(parts: Vec<Result<(bool, String), String>>) -> (Option<bool>, String) {
+    let mut ok = Some(true);
+    let mut ev = Vec::with_capacity(parts.len());
+    for p in parts {
+        match p {
+            Ok((holds, evidence)) => {
+                if !holds {
+                    ok = ok.map(|_| false);
+                }
+                ev.push(evidence);
+            }
+            Err(why) => {
+                ok = None;
+                ev.push(why);
+            }
+        }
+    }
+    (ok, ev.join("; "))
+}
+
+/// A pair's two numbers, or why it cannot be judged.
+fn pair(o: &Outcomes, a: &Ref, b: &Ref) -> Result<(f64, f64), String> {
+    let not = |why: String| format!("{} vs {}: not evaluated ({why})", a.label, b.label);
+    Ok((
+        value(o, &a.source).map_err(not)?,
+        value(o, &b.source).map_err(not)?,
+    ))
+}
+
+impl Checked {
+    /// The claim judged on the outcomes.
+    fn evaluate(&self, o: &Outcomes) -> Claim {
+        let parts: Vec<Result<(bool, String), String>> = match &self.test {
+            Test::Less(pairs) => pairs
+                .iter()
+                .map(|(ra, rb)| pair(o, ra, rb).map(|(a, b)| ordered(&ra.label, a, &rb.label, b)))
+                .collect(),
+            Test::Within { factor, pairs } => pairs
+                .iter()
+                .map(|(ra, rb)| {
+                    let (la, lb) = (&ra.label, &rb.label);
+                    let (a, b) = pair(o, ra, rb)?;
+                    if !(a > 0.0 && b > 0.0) {
+                        return Err(format!(
+                            "{la} vs {lb}: not evaluated ({a:.2} / {b:.2}: a ratio needs two positive numbers)"
+                        ));
+                    }
+                    let r = a / b;
+                    let inside = r.max(1.0 / r) <= *factor;
+                    Ok((
+                        inside,
+                        format!(
+                            "{la} {a:.2} / {lb} {b:.2} = {r:.2} ({} {factor}x)",
+                            if inside { "within" } else { "not within" }
+                        ),
+                    ))
+                })
+                .collect(),
+            Test::Below { bound, name, cells } => cells
+                .iter()
+                .map(|r| {
+                    value(o, &r.source)
+                        .map(|a| ordered(&r.label, a, name, *bound))
+                        .map_err(|why| format!("{} vs {name}: not evaluated ({why})", r.label))
+                })
+                .collect(),
+            Test::Spread {
+                bound,
+                name,
+                label,
+                cells,
+            } => {
+                let values: Result<Vec<f64>, String> = cells
+                    .iter()
+                    .map(|r| {
+                        value(o, &r.source).map_err(|why| format!("{}: {why}", r.label))
+                    })
+                    .collect();
+                vec![
+                    values
+                        .map(|v| {
+                            let lo = v.iter().copied().fold(f64::MAX, f64::min);
+                            let hi = v.iter().copied().fold(f64::MIN, f64::max);
+                            ordered(label, hi / lo.max(1e-12), name, *bound)
+                        })
+                        .map_err(|why| format!("{label} vs {name}: not evaluated ({why})")),
+                ]
+            }
+        };
+        let (reproduced, evidence) = judge(parts);
+        Claim {
+            id: self.id.clone(),
+            source: self.section.clone(),
+            claim: self.claim.clone(),
+            words: self.words.clone(),
+            reproduced,
+            evidence,
+            tolerance: self.tolerance.clone(),
+            wall_clock: self.wall_clock,
+            thesis: self.thesis,
         }
     }
 }
 
-/// Evaluates every claim on the outcomes.
-pub fn evaluate(o: &Outcomes) -> Vec<Claim> {
-    let mut b = Builder {
-        o,
-        claims: Vec::new(),
-    };
-    let c = |e: &str, r: &str, k: usize| cell(o, e, r, k);
-    // Chapter 4.
-    b.less(
-        "4.1",
-        "4.4, Table 4.1",
-        "CT with the exact model tracks better than PD",
-        &[("CT", c("ch4-sim1", "CT", 0), "PD", c("ch4-sim1", "PD", 0))],
-    );
-    b.less(
-        "4.2",
-        "4.4, Table 4.1",
-        "LWPR improves with training time (180 s better than 60 s)",
-        &[(
-            "LWPR 180 s",
-            c("ch4-sim1", "LWPR, 180s", 0),
-            "LWPR 60 s",
-            c("ch4-sim1", "LWPR, 60s", 0),
-        )],
-    );
-    b.less(
-        "4.3",
-        "4.4, Table 4.2",
-        "with an unknown +1 kg payload, ACT and LWPR beat CT",
-        &[
-            ("ACT", c("ch4-sim2", "ACT", 2), "CT", c("ch4-sim2", "CT", 2)),
-            (
-                "LWPR",
-                c("ch4-sim2", "LWPR", 2),
-                "CT",
-                c("ch4-sim2", "CT", 2),
-            ),
-        ],
-    );
-    b.less(
-        "4.6",
-        "4.4, Simulation III, Table 4.3",
-        "inaccurate knowledge of the dynamic parameters causes significant degradation in performance for the CT controller (+5 % error worse than +1 %)",
-        &[("CT +1 %", c("ch4-sim3", "CT", 0), "CT +5 %", c("ch4-sim3", "CT", 2))],
-    );
-    b.less(
-        "4.7",
-        "4.4, Simulation III, Table 4.3",
-        "with errors in every link's parameters the ACT controller was particularly poor in comparison to the LWPR controller, and even the CT controller",
-        &[
-            ("LWPR +1 %", c("ch4-sim3", "LWPR", 0), "ACT +1 %", c("ch4-sim3", "ACT", 0)),
-            ("LWPR +5 %", c("ch4-sim3", "LWPR", 2), "ACT +5 %", c("ch4-sim3", "ACT", 2)),
-            ("CT +1 %", c("ch4-sim3", "CT", 0), "ACT +1 %", c("ch4-sim3", "ACT", 0)),
-            ("CT +5 %", c("ch4-sim3", "CT", 2), "ACT +5 %", c("ch4-sim3", "ACT", 2)),
-        ],
-    );
-    b.less(
-        "4.4",
-        "7.1, Table 4.4",
-        "on a PE trajectory with known structure, ACT (full friction) outperforms LWPR",
-        &[(
-            "ACT full",
-            c("ch4-sim4", "ACT, full", 0),
-            "LWPR 240 s",
-            c("ch4-sim4", "LWPR, 240s", 0),
-        )],
-    );
-    // "~0" read as below 10 % of the needed torque: a bound of ours.
-    let near_zero = Some(NEAR_ZERO_SHARE);
-    b.less(
-        "4.5",
-        "4.3, 4.4, 7.1",
-        "outside its training region (0.5 Hz, masses above 1 kg, parameter errors above 10 %) LWPR predicts ~0 and the controller relies entirely on feedback (~0: below 10 % of the needed torque, our bound)",
-        &[
-            ("share at 0.50 Hz", c("ch4-generalisation", "0.50 Hz", 2), "~0", near_zero),
-            ("share at +2 kg", c("ch4-generalisation", "+2 kg", 2), "~0", near_zero),
-            (
-                "share at +20 % parameters",
-                c("ch4-generalisation", "+20% parameters", 2),
-                "~0",
-                near_zero,
-            ),
-        ],
-    );
-    // Chapter 5.
-    let f = "ch5-full-prior";
-    let g = "ch5-gravity-prior";
-    b.within(
-        "5.1a",
-        "5.3.2, Table 5.1",
-        "with the RBD prior, the performance of the GP controllers after one cycle is very similar to that of the computed torque controller (very similar: within 1.5x, our bound)",
-        1.5,
-        &[
-            ("SOGP initial", avg(o, f, "SOGP, Initial"), "CT", avg(o, f, "CT")),
-            ("SPGP initial", avg(o, f, "SPGP, Initial"), "CT", avg(o, f, "CT")),
-        ],
-    );
-    b.less(
-        "5.1",
-        "5.4, Table 5.1",
-        "with the RBD prior, LWPR starts worse than the GPs",
-        &[
-            (
-                "SOGP initial",
-                avg(o, f, "SOGP, Initial"),
-                "LWPR initial",
-                avg(o, f, "LWPR, Initial"),
-            ),
-            (
-                "SPGP initial",
-                avg(o, f, "SPGP, Initial"),
-                "LWPR initial",
-                avg(o, f, "LWPR, Initial"),
-            ),
-        ],
-    );
-    for (id, e, t) in [("5.2", f, "90s"), ("5.3", g, "150s")] {
-        let lw = format!("LWPR, {t}");
-        let so = format!("SOGP, {t}");
-        let sp = format!("SPGP, {t}");
-        b.less(
-            id,
-            "5.4, Tables 5.1-5.2",
-            &format!("every learner improves on its initial performance ({e})"),
-            &[
-                (
-                    "LWPR final",
-                    avg(o, e, &lw),
-                    "initial",
-                    avg(o, e, "LWPR, Initial"),
-                ),
-                (
-                    "SPGP final",
-                    avg(o, e, &sp),
-                    "initial",
-                    avg(o, e, "SPGP, Initial"),
-                ),
-                (
-                    "SOGP final",
-                    avg(o, e, &so),
-                    "initial",
-                    avg(o, e, "SOGP, Initial"),
-                ),
-            ],
-        );
-    }
-    b.less(
-        "5.4",
-        "5.4",
-        "after training, the learners outperform CT with the erroneous model (full prior)",
-        &[
-            (
-                "LWPR 90 s",
-                avg(o, f, "LWPR, 90s (4"),
-                "CT",
-                avg(o, f, "CT"),
-            ),
-            (
-                "SOGP 90 s",
-                avg(o, f, "SOGP, 90s (1"),
-                "CT",
-                avg(o, f, "CT"),
-            ),
-        ],
-    );
-    b.less(
-        "5.4c",
-        "5.4, Table 5.2",
-        "after 150 s with the gravity prior, the learners have compensated for friction and clearly outperform CT with the erroneous model",
-        &[
-            (
-                "LWPR 150 s",
-                avg(o, g, "LWPR, 150s (4"),
-                "CT",
-                avg(o, g, "CT"),
-            ),
-            (
-                "SPGP 150 s",
-                avg(o, g, "SPGP, 150s (1"),
-                "CT",
-                avg(o, g, "CT"),
-            ),
-            (
-                "SOGP 150 s",
-                avg(o, g, "SOGP, 150s (1"),
-                "CT",
-                avg(o, g, "CT"),
-            ),
-        ],
-    );
-    b.less_ours(
-        "5.4b",
-        "5.4 (our second LWPR setting)",
-        "after training, LWPR with std-normalised inputs (init_D = 5) outperforms CT with the erroneous model (full prior)",
-        &[(
-            "LWPR (alt) 90 s",
-            avg(o, f, "LWPR (alt), 90s"),
-            "CT",
-            avg(o, f, "CT"),
-        )],
-    );
-    b.less(
-        "5.5",
-        "5.4, Tables 5.1-5.2",
-        "initial performance with the full RBD prior is better than with the gravity prior",
-        &[
-            (
-                "LWPR full",
-                avg(o, f, "LWPR, Initial"),
-                "LWPR gravity",
-                avg(o, g, "LWPR, Initial"),
-            ),
-            (
-                "SOGP full",
-                avg(o, f, "SOGP, Initial"),
-                "SOGP gravity",
-                avg(o, g, "SOGP, Initial"),
-            ),
-        ],
-    );
-    b.less(
-        "5.6",
-        "5.3, Figures 5.4, 5.6",
-        "a prior makes the initial performance better than no prior",
-        &[
-            (
-                "LWPR gravity prior",
-                avg(o, g, "LWPR, Initial"),
-                "no prior",
-                avg(o, g, "LWPR, no prior"),
-            ),
-            (
-                "SOGP gravity prior",
-                avg(o, g, "SOGP, Initial"),
-                "no prior",
-                avg(o, g, "SOGP, no prior"),
-            ),
-        ],
-    );
-    prediction_time_claim(&mut b);
-    // Chapter 6.
-    let x = |e: &str, r: &str| avg(o, e, r);
-    b.less(
-        "6.1",
-        "6.3.1, Table 6.1",
-        "FF outperforms CT on filtered finite-difference derivatives",
-        &[("FF", x("ch6-ff-vs-ct", "FF"), "CT", x("ch6-ff-vs-ct", "CT"))],
-    );
-    let i = "ch6-init";
-    b.less(
-        "6.2",
-        "6.3.2, Table 6.2",
-        "motor babbling gives LWPR the best initial performance",
-        &[
-            (
-                "MB",
-                x(i, "LWPR MB Initial"),
-                "RBD",
-                x(i, "LWPR RBD Initial"),
-            ),
-            (
-                "MB",
-                x(i, "LWPR MB Initial"),
-                "Grav",
-                x(i, "LWPR Grav Initial"),
-            ),
-        ],
-    );
-    b.less(
-        "6.3",
-        "6.3.2, Tables 6.2-6.3",
-        "RBD initialisation starts better than gravity-only initialisation",
-        &[
-            (
-                "LWPR RBD",
-                x(i, "LWPR RBD Initial"),
-                "LWPR Grav",
-                x(i, "LWPR Grav Initial"),
-            ),
-            (
-                "SOGP RBD",
-                x(i, "SOGP RBD Initial"),
-                "SOGP Grav",
-                x(i, "SOGP Grav Initial"),
-            ),
-        ],
-    );
-    for l in ["LWPR", "SOGP"] {
-        let finals: Vec<Option<f64>> = ["RBD", "Grav", "MB"]
-            .iter()
-            .map(|s| x(i, &format!("{l} {s} Final")))
-            .collect();
-        let spread = finals
-            .iter()
-            .copied()
-            .collect::<Option<Vec<f64>>>()
-            .map(|v| {
-                let lo = v.iter().cloned().fold(f64::MAX, f64::min);
-                let hi = v.iter().cloned().fold(f64::MIN, f64::max);
-                hi / lo.max(1e-12)
-            });
-        b.less(
-            if l == "LWPR" { "6.4a" } else { "6.4b" },
-            "6.3.2, 7.1",
-            &format!("after 50 cycles the three initialisations of {l} converge (largest final error within 1.5x of the smallest)"),
-            &[("max/min final", spread, "1.5", Some(1.5))],
-        );
-    }
-    b.less(
-        "6.5",
-        "6.3.2, 7.1",
-        "the trained learners end better than FF with the inaccurate model",
-        &[
-            ("LWPR RBD final", x(i, "LWPR RBD Final"), "FF", x(i, "FF")),
-            ("SOGP RBD final", x(i, "SOGP RBD Final"), "FF", x(i, "FF")),
-        ],
-    );
-    b.less(
-        "6.6",
-        "6.3.2",
-        "SOGP initialised by motor babbling starts significantly better than FF",
-        &[("SOGP MB initial", x(i, "SOGP MB Initial"), "FF", x(i, "FF"))],
-    );
-    b.less(
-        "6.7",
-        "6.3.3, Figures 6.6-6.7",
-        "PD is worst in z (no gravity compensation); the RBD-initialised learners compensate gravity from the start",
-        &[
-            ("LWPR RBD initial z", c("ch6-pd", "LWPR RBD Initial", 2), "PD z", c("ch6-pd", "PD", 2)),
-            ("SOGP RBD initial z", c("ch6-pd", "SOGP RBD Initial", 2), "PD z", c("ch6-pd", "PD", 2)),
-        ],
-    );
-    let p = "ch6-payload";
-    b.less(
-        "6.8",
-        "6.3.4, Tables 6.4-6.5",
-        "heavier unknown payloads make the initial performance worse",
-        &[
-            (
-                "LWPR no load",
-                x(p, "LWPR No Load Initial"),
-                "55 %",
-                x(p, "LWPR 55% Initial"),
-            ),
-            (
-                "LWPR 55 %",
-                x(p, "LWPR 55% Initial"),
-                "80 %",
-                x(p, "LWPR 80% Initial"),
-            ),
-            (
-                "SOGP no load",
-                x(p, "SOGP No Load Initial"),
-                "55 %",
-                x(p, "SOGP 55% Initial"),
-            ),
-            (
-                "SOGP 55 %",
-                x(p, "SOGP 55% Initial"),
-                "80 %",
-                x(p, "SOGP 80% Initial"),
-            ),
-        ],
-    );
-    let settle = |l: &str, k: &str| {
-        o.get(p)
-            .and_then(|r| r.summary["settling_cycles"][l][k].as_f64())
-    };
-    b.less(
-        "6.9",
-        "6.3.4, Figures 6.11-6.12",
-        "after the payload is removed LWPR re-adapts faster than with the payload, and faster than SOGP",
-        &[
-            (
-                "LWPR cycles after removal",
-                settle("LWPR", "after_removal"),
-                "with the payload",
-                settle("LWPR", "with_payload"),
-            ),
-            (
-                "LWPR cycles after removal",
-                settle("LWPR", "after_removal"),
-                "SOGP",
-                settle("SOGP", "after_removal"),
-            ),
-        ],
-    );
-    let fa = "ch6-fast";
-    b.less(
-        "6.10",
-        "6.3.5, Tables 6.6-6.7",
-        "on the fast trajectory, gravity-initialised learners are worse than RBD-initialised ones",
-        &[
-            (
-                "LWPR RBD initial",
-                x(fa, "LWPR RBD Initial"),
-                "Grav",
-                x(fa, "LWPR Grav Initial"),
-            ),
-            (
-                "LWPR RBD final",
-                x(fa, "LWPR RBD Final"),
-                "Grav",
-                x(fa, "LWPR Grav Final"),
-            ),
-            (
-                "SOGP RBD initial",
-                x(fa, "SOGP RBD Initial"),
-                "Grav",
-                x(fa, "SOGP Grav Initial"),
-            ),
-        ],
-    );
-    b.less(
-        "6.11",
-        "7.1",
-        "in simulation SOGP ends at least as well as LWPR although it sees fewer points",
-        &[
-            (
-                "SOGP RBD final",
-                x(i, "SOGP RBD Final"),
-                "LWPR",
-                x(i, "LWPR RBD Final"),
-            ),
-            (
-                "SOGP Grav final",
-                x(i, "SOGP Grav Final"),
-                "LWPR",
-                x(i, "LWPR Grav Final"),
-            ),
-        ],
-    );
-    b.claims
+/// Every claim judged on the outcomes, in the definition's order.
+fn evaluate(claims: &[Checked], o: &Outcomes) -> Vec<Claim> {
+    claims.iter().map(|c| c.evaluate(o)).collect()
 }
 
-/// Figure 5.8: LWPR predicts fastest, SOGP faster than SPGP (at the largest dataset).
-fn prediction_time_claim(b: &mut Builder<'_>) {
-    let last = |key: &str| -> Option<f64> {
-        let s = b.o.get("ch5-prediction-time")?.summary.get("signals")?;
-        let (_, v) = s
-            .as_object()?
-            .iter()
-            .find(|(k, _)| k.to_lowercase() == format!("prediction_time/{key}"))?;
-        v.as_array()?.last()?.as_f64()
-    };
-    let (l, so, sp) = (last("lwpr"), last("sogp"), last("spgp"));
-    b.less(
-        "5.7",
-        "5.3.2, Figure 5.8",
-        "LWPR has the lowest prediction time; SOGP is faster than SPGP",
-        &[
-            ("LWPR us", l, "SOGP us", so),
-            ("SOGP us", so, "SPGP us", sp),
-        ],
-    );
-    if let Some(c) = b.claims.last_mut() {
-        c.wall_clock = true;
-    }
+fn bad(msg: impl Into<String>) -> ExperimentError {
+    ExperimentError::Config(msg.into())
 }
 
-/// Parses and checks the report's definition: `kind`, and every experiment a shipped
-/// one other than a claims report.
-fn prepare(text: &str) -> Result<ClaimsConfig, ExperimentError> {
+/// Checks one number reference of claim `c` (`at` names it in messages).
+fn check_ref(
+    c: &ClaimSpec,
+    at: &str,
+    r: &CellSpec,
+    experiments: &[String],
+) -> Result<Ref, ExperimentError> {
+    let here = format!("claim `{}`, {at}", c.id);
+    if r.label.trim().is_empty() {
+        return Err(bad(format!("{here}: `label` is empty")));
+    }
+    let experiment = r
+        .experiment
+        .as_ref()
+        .or(c.experiment.as_ref())
+        .ok_or_else(|| {
+            bad(format!(
+                "{here}: no `experiment` (give one here or in the claim)"
+            ))
+        })?
+        .clone();
+    if !experiments.contains(&experiment) {
+        return Err(bad(format!(
+            "{here} names the experiment `{experiment}`, which `experiments` does not list (it runs: {})",
+            experiments.join(", ")
+        )));
+    }
+    let source = match (&r.row, &r.column, &r.summary, &r.signal) {
+        (Some(row), Some(column), None, None) => {
+            let column = match column {
+                ColumnSpec::Index(i) if *i >= 0 => Column::Index(*i as usize),
+                ColumnSpec::Name(s) if s == "avg" => Column::Avg,
+                ColumnSpec::Index(i) => {
+                    return Err(bad(format!(
+                        "{here}: `column` must be a 0-based index or \"avg\", got {i}"
+                    )));
+                }
+                ColumnSpec::Name(s) => {
+                    return Err(bad(format!(
+                        "{here}: `column` must be a 0-based index or \"avg\", got \"{s}\""
+                    )));
+                }
+                ColumnSpec::Other(v) => {
+                    return Err(bad(format!(
+                        "{here}: `column` must be a 0-based index or \"avg\", got {v}"
+                    )));
+                }
+            };
+            if row.is_empty() {
+                return Err(bad(format!("{here}: `row` is empty")));
+            }
+            Source::Cell {
+                experiment,
+                row: row.clone(),
+                column,
+            }
+        }
+        (None, None, Some(pointer), None) => {
+            if !pointer.starts_with('/') {
+                return Err(bad(format!(
+                    "{here}: `summary` must be a JSON pointer starting with `/`, got `{pointer}`"
+                )));
+            }
+            Source::Summary {
+                experiment,
+                pointer: pointer.clone(),
+            }
+        }
+        (None, None, None, Some(name)) => Source::Signal {
+            experiment,
+            name: name.clone(),
+        },
+        _ => {
+            return Err(bad(format!(
+                "{here} (`{}`): give exactly one of `row` with `column`, `summary` or `signal`",
+                r.label
+            )));
+        }
+    };
+    Ok(Ref {
+        label: r.label.clone(),
+        source,
+    })
+}
+
+/// Checks one claim against the report's experiments.
+fn check_claim(c: &ClaimSpec, experiments: &[String]) -> Result<Checked, ExperimentError> {
+    let id = &c.id;
+    for (key, v) in [
+        ("section", &c.section),
+        ("words", &c.words),
+        ("claim", &c.claim),
+    ] {
+        if v.trim().is_empty() {
+            return Err(bad(format!("claim `{id}`: `{key}` is empty")));
+        }
+    }
+    let test = c.test.as_str();
+    if !matches!(test, "less" | "within" | "below" | "spread") {
+        return Err(bad(format!(
+            "claim `{id}`: unknown test `{test}` (tests: {TESTS})"
+        )));
+    }
+    // The tolerance: required by within, below and spread, refused by less.
+    let tolerance = match (test, c.tolerance) {
+        ("less", None) => {
+            if c.tolerance_source.is_some()
+                || c.tolerance_why.is_some()
+                || c.tolerance_label.is_some()
+            {
+                return Err(bad(format!(
+                    "claim `{id}`: test `less` takes no tolerance (`tolerance_*` given)"
+                )));
+            }
+            None
+        }
+        ("less", Some(_)) => {
+            return Err(bad(format!(
+                "claim `{id}`: test `less` takes no `tolerance` (use `within` for a factor)"
+            )));
+        }
+        (_, None) => {
+            return Err(bad(format!(
+                "claim `{id}`: test `{test}` needs a `tolerance` (with `tolerance_source` and `tolerance_why`)"
+            )));
+        }
+        (_, Some(t)) => {
+            if !t.is_finite() {
+                return Err(bad(format!(
+                    "claim `{id}`: `tolerance` must be finite, got {t}"
+                )));
+            }
+            if matches!(test, "within" | "spread") && t < 1.0 {
+                return Err(bad(format!(
+                    "claim `{id}`: the `tolerance` of `{test}` is a factor of at least 1, got {t}"
+                )));
+            }
+            let source = c.tolerance_source.clone().unwrap_or_default();
+            if !matches!(source.as_str(), "thesis" | "ours") {
+                return Err(bad(format!(
+                    "claim `{id}`: `tolerance_source` must be \"thesis\" (the thesis' own criterion) or \"ours\", got {}",
+                    c.tolerance_source
+                        .as_ref()
+                        .map_or("nothing".to_string(), |s| format!("\"{s}\""))
+                )));
+            }
+            let why = c.tolerance_why.clone().unwrap_or_default();
+            if why.trim().is_empty() {
+                return Err(bad(format!(
+                    "claim `{id}`: `tolerance_why` must say why the tolerance is {t}"
+                )));
+            }
+            Some(Tolerance {
+                value: t,
+                source,
+                why,
+            })
+        }
+    };
+    if c.label.is_some() != (test == "spread") {
+        return Err(bad(format!(
+            "claim `{id}`: `label` (the name of the spread) {}",
+            if test == "spread" {
+                "is needed by test `spread`"
+            } else {
+                "is only for test `spread`"
+            }
+        )));
+    }
+    let pairs = || -> Result<Vec<(Ref, Ref)>, ExperimentError> {
+        if c.cells.is_some() {
+            return Err(bad(format!(
+                "claim `{id}`: test `{test}` takes `pairs`, not `cells`"
+            )));
+        }
+        let pairs = c.pairs.as_deref().unwrap_or_default();
+        if pairs.is_empty() {
+            return Err(bad(format!(
+                "claim `{id}`: test `{test}` needs at least one pair in `pairs`"
+            )));
+        }
+        pairs
+            .iter()
+            .enumerate()
+            .map(|(k, p)| match p.as_slice() {
+                [a, b] => Ok((
+                    check_ref(c, &format!("pair {}, a", k + 1), a, experiments)?,
+                    check_ref(c, &format!("pair {}, b", k + 1), b, experiments)?,
+                )),
+                _ => Err(bad(format!(
+                    "claim `{id}`, pair {}: a pair is [a, b], got {} cells",
+                    k + 1,
+                    p.len()
+                ))),
+            })
+            .collect()
+    };
+    let cells = |least: usize| -> Result<Vec<Ref>, ExperimentError> {
+        if c.pairs.is_some() {
+            return Err(bad(format!(
+                "claim `{id}`: test `{test}` takes `cells`, not `pairs`"
+            )));
+        }
+        let cells = c.cells.as_deref().unwrap_or_default();
+        if cells.len() < least {
+            return Err(bad(format!(
+                "claim `{id}`: test `{test}` needs at least {least} cell(s) in `cells`, got {}",
+                cells.len()
+            )));
+        }
+        cells
+            .iter()
+            .enumerate()
+            .map(|(k, r)| check_ref(c, &format!("cell {}", k + 1), r, experiments))
+            .collect()
+    };
+    let bound = tolerance.as_ref().map_or(0.0, |t| t.value);
+    let name = c
+        .tolerance_label
+        .clone()
+        .unwrap_or_else(|| format!("{bound}"));
+    let test = match test {
+        "less" => Test::Less(pairs()?),
+        "within" => Test::Within {
+            factor: bound,
+            pairs: pairs()?,
+        },
+        "below" => Test::Below {
+            bound,
+            name,
+            cells: cells(1)?,
+        },
+        _ => Test::Spread {
+            bound,
+            name,
+            label: c.label.clone().unwrap_or_default(),
+            cells: cells(2)?,
+        },
+    };
+    Ok(Checked {
+        id: id.clone(),
+        section: c.section.clone(),
+        words: c.words.clone(),
+        claim: c.claim.clone(),
+        thesis: c.thesis,
+        wall_clock: c.wall_clock,
+        tolerance,
+        test,
+    })
+}
+
+/// Parses and checks the report's definition whole: `kind`, every experiment a
+/// shipped one other than a claims report (each once), and every claim (unique ids,
+/// known tests, tolerances where a test needs one and only there, every number
+/// reference well formed and naming a listed experiment).
+fn prepare(text: &str) -> Result<(ClaimsConfig, Vec<Checked>), ExperimentError> {
     let cfg: ClaimsConfig =
         toml::from_str(text).map_err(|e| ExperimentError::Config(e.to_string()))?;
     if cfg.kind != "claims" {
@@ -663,7 +700,25 @@ fn prepare(text: &str) -> Result<ClaimsConfig, ExperimentError> {
             "experiments: `{bad}` is not a shipped experiment (or is a claims report itself)"
         )));
     }
-    Ok(cfg)
+    let mut seen = HashSet::new();
+    if let Some(twice) = cfg.experiments.iter().find(|e| !seen.insert(e.as_str())) {
+        return Err(bad(format!("experiments: `{twice}` is listed twice")));
+    }
+    if cfg.claim.is_empty() {
+        return Err(bad("the report has no `[[claim]]`"));
+    }
+    let mut ids = HashSet::new();
+    let mut claims = Vec::with_capacity(cfg.claim.len());
+    for c in &cfg.claim {
+        if c.id.trim().is_empty() {
+            return Err(bad("a claim has an empty `id`"));
+        }
+        if !ids.insert(c.id.as_str()) {
+            return Err(bad(format!("claim id `{}` appears twice", c.id)));
+        }
+        claims.push(check_claim(c, &cfg.experiments)?);
+    }
+    Ok((cfg, claims))
 }
 
 /// Checks the report's definition, as [`run`] does before running anything.
@@ -675,7 +730,7 @@ pub fn check(text: &str) -> Result<(), ExperimentError> {
 /// claim evaluated on their tables.
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
-    let cfg = prepare(text)?;
+    let (cfg, checked) = prepare(text)?;
     let sub = RunOptions {
         out: None,
         config: None,
@@ -709,7 +764,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         outcomes.insert(name.clone(), o);
     }
     progress.finish();
-    let claims = evaluate(&outcomes);
+    let claims = evaluate(&checked, &outcomes);
     let rows = claims
         .iter()
         .map(|c| Row {
@@ -733,11 +788,13 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     // Only the thesis' claims are counted; ours are reported beside them.
     let (det, own): (Vec<&Claim>, Vec<&Claim>) = det.into_iter().partition(|c| c.thesis);
     let yes = det.iter().filter(|c| c.reproduced == Some(true)).count();
-    let not_reproduced: Vec<&str> = det
-        .iter()
-        .filter(|c| c.reproduced == Some(false))
-        .map(|c| c.id.as_str())
-        .collect();
+    let ids = |verdict: Option<bool>| -> Vec<&str> {
+        det.iter()
+            .filter(|c| c.reproduced == verdict)
+            .map(|c| c.id.as_str())
+            .collect()
+    };
+    let (not_reproduced, not_evaluated) = (ids(Some(false)), ids(None));
     let notes: Vec<String> = claims
         .iter()
         .map(|c| {
@@ -757,9 +814,11 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         })
         .collect();
     let mut deterministic_table = table.clone();
-    deterministic_table
-        .rows
-        .retain(|r| !clock.iter().any(|c| r.label.starts_with(&c.id)));
+    deterministic_table.rows.retain(|r| {
+        !clock
+            .iter()
+            .any(|c| r.label.starts_with(&format!("{} ", c.id)))
+    });
     let summary = json!({
         "experiment": cfg.name,
         "seed": opts.seed,
@@ -770,6 +829,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "reproduced": yes,
         "evaluated": det.iter().filter(|c| c.reproduced.is_some()).count(),
         "not_reproduced": not_reproduced,
+        "not_evaluated": not_evaluated,
         "own_claims": own,
         "notes": notes.iter().filter(|n| !n.ends_with("(wall-clock)")).collect::<Vec<_>>(),
         "timing": {
@@ -783,4 +843,338 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         summary,
         log_path: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped() -> &'static str {
+        super::super::EXPERIMENTS
+            .iter()
+            .find(|e| e.name == "thesis-claims")
+            .unwrap()
+            .config
+    }
+
+    /// A report over `ch4-sim1` and `ch6-init` with the claims `claims` (TOML).
+    fn report(claims: &str) -> String {
+        format!(
+            "kind = \"claims\"\nname = \"thesis-claims\"\nexperiments = [\"ch4-sim1\", \"ch6-init\"]\n{claims}"
+        )
+    }
+
+    const LESS: &str = r#"
+[[claim]]
+id = "t.1"
+section = "4.3, Table 4.1"
+words = "Table 4.1: PD 4.07, CT 1.80"
+claim = "CT beats PD"
+thesis = true
+test = "less"
+experiment = "ch4-sim1"
+pairs = [[{ row = "CT", column = 0, label = "CT" }, { row = "PD", column = "avg", label = "PD" }]]
+"#;
+
+    const WITHIN: &str = r#"
+[[claim]]
+id = "t.2"
+section = "5.3.2"
+words = "very similar"
+claim = "CT and PD very similar"
+thesis = true
+test = "within"
+tolerance = 1.5
+tolerance_source = "ours"
+tolerance_why = "no measure in the thesis"
+experiment = "ch4-sim1"
+pairs = [[{ row = "CT", column = 0, label = "CT" }, { row = "PD", column = 0, label = "PD" }]]
+"#;
+
+    fn err(text: &str) -> String {
+        check(text).unwrap_err().to_string()
+    }
+
+    fn outcome(rows: &[(&str, &[f64])], summary: serde_json::Value) -> Outcome {
+        let n = rows.first().map_or(0, |r| r.1.len());
+        Outcome {
+            table: Table {
+                caption: "test".into(),
+                columns: (0..n).map(|c| format!("c{c}")).collect(),
+                rows: rows
+                    .iter()
+                    .map(|(label, v)| Row {
+                        label: (*label).into(),
+                        ours: v.iter().map(|x| Some(*x)).collect(),
+                        thesis: vec![None; v.len()],
+                        sd: Vec::new(),
+                    })
+                    .collect(),
+            },
+            summary,
+            log_path: None,
+        }
+    }
+
+    /// `ch4-sim1` with PD and CT rows (the last column is the average).
+    fn sim1(pd: f64, ct: f64) -> Outcomes {
+        let mut o = Outcomes::new();
+        o.insert(
+            "ch4-sim1".into(),
+            outcome(&[("PD", &[pd, 0.0, pd]), ("CT", &[ct, 0.0, ct])], json!({})),
+        );
+        o
+    }
+
+    fn judged(text: &str, o: &Outcomes) -> Vec<Claim> {
+        let (_, checked) = prepare(text).unwrap();
+        evaluate(&checked, o)
+    }
+
+    #[test]
+    fn the_shipped_claims_parse_and_check() {
+        let (cfg, claims) = prepare(shipped()).unwrap();
+        assert_eq!(claims.len(), cfg.claim.len());
+        assert!(claims.len() >= 25, "{}", claims.len());
+        // Chapter 4's Simulation III is judged, by two claims.
+        let sim3 = claims
+            .iter()
+            .filter(|c| {
+                let refs: Vec<&Ref> = match &c.test {
+                    Test::Less(p) | Test::Within { pairs: p, .. } => {
+                        p.iter().flat_map(|(a, b)| [a, b]).collect()
+                    }
+                    Test::Below { cells, .. } | Test::Spread { cells, .. } => {
+                        cells.iter().collect()
+                    }
+                };
+                refs.iter().any(|r| {
+                    matches!(&r.source, Source::Cell { experiment, .. } if experiment == "ch4-sim3")
+                })
+            })
+            .map(|c| c.id.as_str())
+            .collect::<Vec<_>>();
+        assert_eq!(sim3, ["4.6", "4.7"]);
+        // Ours apart, the wall-clock one marked, every tolerance stated and ours.
+        let own: Vec<&str> = claims
+            .iter()
+            .filter(|c| !c.thesis)
+            .map(|c| c.id.as_str())
+            .collect();
+        assert_eq!(own, ["5.4b"]);
+        let clock: Vec<&str> = claims
+            .iter()
+            .filter(|c| c.wall_clock)
+            .map(|c| c.id.as_str())
+            .collect();
+        assert_eq!(clock, ["5.7"]);
+        let tol: Vec<(&str, f64, &str)> = claims
+            .iter()
+            .filter_map(|c| {
+                c.tolerance
+                    .as_ref()
+                    .map(|t| (c.id.as_str(), t.value, t.source.as_str()))
+            })
+            .collect();
+        assert_eq!(
+            tol,
+            [
+                ("4.5", 10.0, "ours"),
+                ("5.1a", 1.5, "ours"),
+                ("6.4a", 1.5, "ours"),
+                ("6.4b", 1.5, "ours")
+            ]
+        );
+        assert!(claims.iter().all(|c| !c.words.is_empty()));
+    }
+
+    #[test]
+    fn bad_claim_files_are_refused_with_clear_messages() {
+        assert!(check(&report(LESS)).is_ok());
+        assert!(check(&report(WITHIN)).is_ok());
+        let e = err(&report(
+            &LESS.replace("test = \"less\"", "test = \"fewer\""),
+        ));
+        assert!(
+            e.contains("claim `t.1`: unknown test `fewer` (tests: less, within, below, spread)"),
+            "{e}"
+        );
+        let e = err(&report(&format!("{LESS}{LESS}")));
+        assert!(e.contains("claim id `t.1` appears twice"), "{e}");
+        let e = err(&report(&WITHIN.replace("tolerance = 1.5\n", "")));
+        assert!(
+            e.contains("claim `t.2`: test `within` needs a `tolerance`"),
+            "{e}"
+        );
+        let e = err(&report(
+            &LESS.replace("experiment = \"ch4-sim1\"", "experiment = \"ch4-sim3\""),
+        ));
+        assert!(
+            e.contains(
+                "claim `t.1`, pair 1, a names the experiment `ch4-sim3`, which `experiments` does not list"
+            ),
+            "{e}"
+        );
+        let e = err(&report(&LESS.replace("column = 0", "column = \"mean\"")));
+        assert!(
+            e.contains("pair 1, a: `column` must be a 0-based index or \"avg\", got \"mean\""),
+            "{e}"
+        );
+        let e = err(&report(&LESS.replace("column = 0", "column = -1")));
+        assert!(e.contains("got -1"), "{e}");
+        let e = err(&report(
+            &LESS.replace("test = \"less\"", "test = \"less\"\ntolerance = 1.1"),
+        ));
+        assert!(e.contains("test `less` takes no `tolerance`"), "{e}");
+        let e = err(&report(&WITHIN.replace("\"ours\"", "\"mine\"")));
+        assert!(e.contains("`tolerance_source` must be \"thesis\""), "{e}");
+        let e = err(&report(
+            &WITHIN.replace("tolerance = 1.5", "tolerance = 0.5"),
+        ));
+        assert!(e.contains("a factor of at least 1, got 0.5"), "{e}");
+        let e = err(&report(
+            &WITHIN.replace("tolerance_why = \"no measure in the thesis\"\n", ""),
+        ));
+        assert!(e.contains("`tolerance_why` must say why"), "{e}");
+        let e = err(&report(&LESS.replace(
+            "{ row = \"CT\", column = 0, label = \"CT\" }",
+            "{ row = \"CT\", column = 0, summary = \"/x\", label = \"CT\" }",
+        )));
+        assert!(
+            e.contains("give exactly one of `row` with `column`, `summary` or `signal`"),
+            "{e}"
+        );
+        let e = err(&report(&LESS.replace(
+            "{ row = \"PD\", column = \"avg\", label = \"PD\" }]",
+            "{ row = \"PD\", column = \"avg\", label = \"PD\" }, { row = \"PD\", column = 1, label = \"x\" }]",
+        )));
+        assert!(e.contains("pair 1: a pair is [a, b], got 3 cells"), "{e}");
+        let e = err(&report(&LESS.replace(
+            "words = \"Table 4.1: PD 4.07, CT 1.80\"",
+            "words = \" \"",
+        )));
+        assert!(e.contains("claim `t.1`: `words` is empty"), "{e}");
+        let e = err(&report(&LESS.replace("thesis = true\n", "")));
+        assert!(e.contains("thesis"), "{e}");
+        let e = err(&report(""));
+        assert!(e.contains("no `[[claim]]`"), "{e}");
+        let e = err(&report(LESS).replace("\"ch6-init\"]", "\"ch6-init\", \"ch4-sim1\"]"));
+        assert!(e.contains("`ch4-sim1` is listed twice"), "{e}");
+    }
+
+    #[test]
+    fn less_and_within_judge_both_ways() {
+        let text = report(&format!("{LESS}{WITHIN}"));
+        // CT 1.0 < PD 1.2, and within 1.5x.
+        let c = judged(&text, &sim1(1.2, 1.0));
+        assert_eq!(c[0].reproduced, Some(true));
+        assert_eq!(c[0].evidence, "CT 1.00 < PD 1.20");
+        assert_eq!(c[1].reproduced, Some(true));
+        assert_eq!(c[1].evidence, "CT 1.00 / PD 1.20 = 0.83 (within 1.5x)");
+        assert_eq!(c[1].tolerance.as_ref().unwrap().source, "ours");
+        // CT 2.0 >= PD 1.0, and 2x apart.
+        let c = judged(&text, &sim1(1.0, 2.0));
+        assert_eq!(c[0].reproduced, Some(false));
+        assert_eq!(c[0].evidence, "CT 2.00 >= PD 1.00");
+        assert_eq!(c[1].reproduced, Some(false));
+        assert_eq!(c[1].evidence, "CT 2.00 / PD 1.00 = 2.00 (not within 1.5x)");
+        // Equal numbers: not less, but within.
+        let c = judged(&text, &sim1(1.0, 1.0));
+        assert_eq!(
+            (c[0].reproduced, c[1].reproduced),
+            (Some(false), Some(true))
+        );
+        // A zero cannot be judged as a ratio.
+        let c = judged(&text, &sim1(1.0, 0.0));
+        assert_eq!(c[1].reproduced, None);
+        assert!(c[1].evidence.contains("not evaluated"), "{}", c[1].evidence);
+    }
+
+    #[test]
+    fn below_spread_summaries_signals_and_missing_numbers() {
+        let text = report(
+            r#"
+[[claim]]
+id = "b"
+section = "s"
+words = "w"
+claim = "c"
+thesis = true
+test = "below"
+tolerance = 10.0
+tolerance_source = "ours"
+tolerance_why = "y"
+tolerance_label = "~0"
+experiment = "ch6-init"
+cells = [{ row = "LWPR RBD Final", column = "avg", label = "RBD" }, { row = "LWPR Grav", column = 0, label = "Grav" }]
+
+[[claim]]
+id = "s"
+section = "s"
+words = "w"
+claim = "c"
+thesis = true
+test = "spread"
+label = "max/min final"
+tolerance = 1.5
+tolerance_source = "thesis"
+tolerance_why = "y"
+experiment = "ch6-init"
+cells = [{ row = "LWPR RBD Final", column = "avg", label = "RBD" }, { row = "LWPR Grav", column = "avg", label = "Grav" }]
+
+[[claim]]
+id = "o"
+section = "s"
+words = "w"
+claim = "c"
+thesis = false
+test = "less"
+experiment = "ch6-init"
+pairs = [[{ summary = "/settle/after", label = "after" }, { signal = "time/x", label = "x" }]]
+
+[[claim]]
+id = "m"
+section = "s"
+words = "w"
+claim = "c"
+thesis = true
+test = "less"
+experiment = "ch6-init"
+pairs = [[{ row = "SOGP", column = 0, label = "SOGP" }, { row = "FF", column = 9, label = "FF" }]]
+"#,
+        );
+        let mut o = Outcomes::new();
+        o.insert(
+            "ch6-init".into(),
+            outcome(
+                &[
+                    ("LWPR RBD Final", &[4.0, 6.0]),
+                    ("LWPR Grav Final", &[12.0, 9.0]),
+                ],
+                json!({ "settle": { "after": 3 }, "signals": { "time/x": [9.0, 2.0] } }),
+            ),
+        );
+        let c = judged(&text, &o);
+        // 6 and 12 below 10: not all.
+        assert_eq!(c[0].reproduced, Some(false));
+        assert_eq!(c[0].evidence, "RBD 6.00 < ~0 10.00; Grav 12.00 >= ~0 10.00");
+        // 9 / 6 = 1.5 is not below 1.5.
+        assert_eq!(c[1].reproduced, Some(false));
+        assert_eq!(c[1].evidence, "max/min final 1.50 >= 1.5 1.50");
+        assert_eq!(c[1].tolerance.as_ref().unwrap().source, "thesis");
+        // Summary 3 against the signal's last value 2; ours, not the thesis'.
+        assert_eq!((c[2].reproduced, c[2].thesis), (Some(false), false));
+        assert_eq!(c[2].evidence, "after 3.00 >= x 2.00");
+        // A row that is not there: not evaluated, saying why.
+        assert_eq!(c[3].reproduced, None);
+        assert_eq!(
+            c[3].evidence,
+            "SOGP vs FF: not evaluated (`ch6-init` has no row starting `SOGP`)"
+        );
+        // Smaller numbers reverse the first two.
+        o.get_mut("ch6-init").unwrap().table.rows[1].ours = vec![Some(5.0), Some(7.0)];
+        let c = judged(&text, &o);
+        assert_eq!((c[0].reproduced, c[1].reproduced), (Some(true), Some(true)));
+        assert_eq!(c[1].evidence, "max/min final 1.17 < 1.5 1.50");
+    }
 }
