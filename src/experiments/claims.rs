@@ -738,21 +738,27 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         seeds: 1,
         ..opts.clone()
     };
+    // With `--out DIR`, every experiment writes its own outputs (and log) to
+    // `DIR/<experiment>/`.
+    let sub_out = |name: &str| RunOptions {
+        out: opts.out.as_ref().map(|d| d.join(name)),
+        ..sub.clone()
+    };
     // On the bounded pool (see `pool`): at most as many at once as the machine has
     // cores, results in the listed order; their own parallel runs share the same cores.
     let mut outcomes = Outcomes::new();
-    let sub = &sub;
-    let progress = Progress::new(opts.progress, cfg.experiments.len() as u64, "experiments");
+    let progress = Progress::from_options(opts, cfg.experiments.len() as u64, "experiments");
     progress.message("running the chapters");
     let jobs: Vec<_> = cfg
         .experiments
         .iter()
         .map(|name| {
             let progress = progress.clone();
+            let o = sub_out(name);
             move || {
-                let o = super::run(name, sub);
+                let r = super::run(name, &o);
                 progress.inc(1);
-                o
+                r
             }
         })
         .collect();
@@ -819,12 +825,28 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             .iter()
             .any(|c| r.label.starts_with(&format!("{} ", c.id)))
     });
+    let log_path = match &opts.out {
+        Some(dir) => Some(write_log(dir, &cfg.experiments, &outcomes, &claims)?),
+        None => None,
+    };
+    // Every experiment's per-run tick statistics (deterministic clock; wall clock
+    // under `timing`).
+    let ticks: serde_json::Map<String, serde_json::Value> = outcomes
+        .iter()
+        .map(|(name, o)| (name.clone(), o.summary["ticks"].clone()))
+        .collect();
+    let wall_ticks: serde_json::Map<String, serde_json::Value> = outcomes
+        .iter()
+        .map(|(name, o)| (name.clone(), o.summary["timing"]["ticks"].clone()))
+        .collect();
     let summary = json!({
         "experiment": cfg.name,
         "seed": opts.seed,
         "quick": opts.quick,
         "settings": serde_json::to_value(&cfg).map_err(ExperimentError::io)?,
         "table": deterministic_table,
+        "log": log_path.as_ref().map(|p| p.display().to_string()),
+        "ticks": ticks,
         "claims": det,
         "reproduced": yes,
         "evaluated": det.iter().filter(|c| c.reproduced.is_some()).count(),
@@ -834,6 +856,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         "notes": notes.iter().filter(|n| !n.ends_with("(wall-clock)")).collect::<Vec<_>>(),
         "timing": {
             "wall_s": wall.elapsed().as_secs_f64(),
+            "ticks": wall_ticks,
             "claims": clock,
             "notes": notes.iter().filter(|n| n.ends_with("(wall-clock)")).collect::<Vec<_>>(),
         },
@@ -841,8 +864,60 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     Ok(Outcome {
         table,
         summary,
-        log_path: None,
+        log_path,
     })
+}
+
+/// The report's MCAP log `dir/run.mcap`: a metadata record `experiment` (`name`, `log`:
+/// its own log, relative to `dir`) per experiment run, one `claim` (`id`, `section`,
+/// `thesis`, `verdict`, `evidence`) per claim, and the channel `/claims`
+/// (`index`, `reproduced`: 1, 0, or NaN when not evaluated) with one message per claim
+/// at `t = index` s.
+fn write_log(
+    dir: &std::path::Path,
+    experiments: &[String],
+    outcomes: &Outcomes,
+    claims: &[Claim],
+) -> Result<std::path::PathBuf, ExperimentError> {
+    std::fs::create_dir_all(dir).map_err(ExperimentError::io)?;
+    let file = crate::atomic::TempFile::new(&dir.join("run.mcap"));
+    let sim = ExperimentError::sim;
+    let mut log = invdyn_sim::McapLog::create(file.path()).map_err(sim)?;
+    for name in experiments {
+        let has_log = outcomes.get(name).is_some_and(|o| o.log_path.is_some());
+        let rel = if has_log {
+            format!("{name}/run.mcap")
+        } else {
+            String::new()
+        };
+        log.write_metadata("experiment", &[("experiment", name), ("log", &rel)])
+            .map_err(sim)?;
+    }
+    let ch = log
+        .add_channel("/claims", &["index", "reproduced"])
+        .map_err(sim)?;
+    for (i, c) in claims.iter().enumerate() {
+        let verdict = match c.reproduced {
+            Some(true) => "reproduced",
+            Some(false) => "not reproduced",
+            None => "not evaluated",
+        };
+        log.write_metadata(
+            "claim",
+            &[
+                ("id", c.id.as_str()),
+                ("section", c.source.as_str()),
+                ("thesis", if c.thesis { "true" } else { "false" }),
+                ("verdict", verdict),
+                ("evidence", c.evidence.as_str()),
+            ],
+        )
+        .map_err(sim)?;
+        let v = c.reproduced.map_or(f64::NAN, |r| if r { 1.0 } else { 0.0 });
+        log.write(ch, i as f64, &[&[i as f64], &[v]]).map_err(sim)?;
+    }
+    log.finish().map_err(sim)?;
+    file.commit().map_err(ExperimentError::io)
 }
 
 #[cfg(test)]
