@@ -1,8 +1,10 @@
 //! `invdyn.experiments()` and `invdyn.run(...)`: the thesis' experiments of the umbrella
 //! crate (`invdyn::experiments`), run with the GIL released; the result's table, JSON
 //! summary and signals (numpy arrays) go back to Python, where `invdyn._run` wraps them.
+//! A run's progress goes to stderr as a bar or to a Python callable (see [`Reporter`]).
 
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 
 use numpy::IntoPyArray;
 use numpy::ndarray::{Array1, Array2};
@@ -10,10 +12,10 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyString};
 use serde_json::Value;
 
-use invdyn::experiments::{EXPERIMENTS, RunOptions};
+use invdyn::experiments::{EXPERIMENTS, ProgressEvent, ProgressHook, RunOptions};
 
 use crate::convert::{from_json, to_py};
-use crate::error::{OrRaise, raise};
+use crate::error::{OrRaise, lock, raise};
 
 /// `{name: description}` of every shipped experiment, in the order `invdyn list` shows.
 #[pyfunction]
@@ -119,12 +121,74 @@ fn signals<'py>(py: Python<'py>, summary: &Value) -> PyResult<Bound<'py, PyDict>
     Ok(d)
 }
 
+/// A Python callable `f(done, total, message)` receiving a run's progress, and the
+/// first exception it raised.
+///
+/// The run calls it from its own threads with the GIL released; each call re-acquires
+/// the GIL. Once it has raised, it is not called again; the run goes on to its end and
+/// [`run_experiment`] then raises that exception.
+struct Reporter {
+    callback: Py<PyAny>,
+    error: Mutex<Option<PyErr>>,
+}
+
+impl Reporter {
+    /// The hook of `RunOptions::on_progress` that calls the callback.
+    fn hook(self: &Arc<Self>) -> ProgressHook {
+        let me = Arc::clone(self);
+        Arc::new(move |e: &ProgressEvent<'_>| {
+            // The lock is taken before the GIL, and no lock is taken while holding the
+            // GIL, so that a callback releasing the GIL cannot deadlock another thread.
+            let mut error = lock(&me.error);
+            if error.is_some() {
+                return;
+            }
+            Python::attach(|py| {
+                if let Err(err) = me.callback.call1(py, (e.done, e.total, e.message)) {
+                    *error = Some(err);
+                }
+            });
+        })
+    }
+}
+
+/// `progress`: `None` or `False` (nothing), `True` (a bar on stderr) or a callable.
+fn progress_option(obj: &Bound<'_, PyAny>) -> PyResult<(bool, Option<Arc<Reporter>>)> {
+    if obj.is_none() {
+        return Ok((false, None));
+    }
+    if let Ok(b) = obj.cast::<PyBool>() {
+        return Ok((b.is_true(), None));
+    }
+    if obj.is_callable() {
+        return Ok((
+            false,
+            Some(Arc::new(Reporter {
+                callback: obj.clone().unbind(),
+                error: Mutex::new(None),
+            })),
+        ));
+    }
+    Err(raise(format!(
+        "`progress` must be None, a bool or a callable f(done, total, message), got {}",
+        type_name(obj)
+    )))
+}
+
 /// Runs a shipped experiment (`invdyn run NAME`) with the GIL released and returns
 /// `{"table": {caption, columns, rows}, "summary": dict, "signals": {name: array},
 /// "log_path": str | None}`. Every argument is checked here, so that a wrong type raises
 /// `InvdynError` (a `ValueError`) like the core's own errors.
+///
+/// `progress`: `True` shows the core's bar on stderr; a callable `f(done, total,
+/// message)` is called as the run advances (see [`Reporter`]): if it raises, the run
+/// still completes and its first exception is raised here instead of returning (if the
+/// run failed too, the run's `InvdynError` is raised with that exception as its cause).
+/// Runs over `seeds > 1` report no progress.
 #[pyfunction]
-#[pyo3(signature = (name, quick, seed, config, out, seeds))]
+#[pyo3(signature = (name, quick, seed, config, out, seeds, progress=None))]
+// The Python signature of `invdyn.run`, one argument each.
+#[allow(clippy::too_many_arguments)]
 pub fn run_experiment<'py>(
     py: Python<'py>,
     name: &Bound<'py, PyAny>,
@@ -133,6 +197,7 @@ pub fn run_experiment<'py>(
     config: &Bound<'py, PyAny>,
     out: &Bound<'py, PyAny>,
     seeds: &Bound<'py, PyAny>,
+    progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let name = name
         .cast::<PyString>()
@@ -151,18 +216,32 @@ pub fn run_experiment<'py>(
     if seeds == 0 {
         return Err(raise("`seeds` must be at least 1"));
     }
+    let (bar, reporter) = match progress {
+        Some(p) => progress_option(p)?,
+        None => (false, None),
+    };
     let opts = RunOptions {
         quick,
         seed,
         out: path("out", out)?,
         config: path("config", config)?,
-        progress: false,
+        progress: bar,
         seeds: usize::try_from(seeds)
             .map_err(|_| raise(format!("`seeds` {seeds} is too large")))?,
+        // The runs over several seeds have no progress display (the core's `over_seeds`
+        // turns the bar off); the callback is left out likewise.
+        on_progress: reporter.as_ref().filter(|_| seeds == 1).map(Reporter::hook),
     };
-    let outcome = py
-        .detach(move || invdyn::experiments::run(&name, &opts))
-        .or_raise()?;
+    let outcome = py.detach(move || invdyn::experiments::run(&name, &opts));
+    let callback_error = reporter.and_then(|r| lock(&r.error).take());
+    let outcome = match (outcome.or_raise(), callback_error) {
+        (Ok(o), None) => o,
+        (Ok(_), Some(e)) => return Err(e),
+        (Err(e), cause) => {
+            e.set_cause(py, cause);
+            return Err(e);
+        }
+    };
     let d = PyDict::new(py);
     d.set_item("table", to_py(py, &outcome.table)?)?;
     d.set_item("summary", from_json(py, &outcome.summary)?)?;

@@ -169,6 +169,52 @@ def test_run_releases_the_gil():
     assert np.max(np.diff(stamps)) < duration / 2
 
 
+# The quickest experiment that counts its work (a chapter-6 run of a few cycles).
+PROGRESS_RUN = "ch6-pd"
+
+
+def test_progress_callback_sees_the_work_done():
+    seen = []
+
+    def report(done, total, message):
+        seen.append((done, total, message))
+
+    r = invdyn.run(PROGRESS_RUN, quick=True, progress=report)
+    assert seen, "no progress reported: does the run build its Progress with Progress::from_options?"
+    done = [d for d, _, _ in seen]
+    (total,) = {t for _, t, _ in seen}
+    assert all(type(d) is int for d in done) and total > 0
+    assert all(a <= b for a, b in zip(done, done[1:])), done
+    assert done[0] < total and done[-1] == total and done.count(total) == 1
+    assert all(isinstance(m, str) for _, _, m in seen) and PROGRESS_RUN in seen[0][2]
+    # rate-limited: about one call per percent at most (plus messages and 100 ms ticks)
+    assert len(seen) <= 150, len(seen)
+    # watching does not change the result; progress=True (a bar on stderr) neither
+    for progress in (None, True):
+        again = invdyn.run(PROGRESS_RUN, quick=True, progress=progress)
+        assert [row["ours"] for row in again.table] == [row["ours"] for row in r.table]
+
+
+def test_progress_callback_that_raises_raises_after_the_run():
+    calls = []
+
+    def broken(done, total, message):
+        calls.append(done)
+        raise RuntimeError(f"callback failed at {done} of {total}")
+
+    with pytest.raises(RuntimeError, match="callback failed at 0 of"):
+        invdyn.run(PROGRESS_RUN, quick=True, progress=broken)
+    assert len(calls) == 1, "not called again after raising"
+    # the extension still works
+    assert invdyn.run(PROGRESS_RUN, quick=True, progress=lambda *a: None).table
+
+
+def test_progress_callback_not_called_over_seeds():
+    seen = []
+    r = invdyn.run(PROGRESS_RUN, quick=True, seeds=2, progress=lambda *a: seen.append(a))
+    assert seen == [] and r.table
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [
@@ -182,6 +228,7 @@ def test_run_releases_the_gil():
         (dict(name="ch4-sim1", config=3), "`config` must be None or a path"),
         (dict(name="ch4-sim1", out=[1]), "`out` must be None or a path"),
         (dict(name="ch4-sim1", config="/no/such/config.toml"), "config: /no/such/config.toml"),
+        (dict(name="ch4-sim1", progress=3), "`progress` must be None, a bool or a callable"),
     ],
 )
 def test_bad_input_raises_value_error(kwargs, match):

@@ -63,6 +63,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
             config: args.config.clone(),
             progress: true,
             seeds: args.seeds,
+            on_progress: None,
         },
     )?;
     let mut s = o.table.to_text();

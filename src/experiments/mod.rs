@@ -59,6 +59,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
+pub use progress::{ProgressEvent, ProgressHook};
 pub use report::{Row, Table};
 
 /// What can go wrong in an experiment.
@@ -119,7 +120,7 @@ impl ExperimentError {
 }
 
 /// How to run an experiment.
-#[derive(Debug, Clone, Default)]
+#[derive(Clone, Default)]
 pub struct RunOptions {
     /// Shorten every duration (for tests).
     pub quick: bool,
@@ -134,6 +135,23 @@ pub struct RunOptions {
     /// Repeat over this many seeds (`seed`, `seed + 1`, ...) in parallel and report
     /// mean +- sd (0 or 1: a single run).
     pub seeds: usize,
+    /// Receives the run's progress (ticks or experiments done of the total, and what is
+    /// being done), whether or not `progress` shows a bar; see [`ProgressHook`].
+    pub on_progress: Option<ProgressHook>,
+}
+
+impl std::fmt::Debug for RunOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("quick", &self.quick)
+            .field("seed", &self.seed)
+            .field("out", &self.out)
+            .field("config", &self.config)
+            .field("progress", &self.progress)
+            .field("seeds", &self.seeds)
+            .field("on_progress", &self.on_progress.as_ref().map(|_| "hook"))
+            .finish()
+    }
 }
 
 /// The result of a run.

@@ -1,7 +1,7 @@
 """Type stubs of the compiled module ``invdyn._invdyn``."""
 
 import os
-from typing import Any, Dict, List, Literal, Optional, Tuple, TypedDict, Union, final
+from typing import Any, Callable, Dict, List, Literal, Optional, Tuple, TypedDict, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -303,7 +303,10 @@ def run_experiment(
     config: Optional[_PathLike],
     out: Optional[_PathLike],
     seeds: int,
+    progress: Union[None, bool, Callable[[int, int, str], Any]] = None,
 ) -> Dict[str, Any]:
     """Runs an experiment with the GIL released: ``{"table": {caption, columns, rows},
-    "summary": dict, "signals": {name: array}, "log_path": str | None}``. Use
-    :func:`invdyn.run`, which wraps the result in a :class:`invdyn.RunResult`."""
+    "summary": dict, "signals": {name: array}, "log_path": str | None}``. ``progress``:
+    ``True`` for a bar on stderr, or ``f(done, total, message)`` called as the run
+    advances (its first exception is raised after the run). Use :func:`invdyn.run`,
+    which wraps the result in a :class:`invdyn.RunResult`."""

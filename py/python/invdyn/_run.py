@@ -7,7 +7,7 @@ with the GIL released; this module only wraps what comes back.
 import json
 import os
 from pathlib import Path
-from typing import Any, Dict, Iterator, List, Mapping, Optional, Sequence, Union, overload
+from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Sequence, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +18,8 @@ __all__ = ["RunResult", "Table", "run"]
 
 _PathLike = Union[str, "os.PathLike[str]"]
 Row = Dict[str, Any]
+# `progress=`: None / False, True (a bar on stderr) or f(done, total, message).
+_Progress = Union[None, bool, Callable[[int, int, str], Any]]
 
 
 def _cell(v: Optional[float], sd: Optional[float] = None) -> str:
@@ -177,6 +179,7 @@ def run(
     out: Optional[_PathLike] = None,
     *,
     seeds: int = 1,
+    progress: _Progress = None,
 ) -> RunResult:
     """Runs the shipped experiment ``name`` (see :func:`invdyn.experiments`), as
     ``invdyn run NAME`` does, with the GIL released.
@@ -187,6 +190,17 @@ def run(
     into that folder; ``seeds > 1`` repeats over consecutive seeds in parallel and
     reports mean +- sd. Raises :class:`invdyn.InvdynError` (a ``ValueError``) for an
     unknown name, a bad argument or a failed run.
+
+    ``progress=True`` draws a progress bar on stderr (as ``invdyn run`` does);
+    ``progress=f`` calls ``f(done, total, message)`` as the run advances: ``done`` of
+    ``total`` units of work (simulated ticks; experiments for ``thesis-claims``), never
+    decreasing, at most about every 1 % or 100 ms, and a last time with ``done ==
+    total``; ``message`` says what runs now. ``f`` is called from the run's threads with
+    the GIL held, one call at a time; it should return quickly. If ``f`` raises, it is not
+    called again, the run completes, and then ``run`` raises that exception (if the run
+    failed as well, its :class:`invdyn.InvdynError` is raised, caused by ``f``'s
+    exception). Only experiments that count their work report progress (chapters 5 and
+    6, ``thesis-claims``); with ``seeds > 1`` the repeated runs report none.
     """
-    r = _invdyn.run_experiment(name, quick, seed, config, out, seeds)
+    r = _invdyn.run_experiment(name, quick, seed, config, out, seeds, progress)
     return RunResult(name, Table.from_json(r["table"]), r["summary"], r["signals"], r["log_path"])
