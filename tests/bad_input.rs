@@ -101,7 +101,7 @@ fn definitions_are_checked_whole_before_anything_runs() {
             "ch6-ff-vs-ct",
             "period",
             "1e9",
-            &["`period`", "MAX_TRAJECTORY_S"][..],
+            &["`trajectory.period`", "MAX_TRAJECTORY_S"][..],
         ),
         // Ran for ever.
         (
@@ -129,16 +129,11 @@ fn definitions_are_checked_whole_before_anything_runs() {
             "ch6-ff-vs-ct",
             "lwpr_hz",
             "nan",
-            &["`lwpr_hz`", "MAX_RATE_HZ"][..],
+            &["`rates.lwpr_hz`", "MAX_RATE_HZ"][..],
         ),
-        ("ch6-init", "hyper_hz", "0.0", &["`hyper_hz`"][..]),
-        ("ch5-full-prior", "gp_hz", "inf", &["`gp_hz`"][..]),
-        (
-            "ch4-sim2",
-            "update_hz",
-            "-5.0",
-            &["`control.update_hz`"][..],
-        ),
+        ("ch6-init", "hyper_hz", "0.0", &["`rates.hyper_hz`"][..]),
+        ("ch5-full-prior", "gp_hz", "inf", &["`rates.gp_hz`"][..]),
+        ("ch4-sim2", "lwpr_hz", "-5.0", &["`rates.lwpr_hz`"][..]),
         (
             "ch6-fast",
             "cycles",
@@ -149,9 +144,9 @@ fn definitions_are_checked_whole_before_anything_runs() {
             "ch6-init",
             "capacity",
             "100000",
-            &["`capacity`", "MAX_GP_CAPACITY"][..],
+            &["`gp.capacity`", "MAX_GP_CAPACITY"][..],
         ),
-        ("ch5-full-prior", "train_s", "nan", &["`train_s`"][..]),
+        ("ch5-full-prior", "train", "nan", &["`durations.train`"][..]),
         (
             "ch5-gravity-prior",
             "points",
@@ -180,13 +175,13 @@ fn definitions_are_checked_whole_before_anything_runs() {
             "ch5-prediction-time",
             "checkpoints",
             "[2000, 9223372036854775807]",
-            &["`checkpoints`", "MAX_TRAINING_POINTS"][..],
+            &["`measure.checkpoints`", "MAX_TRAINING_POINTS"][..],
         ),
         (
             "ch5-prediction-time",
             "queries",
             "100000",
-            &["`queries`"][..],
+            &["`measure.queries`"][..],
         ),
         (
             "ch4-generalisation",

@@ -282,10 +282,7 @@ fn bad_definitions_are_refused() {
             "kind = \"claims\"\nname = \"c\"\nexperiments = [\"nope\"]\n".to_string(),
             "`nope`",
         ),
-        (
-            base.replace("model_error = -0.15", "model_error = nan"),
-            "model_error",
-        ),
+        (base.replace("error = -0.15", "error = nan"), "model.error"),
         (
             base.replace(
                 "ik_seed = [0.0, 1.0122909661567112, 1.2217304763960306]",

@@ -105,7 +105,10 @@ fn out_dir_and_seeds() {
         summary["invdyn"]["git_commit"].as_str(),
         option_env!("INVDYN_GIT_COMMIT")
     );
-    assert!(summary["ticks"]["p99_us"].as_f64().is_some());
+    // Per-run tick statistics, by run.
+    let ticks = summary["ticks"].as_object().unwrap();
+    assert!(ticks.len() >= 5, "{ticks:?}");
+    assert!(ticks.values().all(|t| t["p99_us"].as_f64().is_some()));
     assert!(
         std::fs::read_to_string(dir.path().join("table.md"))
             .unwrap()
@@ -114,6 +117,21 @@ fn out_dir_and_seeds() {
     let log = std::fs::read(o.log_path.unwrap()).unwrap();
     let n = mcap::MessageStream::new(&log).unwrap().count();
     assert!(n > 1000, "{n} messages");
+    // One segment per run, in the table's order, on one time axis.
+    let runs = segments(&log);
+    let labels: Vec<&str> = runs.iter().map(|r| r["label"].as_str()).collect();
+    assert_eq!(labels, ["PD slow", "PD fast", "CT slow", "CT fast", "LWPR"]);
+    for (i, r) in runs.iter().enumerate() {
+        assert_eq!(r["index"], i.to_string());
+        let (start, end): (f64, f64) = (r["start_s"].parse().unwrap(), r["end_s"].parse().unwrap());
+        assert!(end > start, "{r:?}");
+        if i > 0 {
+            assert_eq!(
+                start.to_bits(),
+                runs[i - 1]["end_s"].parse::<f64>().unwrap().to_bits()
+            );
+        }
+    }
     // Written under temporary names and renamed: exactly the three outputs are left.
     let mut names: Vec<String> = std::fs::read_dir(dir.path())
         .unwrap()
@@ -256,11 +274,83 @@ fn every_shipped_definition_passes_the_checks() {
         .find(|e| e.name == "ch4-sim1")
         .unwrap()
         .config;
-    let bad = sim1.replace("update_hz = 200.0", "update_hz = 2000.0");
+    let bad = sim1.replace("lwpr_hz = 200.0", "lwpr_hz = 2000.0");
     assert_ne!(bad, sim1);
     let e = check(&bad, &RunOptions::default()).unwrap_err().to_string();
     assert!(
-        e.contains("control.update_hz") && e.contains("MAX_RATE_HZ"),
+        e.contains("rates.lwpr_hz") && e.contains("MAX_RATE_HZ"),
         "{e}"
     );
+    // Every definition names its kind; without one it is refused, naming the kinds.
+    let e = check(&sim1.replace("kind = \"ch4\"", ""), &RunOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("kind") && e.contains("prediction-time"), "{e}");
+    // A chapter-5 file read as chapter 4's (or any kind's file under another kind) is
+    // refused by the runner's own keys.
+    let e = check(
+        &sim1.replace("kind = \"ch4\"", "kind = \"ch5\""),
+        &RunOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("unknown field"), "{e}");
+}
+
+/// The `run` metadata records of an MCAP log, in file order.
+fn segments(log: &[u8]) -> Vec<std::collections::BTreeMap<String, String>> {
+    let summary = mcap::Summary::read(log).unwrap().unwrap();
+    let mut records: Vec<_> = summary
+        .metadata_indexes
+        .iter()
+        .map(|i| (i.offset, mcap::read::metadata(log, i).unwrap()))
+        .filter(|(_, m)| m.name == "run")
+        .collect();
+    records.sort_by_key(|(offset, _)| *offset);
+    records.into_iter().map(|(_, m)| m.metadata).collect()
+}
+
+/// The topics of an MCAP log.
+fn topics(log: &[u8]) -> std::collections::BTreeSet<String> {
+    mcap::MessageStream::new(log)
+        .unwrap()
+        .map(|m| m.unwrap().channel.topic.clone())
+        .collect()
+}
+
+#[test]
+fn every_kind_of_experiment_writes_a_segmented_log() {
+    for (name, runs, own) in [
+        ("ch6-pd", 3, None),
+        ("ch5-prediction-time", 1, Some("/prediction_time")),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(
+            name,
+            &RunOptions {
+                quick: true,
+                out: Some(dir.path().to_path_buf()),
+                ..RunOptions::default()
+            },
+        )
+        .unwrap();
+        let log = std::fs::read(o.log_path.as_ref().unwrap()).unwrap();
+        assert_eq!(segments(&log).len(), runs, "{name}");
+        let t = topics(&log);
+        for want in [
+            "/desired",
+            "/measured",
+            "/command",
+            "/prediction",
+            "/latency",
+            "/learner",
+        ] {
+            assert!(t.contains(want), "{name}: {t:?}");
+        }
+        assert!(t.iter().all(|t| !t.contains(' ')), "{name}: {t:?}");
+        if let Some(own) = own {
+            assert!(t.contains(own), "{name}: {t:?}");
+        }
+        assert_eq!(o.summary["log"], o.log_path.unwrap().display().to_string());
+    }
 }

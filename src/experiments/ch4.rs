@@ -43,12 +43,11 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::closed_loop::Errors;
-use super::definition::{Gains as GainsSection, Kind, Rates};
 use super::cycles::{CycleTrace, trace_signals};
+use super::definition::{Gains as GainsSection, Kind, Rates};
 use super::limits::DT;
 use super::plan::{
-    ControllerSpec, Init, Law, Learned, Learner, Phase, PlantChange, Prior, Record, RunSpec,
-    TASK,
+    ControllerSpec, Init, Law, Learned, Learner, Phase, PlantChange, Prior, Record, RunSpec, TASK,
 };
 use super::progress::Progress;
 use super::rig::Rig;
@@ -226,10 +225,7 @@ fn cfg_err(e: impl std::fmt::Display) -> ExperimentError {
 /// One settling cycle (learning off), then one evaluated cycle: how PD, CT and a
 /// trained learner are measured.
 fn settle_and_evaluate(traj: usize) -> [Phase; 2] {
-    [
-        Phase::cycles(traj, 1).learning(false),
-        evaluated(traj),
-    ]
+    [Phase::cycles(traj, 1).learning(false), evaluated(traj)]
 }
 
 /// One evaluated cycle, learning off, task errors and a trace.
@@ -240,12 +236,7 @@ fn evaluated(traj: usize) -> Phase {
 impl Ch4 {
     /// The true plant for a condition.
     fn plant_model(&self, payload: f64, error: f64) -> Result<Model, ExperimentError> {
-        plant_model(
-            &self.nominal,
-            self.cfg.plant.friction,
-            payload,
-            error,
-        )
+        plant_model(&self.nominal, self.cfg.plant.friction, payload, error)
     }
 
     /// The table's rig on these plants (0: the nominal one) and trajectories.
@@ -259,13 +250,13 @@ impl Ch4 {
     fn lwpr(&self, traj: &JointTrajectory) -> Result<ControllerSpec, ExperimentError> {
         let mut cfg = self.lwpr_cfg.clone();
         resolve_lwpr_norm(&mut cfg, traj)?;
-        Ok(ControllerSpec::new(Law::Learned(Learned {
+        Ok(ControllerSpec::new(Law::Learned(Box::new(Learned {
             learner: Learner::Lwpr(cfg),
             prior: None,
             init: Init::Fresh,
             update_hz: self.lwpr_hz,
             background_hz: None,
-        })))
+        }))))
     }
 
     /// Every run, in parallel; the records in order.
@@ -685,10 +676,7 @@ fn pe(ctx: &Ch4) -> Result<JointTrajectory, ExperimentError> {
 
 /// Parses and validates a chapter-4 definition (see `Ch4Config::validate`): the
 /// definition, its robot, the `--quick` divisor in force and the ticks it simulates.
-fn prepare(
-    text: &str,
-    opts: &RunOptions,
-) -> Result<(Ch4Config, Model, f64, u64), ExperimentError> {
+fn prepare(text: &str, opts: &RunOptions) -> Result<(Ch4Config, Model, f64, u64), ExperimentError> {
     let cfg: Ch4Config = toml::from_str(text).map_err(cfg_err)?;
     let nominal = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
     limits::quick_divisor(cfg.quick_divisor)?;
@@ -896,7 +884,11 @@ fn sim1(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> 
     let rows = vec![
         row("PD", "PD", pairs(&[e(0, 1)?, e(1, 1)?]))?,
         row("CT", "CT", pairs(&[e(2, 1)?, e(3, 1)?]))?,
-        row("LWPR Initial", "LWPR Initial", pairs(&[lw.task(0)?, lw.task(5)?]))?,
+        row(
+            "LWPR Initial",
+            "LWPR Initial",
+            pairs(&[lw.task(0)?, lw.task(5)?]),
+        )?,
         row(
             "LWPR, 60s",
             "LWPR, 60s",
@@ -974,7 +966,11 @@ fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError>
             Phase::seconds(0, d.extra).plant(PlantChange::Swap(c))
         } else {
             let ph = Phase::seconds(0, d.extra).plant(PlantChange::Reset);
-            if payload != 0.0 { ph.payload(payload) } else { ph }
+            if payload != 0.0 {
+                ph.payload(payload)
+            } else {
+                ph
+            }
         };
         specs.push(RunSpec::new(
             format!("{} {c}", labels[3]),
@@ -1072,7 +1068,11 @@ fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> 
             );
         }
         // Thesis 4.4: "only partial knowledge ... (in this case only viscous friction)".
-        specs.push(ch.act(format!("{} {c}", labels[2]), c, AdaptiveFriction::ViscousOnly));
+        specs.push(ch.act(
+            format!("{} {c}", labels[2]),
+            c,
+            AdaptiveFriction::ViscousOnly,
+        ));
         specs.push(ch.act(format!("{} {c}", labels[3]), c, AdaptiveFriction::Full));
         // LWPR from scratch on the PE trajectory.
         specs.push(
@@ -1097,7 +1097,11 @@ fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> 
             )
             .on_plant(c),
         );
-        specs.push(ch.act(format!("{} {c}", labels[6]), c, AdaptiveFriction::CoulombOnly));
+        specs.push(ch.act(
+            format!("{} {c}", labels[6]),
+            c,
+            AdaptiveFriction::CoulombOnly,
+        ));
     }
     let runs = ch.run(&specs)?;
     notes.push(format!(
@@ -1214,7 +1218,11 @@ fn generalisation(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, Experim
             .restart()
             .plant(PlantChange::Swap(i + 1));
         let eval = evaluated(t).recording(measure);
-        phases.push(if blend.is_some() { fresh.clone().blend(None) } else { fresh.clone() });
+        phases.push(if blend.is_some() {
+            fresh.clone().blend(None)
+        } else {
+            fresh.clone()
+        });
         phases.push(eval.clone());
         if let Some(bl) = &blend {
             phases.push(fresh.blend(Some(bl.clone())));

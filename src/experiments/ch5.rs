@@ -27,7 +27,9 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::cycles::{CycleTrace, trace_signals};
-use super::definition::{AsteriskSection, Gains as GainsSection, Kind, ModelSection, Rates, gp_section};
+use super::definition::{
+    AsteriskSection, Gains as GainsSection, Kind, ModelSection, Rates, gp_section,
+};
 use super::hyper_init::{BabblingBatch, HyperInit};
 use super::plan::{ControllerSpec, Init, JOINTS, Law, Learned, Learner, Phase, Prior, RunSpec};
 use super::progress::Progress;
@@ -214,7 +216,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let (gp_cfg, hyper_init) = cfg.gp_config()?;
     let (lh, gh) = (cfg.rates.get("lwpr_hz")?, cfg.rates.get("gp_hz")?);
     let n = plant_model.dof();
-    // CT's model: every inertial and friction parameter off by `prior_error`; the
+    // CT's model: every inertial and friction parameter off by `model.error`; the
     // learners' prior: that model, or only its gravity vector.
     let ct_model = prior_model(&plant_model, cfg.model.error, false)?;
     let prior = if gravity { Prior::Gravity } else { Prior::Rbd };
@@ -275,13 +277,13 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     // Every learner as learned feedforward, its fallback the table's prior; one
     // hyperparameter step every tick (a bounded work unit, `learn_step_flops`).
     let learned = |learner: Learner, with_prior: bool, hz: f64| {
-        ControllerSpec::new(Law::Learned(Learned {
+        ControllerSpec::new(Law::Learned(Box::new(Learned {
             learner,
             prior: with_prior.then_some(prior),
             init,
             update_hz: hz,
             background_hz: None,
-        }))
+        })))
         .with_fallback(Some(prior))
     };
     let lwpr = |with_prior: bool, hz: f64| learned(Learner::Lwpr(lwpr_cfg.clone()), with_prior, hz);
@@ -318,8 +320,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         ));
     }
     let runs = runner::run_all(&rig, &specs, opts.seed)?;
-    let [ct, l, l_full, sp, sp_full, so, so_full, l_none, so_none] = [0, 1, 2, 3, 4, 5, 6, 7, 8]
-        .map(|i| &runs[i]);
+    let [ct, l, l_full, sp, sp_full, so, so_full, l_none, so_none] =
+        [0, 1, 2, 3, 4, 5, 6, 7, 8].map(|i| &runs[i]);
     let l_alt = runs.get(9);
     let first = |r: &RunRecord| r.joints(0).map(<[f64]>::to_vec);
     let last = |r: &RunRecord| r.joints(2).map(<[f64]>::to_vec);
@@ -425,7 +427,10 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     }
     progress.finish();
     let log_path = match &opts.out {
-        Some(dir) => Some(super::run_log::write(dir, &runs.iter().collect::<Vec<_>>())?),
+        Some(dir) => Some(super::run_log::write(
+            dir,
+            &runs.iter().collect::<Vec<_>>(),
+        )?),
         None => None,
     };
     let summary = json!({

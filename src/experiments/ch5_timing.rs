@@ -6,7 +6,7 @@
 //!
 //! 1. **Data.** One closed loop of chapter 5 ([`super::ch5`]): the PUMA 560 with Coulomb
 //!    and viscous friction tracks the asterisk under PD + feedforward with the rigid-body
-//!    model carrying `prior_error` on every inertial and friction parameter, i.e. the
+//!    model carrying `model.error` on every inertial and friction parameter, i.e. the
 //!    controller a learner with the RBD prior starts as. The loop runs at 1 kHz; every
 //!    `1000 / sample_hz`-th tick gives one training point `([q, qd, qdd], u)` exactly as
 //!    the controller queues it (measured state, applied torque). At the default 100 Hz
@@ -69,8 +69,7 @@ use std::time::Instant;
 
 use invdyn_controller::{
     AdaptiveConfig, Gains, InverseModel, LwprModel, Output, RbdModel, RbdPrior, SogpModel,
-    SpgpModel,
-    TrainingAcceleration, gp_prior, lwpr_prior,
+    SpgpModel, TrainingAcceleration, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::Model;
 use invdyn_lwpr::{Lwpr, LwprConfig};
@@ -209,7 +208,12 @@ impl TimingConfig {
             }
         }
         limits::gp_capacity("gp.capacity", capacity)?;
-        limits::count("measure.queries", m.queries, limits::MAX_QUERIES, "MAX_QUERIES")?;
+        limits::count(
+            "measure.queries",
+            m.queries,
+            limits::MAX_QUERIES,
+            "MAX_QUERIES",
+        )?;
         limits::count("measure.rounds", m.rounds, limits::MAX_ROUNDS, "MAX_ROUNDS")?;
         let last = m.checkpoints[m.checkpoints.len() - 1];
         if last > limits::MAX_TRAINING_POINTS {
@@ -222,7 +226,8 @@ impl TimingConfig {
         let every = every.round() as usize;
         // The data run: `last * every` ticks of training data, then one asterisk cycle of
         // held-out points.
-        let cycle = limits::trajectory("trajectory.stroke_time", 16.0 * self.trajectory.stroke_time)?;
+        let cycle =
+            limits::trajectory("trajectory.stroke_time", 16.0 * self.trajectory.stroke_time)?;
         if m.queries as u64 > cycle {
             return Err(bad(format!(
                 "`measure.queries` = {} is more than the {cycle} ticks of one asterisk cycle \

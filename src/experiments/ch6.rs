@@ -51,9 +51,9 @@ use serde_json::{Value, json};
 use super::ch6_runs::{
     Bench, Ctl, DT, Init, Learner, Phase, RunResult, RunSpec, Samples, tool_path,
 };
-use super::progress::Progress;
 use super::definition::{Gains as GainsSection, Kind, ModelSection, Rates, gp_section};
 use super::hyper_init::HyperInit;
+use super::progress::Progress;
 use super::run_log::LogSettings;
 use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
@@ -435,7 +435,7 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
     let (cfg, total_ticks) = prepare(text, opts)?;
-    let progress = Progress::new(opts.progress, total_ticks, "ticks");
+    let progress = Progress::from_options(opts, total_ticks, "ticks");
     progress.message(&cfg.name);
     let cycles = cfg.shorten(cfg.durations.cycles, opts.quick);
     let fast_cycles = cfg.shorten(cfg.durations.fast_cycles, opts.quick);
@@ -947,4 +947,3 @@ fn babble(
     let traj = babbling.tabulate(DT).map_err(ExperimentError::sim)?;
     bench.babble(&traj, seed.wrapping_add(2000))
 }
-

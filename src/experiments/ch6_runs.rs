@@ -25,7 +25,7 @@ use super::rig::Rig;
 use super::run_log::LogSettings;
 use super::runner::{self, RunRecord};
 
-/// The control period of the CRS loop: [`limits::DT`], 1 ms (the Wincon minimum).
+/// The control period of the CRS loop: [`super::limits::DT`], 1 ms (the Wincon minimum).
 pub use super::limits::DT;
 
 /// Which learner.
@@ -262,13 +262,13 @@ impl Bench {
                     Init::Gravity => (Some(Prior::Gravity), plan::Init::Fresh, Prior::Gravity),
                     Init::Babbling => (None, plan::Init::Babbling, Prior::Rbd),
                 };
-                let mut c = ControllerSpec::new(Law::Learned(Learned {
+                let mut c = ControllerSpec::new(Law::Learned(Box::new(Learned {
                     learner,
                     prior,
                     init,
                     update_hz,
                     background_hz,
-                }))
+                })))
                 .with_fallback(Some(fallback));
                 if spec.blend {
                     c.blend = Some(self.blend.clone().ok_or_else(|| {
@@ -342,9 +342,12 @@ impl Bench {
             })],
         );
         let mut record = runner::run(&rig, &spec, seed)?;
-        record.phases[0].samples.take().ok_or_else(|| ExperimentError::Failed {
-            part: "plan",
-            message: "the babbling run kept no samples".into(),
-        })
+        record.phases[0]
+            .samples
+            .take()
+            .ok_or_else(|| ExperimentError::Failed {
+                part: "plan",
+                message: "the babbling run kept no samples".into(),
+            })
     }
 }

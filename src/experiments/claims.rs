@@ -735,6 +735,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         out: None,
         config: None,
         progress: false,
+        on_progress: None,
         seeds: 1,
         ..opts.clone()
     };

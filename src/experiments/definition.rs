@@ -74,9 +74,7 @@ pub fn kind(text: &str) -> Result<Kind, ExperimentError> {
         Some(k) => k
             .as_str()
             .and_then(|s| Kind::ALL.iter().find(|(n, _)| *n == s).map(|(_, k)| *k))
-            .ok_or_else(|| {
-                ExperimentError::Config(format!("kind {k} is not one of: {}", known()))
-            }),
+            .ok_or_else(|| ExperimentError::Config(format!("kind {k} is not one of: {}", known()))),
     }
 }
 
@@ -206,8 +204,8 @@ pub fn gp_section(v: Option<&toml::Value>) -> Result<(GpConfig, HyperInit), Expe
         None => HyperInit::default(),
     };
     let text = toml::to_string(&table).map_err(|e| ExperimentError::Config(e.to_string()))?;
-    let gp = GpConfig::from_toml_str(&text)
-        .map_err(|e| ExperimentError::Config(format!("gp: {e}")))?;
+    let gp =
+        GpConfig::from_toml_str(&text).map_err(|e| ExperimentError::Config(format!("gp: {e}")))?;
     Ok((gp, hyper_init))
 }
 
@@ -278,9 +276,15 @@ mod tests {
     #[test]
     fn kind_is_required_and_named() {
         assert_eq!(kind("kind = \"ch4\"").unwrap(), Kind::Ch4);
-        assert_eq!(kind("kind = \"prediction-time\"").unwrap(), Kind::PredictionTime);
+        assert_eq!(
+            kind("kind = \"prediction-time\"").unwrap(),
+            Kind::PredictionTime
+        );
         let e = kind("name = \"x\"").unwrap_err().to_string();
-        assert!(e.contains("no top-level `kind`") && e.contains("ch6"), "{e}");
+        assert!(
+            e.contains("no top-level `kind`") && e.contains("ch6"),
+            "{e}"
+        );
         let e = kind("kind = \"ch7\"").unwrap_err().to_string();
         assert!(e.contains("ch7") && e.contains("claims"), "{e}");
         let e = kind("kind = 4").unwrap_err().to_string();
@@ -296,7 +300,12 @@ mod tests {
         assert_eq!(gp.hyper_trust, Some(1.0));
         assert_eq!(h, HyperInit::Babbling);
         let v: toml::Value = toml::from_str("capacity = 20\nbogus = 1").unwrap();
-        assert!(gp_section(Some(&v)).unwrap_err().to_string().contains("bogus"));
+        assert!(
+            gp_section(Some(&v))
+                .unwrap_err()
+                .to_string()
+                .contains("bogus")
+        );
         let v: toml::Value = toml::from_str("hyper_init = \"offline\"").unwrap();
         assert!(
             gp_section(Some(&v))
@@ -315,7 +324,12 @@ mod tests {
             limit: None,
         };
         assert!(g.validate(false).is_ok());
-        assert!(g.validate(true).unwrap_err().to_string().contains("gains.limit"));
+        assert!(
+            g.validate(true)
+                .unwrap_err()
+                .to_string()
+                .contains("gains.limit")
+        );
         assert_eq!(g.ct_omega(), 10.0);
     }
 }

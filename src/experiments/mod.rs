@@ -2,13 +2,17 @@
 //! with the thesis' own numbers beside ours.
 //!
 //! An experiment is defined by a TOML file shipped with the crate (`experiments/*.toml`,
-//! embedded): robot, plant perturbations, trajectory, controllers, learners, rates and
-//! durations. `invdyn run NAME --config FILE` runs an edited copy. `--quick` divides
-//! every duration by the file's `quick_divisor` (for tests); the seed feeds every random
-//! part. With `--out DIR` a run writes `summary.json` (every number of the table, the
-//! settings, the seed, the tick statistics, the invdyn version and git commit under
-//! `invdyn`; wall-clock figures only under `timing`), `table.md` and, for chapters 4 and
-//! 6, an MCAP log `run.mcap` (chapter 4: every evaluation; chapter 6: every cycle).
+//! embedded), in one format for every chapter ([`definition`]; the reference is
+//! `docs/experiments.md`): its `kind` picks the runner, its sections give the robot, what
+//! the controllers know, the plant's perturbations, trajectory, gains, rates, durations
+//! and learners. Every chapter writes its protocol as runs made of phases
+//! ([`plan`]) over a shared set-up ([`rig`]), carried out by one runner ([`runner`]).
+//! `invdyn run NAME --config FILE` runs an edited copy. `--quick` divides every duration
+//! by the file's `quick_divisor` (for tests); the seed feeds every random part. With
+//! `--out DIR` a run writes `summary.json` (every number of the table, the settings, the
+//! seed, per-run tick statistics, the invdyn version and git commit under `invdyn`;
+//! wall-clock figures only under `timing`), `table.md` and an MCAP log `run.mcap`
+//! ([`run_log`]: every run a segment).
 //!
 //! # Checks, limits and outputs
 //!
@@ -66,7 +70,7 @@ use std::path::{Path, PathBuf};
 use serde_json::Value;
 
 use definition::Kind;
-
+pub use progress::{ProgressEvent, ProgressHook};
 pub use report::{Row, Table};
 
 /// What can go wrong in an experiment.
@@ -127,7 +131,7 @@ impl ExperimentError {
 }
 
 /// How to run an experiment.
-#[derive(Debug, Clone, Default)]
+#[derive(Clone, Default)]
 pub struct RunOptions {
     /// Shorten every duration (for tests).
     pub quick: bool,
@@ -142,6 +146,23 @@ pub struct RunOptions {
     /// Repeat over this many seeds (`seed`, `seed + 1`, ...) in parallel and report
     /// mean +- sd (0 or 1: a single run).
     pub seeds: usize,
+    /// Receives the run's progress (ticks or experiments done of the total, and what is
+    /// being done), whether or not `progress` shows a bar; see [`ProgressHook`].
+    pub on_progress: Option<ProgressHook>,
+}
+
+impl std::fmt::Debug for RunOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOptions")
+            .field("quick", &self.quick)
+            .field("seed", &self.seed)
+            .field("out", &self.out)
+            .field("config", &self.config)
+            .field("progress", &self.progress)
+            .field("seeds", &self.seeds)
+            .field("on_progress", &self.on_progress.as_ref().map(|_| "hook"))
+            .finish()
+    }
 }
 
 /// The result of a run.
@@ -391,16 +412,18 @@ fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
 }
 
 /// Runs `opts.seeds` copies with consecutive seeds on the bounded pool of [`pool`] and
-/// reports the mean and standard deviation of every cell (the summary is the first
-/// seed's; the others keep only their tables).
+/// reports the mean and standard deviation of every cell (the summary and the MCAP log
+/// are the first seed's; the others keep only their tables).
 fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let k = opts.seeds;
     let jobs: Vec<_> = (0..k)
         .map(|i| {
+            // The first seed's run writes the MCAP log.
             let o = RunOptions {
                 seed: opts.seed.wrapping_add(i as u64),
-                out: None,
+                out: if i == 0 { opts.out.clone() } else { None },
                 progress: false,
+                on_progress: None,
                 seeds: 1,
                 ..opts.clone()
             };
@@ -443,7 +466,7 @@ fn over_seeds(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError>
     Ok(Outcome {
         table,
         summary,
-        log_path: None,
+        log_path: runs[0].log_path.clone(),
     })
 }
 

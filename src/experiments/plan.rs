@@ -86,7 +86,7 @@ pub enum Law {
     /// Adaptive computed torque (3.2) on the rig's model, with this friction model.
     Adaptive(AdaptiveFriction),
     /// Learned feedforward.
-    Learned(Learned),
+    Learned(Box<Learned>),
 }
 
 /// The controller of a run.

@@ -6,9 +6,9 @@
 use std::sync::Arc;
 
 use invdyn_controller::{
-    Adaptive, AdaptiveConfig, Controller, ControllerConfig, CostClock, Costs, Gains,
-    InverseModel, Law as CtlLaw, LwprModel, Output, RbdModel, RbdPrior, Schedule, SogpModel,
-    SpgpModel, TrainingAcceleration, gp_prior, lwpr_prior,
+    Adaptive, AdaptiveConfig, Controller, ControllerConfig, CostClock, Costs, Gains, InverseModel,
+    Law as CtlLaw, LwprModel, Output, RbdModel, RbdPrior, Schedule, SogpModel, SpgpModel,
+    TrainingAcceleration, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::Model;
 use invdyn_lwpr::Lwpr;
@@ -130,7 +130,8 @@ impl Rig {
                     s.set_prior(Some(gp_prior(p)));
                 }
                 if let Some(b) = &batch {
-                    s.initialise_hyperparameters(&b.0, &b.1).map_err(ExperimentError::learner)?;
+                    s.initialise_hyperparameters(&b.0, &b.1)
+                        .map_err(ExperimentError::learner)?;
                 }
                 if let Some(d) = babbling {
                     let (x, y) = self.babbling_rows(&d);
@@ -144,7 +145,8 @@ impl Rig {
                     s.set_prior(Some(gp_prior(p)));
                 }
                 if let Some(b) = &batch {
-                    s.initialise_hyperparameters(&b.0, &b.1).map_err(ExperimentError::learner)?;
+                    s.initialise_hyperparameters(&b.0, &b.1)
+                        .map_err(ExperimentError::learner)?;
                 }
                 if let Some(d) = babbling {
                     let (x, y) = self.babbling_rows(&d);

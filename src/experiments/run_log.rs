@@ -108,7 +108,8 @@ impl RunTrace {
 
     /// A complete cycle ended (at the last tick seen) with these per-joint errors.
     pub(crate) fn cycle(&mut self, joint_deg: &[f64]) {
-        self.cycles.push((self.ticks as f64 * DT, joint_deg.to_vec()));
+        self.cycles
+            .push((self.ticks as f64 * DT, joint_deg.to_vec()));
     }
 }
 
@@ -145,7 +146,7 @@ pub fn write(dir: &Path, runs: &[&RunRecord]) -> Result<PathBuf, ExperimentError
     write_with(dir, runs, &[])
 }
 
-/// As [`write`], with the experiment's own channels `extra` after the runs.
+/// As [`write()`], with the experiment's own channels `extra` after the runs.
 pub fn write_with(
     dir: &Path,
     runs: &[&RunRecord],
@@ -179,7 +180,7 @@ pub fn write_with(
         let Some(tr) = &r.trace else { continue };
         let end = tr.ticks as f64 * DT;
         log.write_metadata(
-            "run",
+            invdyn_sim::log::RUN_METADATA,
             &[
                 ("label", r.label.as_str()),
                 ("index", &index.to_string()),
@@ -201,8 +202,12 @@ pub fn write_with(
             log.write(prediction, t, &[part(6)]).map_err(sim)?;
             let s = &row[7 * n..];
             log.write(latency, t, &[&s[..1]]).map_err(sim)?;
-            log.write(learner, t, &[&s[1..2], &s[2..3], &s[3..4], &s[4..5], &s[5..6]])
-                .map_err(sim)?;
+            log.write(
+                learner,
+                t,
+                &[&s[1..2], &s[2..3], &s[3..4], &s[4..5], &s[5..6]],
+            )
+            .map_err(sim)?;
         }
         let fields: &[&str] = if r.task_cycles_mm.is_empty() {
             &["joint_deg"]

@@ -191,7 +191,9 @@ pub fn run(rig: &Rig, spec: &RunSpec, seed: u64) -> Result<RunRecord, Experiment
             return Err(plan_err(format!("phase {i} swaps to an unknown plant")));
         }
         if spec.paths && !matches!(p.length, Length::Cycles(_)) {
-            return Err(plan_err("records paths but a phase is not whole cycles".into()));
+            return Err(plan_err(
+                "records paths but a phase is not whole cycles".into(),
+            ));
         }
     }
     let plant_model = rig
@@ -308,7 +310,10 @@ pub fn run(rig: &Rig, spec: &RunSpec, seed: u64) -> Result<RunRecord, Experiment
             tau: vec![0.0; n],
             id_ws: rec.share.then(|| Workspace::new(lp.kinematics)),
             fk_ws: Workspace::new(lp.kinematics),
-            tool_path: rig.tool_paths.get(phase.trajectory).and_then(|p| p.as_deref()),
+            tool_path: rig
+                .tool_paths
+                .get(phase.trajectory)
+                .and_then(|p| p.as_deref()),
             task_sq: [0.0; 3],
             task_count: 0,
             samples: rec.samples.then(|| {
@@ -480,11 +485,7 @@ fn observe(
 
 /// Runs several specs on the bounded pool of [`super::pool`], each with its own seed
 /// (`seed + i`); results in spec order, independent of the pool's size.
-pub fn run_all(
-    rig: &Rig,
-    specs: &[RunSpec],
-    seed: u64,
-) -> Result<Vec<RunRecord>, ExperimentError> {
+pub fn run_all(rig: &Rig, specs: &[RunSpec], seed: u64) -> Result<Vec<RunRecord>, ExperimentError> {
     let jobs: Vec<_> = specs
         .iter()
         .enumerate()
