@@ -54,7 +54,8 @@ use super::rig::Rig;
 use super::run_log::LogSettings;
 use super::runner::{self, RunRecord};
 use super::setup::{resolve_lwpr_norm, torque_gains};
-use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
+use super::thesis::{self, ThesisTable};
+use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The TOML definition of a chapter-4 experiment.
 ///
@@ -812,6 +813,26 @@ struct Done {
     kept: Vec<(String, CycleTrace)>,
 }
 
+impl Done {
+    /// A table in the layout of the thesis' `thesis` (its caption and columns).
+    fn of(
+        thesis: &ThesisTable,
+        rows: Vec<Row>,
+        runs: Vec<RunRecord>,
+        kept: Vec<(String, CycleTrace)>,
+    ) -> Self {
+        Done {
+            table: Table {
+                caption: thesis.caption().into(),
+                columns: thesis.columns().to_vec(),
+                rows,
+            },
+            runs,
+            kept,
+        }
+    }
+}
+
 /// The trace of phase `p` of `r`, labelled.
 fn kept(r: &RunRecord, p: usize, label: impl Into<String>) -> Option<(String, CycleTrace)> {
     r.phases
@@ -907,15 +928,7 @@ fn sim1(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> 
     .into_iter()
     .flatten()
     .collect();
-    Ok(Done {
-        table: Table {
-            caption: thesis.caption().into(),
-            columns: thesis.columns().to_vec(),
-            rows,
-        },
-        runs,
-        kept,
-    })
+    Ok(Done::of(thesis, rows, runs, kept))
 }
 
 fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> {
@@ -979,37 +992,51 @@ fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError>
         ));
     }
     let runs = ch.run(&specs)?;
-    // The evaluated phase of each row's run under each condition.
-    let eval = [1usize, 1, 1, 2];
-    let thesis = thesis::table(if is2 { "4.2" } else { "4.3" })?;
+    // The evaluated phase of each row's run under each condition; the thesis' rows in
+    // its order (PD, CT, ACT, LWPR). Signals: the last condition's evaluations (Figures
+    // 4.3 and 4.5).
+    condition_table(
+        thesis::table(if is2 { "4.2" } else { "4.3" })?,
+        &labels,
+        &[1, 1, 1, 2],
+        conditions.len(),
+        runs,
+    )
+}
+
+/// The table of Simulations II-IV from runs made condition by condition (run
+/// `labels.len() * c + r` is row `r` under condition `c`, evaluated in its phase
+/// `eval[r]`), with the thesis' rows in its order (rows of ours beyond them have none)
+/// and the last condition's evaluations kept for the signals.
+fn condition_table(
+    thesis: &ThesisTable,
+    labels: &[String],
+    eval: &[usize],
+    conditions: usize,
+    runs: Vec<RunRecord>,
+) -> Result<Done, ExperimentError> {
     let keys: Vec<&str> = thesis.keys().collect();
+    let per = labels.len();
     let mut rows = Vec::new();
-    for r in 0..4 {
-        let errors = (0..conditions.len())
-            .map(|c| runs[4 * c + r].task(eval[r]))
+    for r in 0..per {
+        let errors = (0..conditions)
+            .map(|c| runs[per * c + r].task(eval[r]))
             .collect::<Result<Vec<_>, _>>()?;
         rows.push(Row {
             label: labels[r].clone(),
             ours: pairs(&errors),
-            // The thesis' rows, in its order (PD, CT, ACT, LWPR).
-            thesis: thesis.row(keys[r])?,
+            thesis: match keys.get(r) {
+                Some(k) => thesis.row(k)?,
+                None => vec![None; thesis.columns().len()],
+            },
             sd: Vec::new(),
         });
     }
-    // Signals: the last condition's evaluations (Figures 4.3 and 4.5).
-    let last = 4 * (conditions.len() - 1);
-    let kept = (0..4)
+    let last = per * (conditions - 1);
+    let kept = (0..per)
         .filter_map(|r| kept(&runs[last + r], eval[r], labels[r].clone()))
         .collect();
-    Ok(Done {
-        table: Table {
-            caption: thesis.caption().into(),
-            columns: thesis.columns().to_vec(),
-            rows,
-        },
-        runs,
-        kept,
-    })
+    Ok(Done::of(thesis, rows, runs, kept))
 }
 
 fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> {
@@ -1112,40 +1139,15 @@ fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, ExperimentError> 
     notes.push(
         "ACT, partial friction: the adaptive model has viscous friction only, as thesis 4.4 says; on the PUMA 560 with the Robotics Toolbox's friction the Coulomb levels dominate at these speeds, so it tracks far worse than with the full model. The row 'Coulomb friction only (ours)' has the other half of the friction model".into(),
     );
-    let eval = [1usize, 1, 1, 1, 1, 2, 1];
-    let thesis = thesis::table("4.4")?;
-    // The thesis' rows in its order; the last row of ours has none.
-    let keys: Vec<&str> = thesis.keys().collect();
-    let runs_per = labels.len();
-    let mut rows = Vec::new();
-    for r in 0..runs_per {
-        let errors = (0..errors.len())
-            .map(|c| runs[runs_per * c + r].task(eval[r]))
-            .collect::<Result<Vec<_>, _>>()?;
-        rows.push(Row {
-            label: labels[r].clone(),
-            ours: pairs(&errors),
-            thesis: match keys.get(r) {
-                Some(k) => thesis.row(k)?,
-                None => vec![None; 4],
-            },
-            sd: Vec::new(),
-        });
-    }
-    // Signals: the last condition's evaluations (Figure 4.6).
-    let last = runs_per * (errors.len() - 1);
-    let kept = (0..runs_per)
-        .filter_map(|r| kept(&runs[last + r], eval[r], labels[r].clone()))
-        .collect();
-    Ok(Done {
-        table: Table {
-            caption: thesis.caption().into(),
-            columns: thesis.columns().to_vec(),
-            rows,
-        },
+    // The thesis' rows in its order; the last row of ours has none. Signals: the last
+    // condition's evaluations (Figure 4.6).
+    condition_table(
+        thesis::table("4.4")?,
+        &labels,
+        &[1, 1, 1, 1, 1, 2, 1],
+        errors.len(),
         runs,
-        kept,
-    })
+    )
 }
 
 /// Thesis 4.3, as runs: how far LWPR trained on the 0.25 Hz figure-8 generalises in

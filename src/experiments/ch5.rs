@@ -22,6 +22,7 @@ use std::time::Instant;
 use invdyn_controller::{AdaptiveConfig, Gains, Output, TrainingAcceleration};
 use invdyn_dynamics::Model;
 use invdyn_lwpr::LwprConfig;
+use invdyn_sim::trajectory::JointTrajectory;
 use invdyn_sim::{CoulombModel, PlantConfig, SensorConfig};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -207,6 +208,46 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
     prepare(text, opts).map(drop)
 }
 
+/// The rig of chapter 5's runs: the PUMA 560 with the Robotics Toolbox's friction under
+/// torque control, ideal sensors, the learning clock, one trajectory (the asterisk
+/// `traj` of `star`), and `model` as what the controllers know. Feedforward gains give
+/// every joint the error dynamics of `gains` for its inertia at the asterisk's centre
+/// (as in chapter 4); no offline data, full length, no progress, no log.
+pub(crate) fn asterisk_rig(
+    plant_model: &Model,
+    model: Model,
+    traj: JointTrajectory,
+    star: &AsteriskSection,
+    gains: &GainsSection,
+) -> Result<Rig, ExperimentError> {
+    let n = plant_model.dof();
+    Ok(Rig {
+        plants: vec![plant_model.clone()],
+        plant_config: PlantConfig {
+            coulomb: CoulombModel::default(),
+            ..PlantConfig::default()
+        },
+        sensors: SensorConfig::default(),
+        model,
+        output: Output::Torque,
+        gains: torque_gains(plant_model, &star.centre_q, gains.omega, gains.zeta)?,
+        gains_ct: Gains::from_natural_frequency(n, gains.ct_omega(), gains.zeta),
+        limits: vec![gains.limit(); n],
+        costs: LEARNING_COSTS,
+        acceleration: TrainingAcceleration::Measured,
+        adaptive: AdaptiveConfig::default(),
+        trajectories: vec![traj],
+        tool_paths: vec![None],
+        payload_site: nalgebra::Vector3::zeros(),
+        babbling: None,
+        gp_babbling_every: 1,
+        hyper_batch: None,
+        scale: 1.0,
+        progress: Progress::default(),
+        log: None,
+    })
+}
+
 /// Runs a chapter-5 experiment from its TOML text.
 pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let wall = Instant::now();
@@ -238,36 +279,17 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         None => None,
     };
     let rig = Rig {
-        plants: vec![plant_model.clone()],
-        plant_config: PlantConfig {
-            coulomb: CoulombModel::default(),
-            ..PlantConfig::default()
-        },
-        sensors: SensorConfig::default(),
-        model: ct_model,
-        output: Output::Torque,
-        // Torque gains of the feedforward laws: the same error dynamics per joint,
-        // scaled by the joint's inertia at the centre (as in chapter 4).
-        gains: torque_gains(
-            &plant_model,
-            &cfg.trajectory.centre_q,
-            cfg.gains.omega,
-            cfg.gains.zeta,
-        )?,
-        gains_ct: Gains::from_natural_frequency(n, cfg.gains.ct_omega(), cfg.gains.zeta),
-        limits: vec![cfg.gains.limit(); n],
-        costs: LEARNING_COSTS,
-        acceleration: TrainingAcceleration::Measured,
-        adaptive: AdaptiveConfig::default(),
-        trajectories: vec![traj.clone()],
-        tool_paths: vec![None],
-        payload_site: nalgebra::Vector3::zeros(),
-        babbling: None,
-        gp_babbling_every: 1,
         hyper_batch: batch.clone(),
         scale,
         progress: progress.clone(),
         log: opts.out.as_ref().map(|_| LogSettings::default()),
+        ..asterisk_rig(
+            &plant_model,
+            ct_model,
+            traj.clone(),
+            &cfg.trajectory,
+            &cfg.gains,
+        )?
     };
     let init = if batch.is_some() {
         Init::Hyperparameters

@@ -68,16 +68,14 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use invdyn_controller::{
-    AdaptiveConfig, Gains, InverseModel, LwprModel, Output, RbdModel, RbdPrior, SogpModel,
-    SpgpModel, TrainingAcceleration, gp_prior, lwpr_prior,
+    InverseModel, LwprModel, Output, RbdModel, RbdPrior, SogpModel, SpgpModel, gp_prior, lwpr_prior,
 };
 use invdyn_dynamics::Model;
 use invdyn_lwpr::{Lwpr, LwprConfig};
-use invdyn_sim::{CoulombModel, PlantConfig, SensorConfig};
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::ch5::{DT, prior_model};
+use super::ch5::{DT, asterisk_rig, prior_model};
 use super::definition::{AsteriskSection, Gains as GainsSection, Kind, ModelSection, gp_section};
 use super::hyper_init::HyperInit;
 use super::plan::{ControllerSpec, Law, Phase, Prior, Record, RunSpec};
@@ -85,7 +83,7 @@ use super::progress::Progress;
 use super::rig::Rig;
 use super::run_log::{LogSettings, Series};
 use super::runner::{self, RunRecord};
-use super::setup::{LEARNING_COSTS, check_lwpr, resolve_lwpr_norm, torque_gains};
+use super::setup::{check_lwpr, resolve_lwpr_norm};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
 /// The learners, in table order.
@@ -421,36 +419,17 @@ fn collect(
     let traj = cfg.trajectory.tabulate(plant_model)?;
     let train_ticks = points * every;
     let cycle = traj.len();
+    // The learners' inputs: the measured state and acceleration (the rig's default).
     let rig = Rig {
-        plants: vec![plant_model.clone()],
-        plant_config: PlantConfig {
-            coulomb: CoulombModel::default(),
-            ..PlantConfig::default()
-        },
-        sensors: SensorConfig::default(),
-        model: ff_model.clone(),
-        output: Output::Torque,
-        gains: torque_gains(
-            plant_model,
-            &cfg.trajectory.centre_q,
-            cfg.gains.omega,
-            cfg.gains.zeta,
-        )?,
-        gains_ct: Gains::from_natural_frequency(n, cfg.gains.ct_omega(), cfg.gains.zeta),
-        limits: vec![cfg.gains.limit(); n],
-        costs: LEARNING_COSTS,
-        // The learners' inputs: the measured state and acceleration.
-        acceleration: TrainingAcceleration::Measured,
-        adaptive: AdaptiveConfig::default(),
-        trajectories: vec![traj.clone()],
-        tool_paths: vec![None],
-        payload_site: nalgebra::Vector3::zeros(),
-        babbling: None,
-        gp_babbling_every: 1,
-        hyper_batch: None,
-        scale: 1.0,
         progress: progress.clone(),
         log,
+        ..asterisk_rig(
+            plant_model,
+            ff_model.clone(),
+            traj.clone(),
+            &cfg.trajectory,
+            &cfg.gains,
+        )?
     };
     let spec = RunSpec::new(
         "data run",
