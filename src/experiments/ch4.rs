@@ -40,7 +40,6 @@ use invdyn_sim::trajectory::{
 use invdyn_sim::{CoulombModel, PlantConfig, SensorConfig};
 use nalgebra::{Unit, Vector3};
 use serde::{Deserialize, Serialize};
-use serde_json::json;
 
 use super::closed_loop::Errors;
 use super::cycles::{CycleTrace, trace_signals};
@@ -54,6 +53,7 @@ use super::rig::Rig;
 use super::run_log::LogSettings;
 use super::runner::{self, RunRecord};
 use super::setup::{resolve_lwpr_norm, torque_gains};
+use super::summary::Summary;
 use super::thesis::{self, ThesisTable};
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits};
 
@@ -777,28 +777,19 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
             cfg.quick_divisor
         ));
     }
-    // Per-run tick statistics: deterministic (cost clock) in `ticks`, wall-clock under
-    // `timing`.
-    let (mut ticks, mut wall_ticks) = (serde_json::Map::new(), serde_json::Map::new());
-    for r in &done.runs {
-        ticks.insert(r.label.clone(), json!(r.ticks.0));
-        wall_ticks.insert(r.label.clone(), json!(r.ticks.1));
-    }
     let table = done.table;
-    let summary = json!({
-        "not_reproduced": table.disagreements(),
-        "experiment": cfg.name,
-        "seed": opts.seed,
-        "quick": opts.quick,
-        "settings": serde_json::to_value(&cfg).map_err(cfg_err)?,
-        "table": table,
-        "ticks": ticks,
-        "simulated_ticks": done.runs.iter().map(|r| r.simulated_ticks).sum::<u64>(),
-        "notes": notes,
-        "log": log_path.as_ref().map(|p| p.display().to_string()),
-        "signals": trace_signals(&done.kept, DT),
-        "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
-    });
+    let summary = Summary {
+        name: &cfg.name,
+        opts,
+        settings: &cfg,
+        table: &table,
+        notes: &notes,
+        signals: trace_signals(&done.kept, DT),
+        log: log_path.as_ref(),
+        runs: &done.runs.iter().collect::<Vec<_>>(),
+        started: wall,
+    }
+    .to_json()?;
     Ok(Outcome {
         table,
         summary,

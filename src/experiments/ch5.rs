@@ -25,7 +25,6 @@ use invdyn_lwpr::LwprConfig;
 use invdyn_sim::trajectory::JointTrajectory;
 use invdyn_sim::{CoulombModel, PlantConfig, SensorConfig};
 use serde::{Deserialize, Serialize};
-use serde_json::json;
 
 use super::cycles::{CycleTrace, trace_signals};
 use super::definition::{
@@ -38,6 +37,7 @@ use super::rig::Rig;
 use super::run_log::LogSettings;
 use super::runner::{self, RunRecord};
 use super::setup::{LEARNING_COSTS, check_lwpr, resolve_lwpr_norm, torque_gains};
+use super::summary::Summary;
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
 
 /// The control period, s (1 kHz).
@@ -399,14 +399,9 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         }
     }
     let mut signals = trace_signals(&kept, DT);
-    // Per-run tick statistics: deterministic (cost clock) in `ticks`, wall-clock under
-    // `timing`; the per-cycle errors of every run in the signals.
-    let mut ticks = serde_json::Map::new();
-    let mut wall_ticks = serde_json::Map::new();
+    // The per-cycle errors of every run in the signals.
     for r in &runs {
         signals.insert(format!("cycles/{}", r.label), r.cycles.to_json());
-        ticks.insert(r.label.clone(), json!(r.ticks.0));
-        wall_ticks.insert(r.label.clone(), json!(r.ticks.1));
     }
     let table = Table {
         caption: thesis.caption().into(),
@@ -455,19 +450,18 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         )?),
         None => None,
     };
-    let summary = json!({
-        "experiment": cfg.name,
-        "seed": opts.seed,
-        "quick": opts.quick,
-        "settings": serde_json::to_value(&cfg).map_err(ExperimentError::io)?,
-        "table": table,
-        "not_reproduced": table.disagreements(),
-        "notes": notes,
-        "signals": signals,
-        "ticks": ticks,
-        "log": log_path.as_ref().map(|p| p.display().to_string()),
-        "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
-    });
+    let summary = Summary {
+        name: &cfg.name,
+        opts,
+        settings: &cfg,
+        table: &table,
+        notes: &notes,
+        signals,
+        log: log_path.as_ref(),
+        runs: &runs.iter().collect::<Vec<_>>(),
+        started: wall,
+    }
+    .to_json()?;
     Ok(Outcome {
         table,
         summary,

@@ -55,7 +55,9 @@ use super::definition::{Gains as GainsSection, Kind, ModelSection, Rates, gp_sec
 use super::hyper_init::HyperInit;
 use super::progress::Progress;
 use super::run_log::LogSettings;
+use super::runner::RunRecord;
 use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains};
+use super::summary::Summary;
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
 
 /// Motor-babbling settings of chapter 6.
@@ -860,15 +862,6 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         .iter()
         .map(|r| (r.label.clone(), json!(r.updates)))
         .collect();
-    // Per-run tick statistics: deterministic (cost clock) in `ticks`, wall-clock under
-    // `timing`.
-    let (mut ticks, mut wall_ticks) = (serde_json::Map::new(), serde_json::Map::new());
-    for r in &runs {
-        if let Some((det, w)) = &r.ticks {
-            ticks.insert(r.label.clone(), json!(det));
-            wall_ticks.insert(r.label.clone(), json!(w));
-        }
-    }
     let log_path = match &opts.out {
         Some(dir) => Some(super::run_log::write(
             dir,
@@ -876,20 +869,20 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         )?),
         None => None,
     };
-    let mut summary = json!({
-        "experiment": cfg.name,
-        "seed": opts.seed,
-        "quick": opts.quick,
-        "settings": serde_json::to_value(&cfg).map_err(ExperimentError::io)?,
-        "table": table,
-        "not_reproduced": table.disagreements(),
-        "notes": notes,
-        "updates": updates,
-        "ticks": ticks,
-        "signals": signals,
-        "log": log_path.as_ref().map(|p| p.display().to_string()),
-        "timing": { "wall_s": wall.elapsed().as_secs_f64(), "ticks": wall_ticks },
-    });
+    let records: Vec<&RunRecord> = runs.iter().map(|r| &r.record).collect();
+    let mut summary = Summary {
+        name: &cfg.name,
+        opts,
+        settings: &cfg,
+        table: &table,
+        notes: &notes,
+        signals,
+        log: log_path.as_ref(),
+        runs: &records,
+        started: wall,
+    }
+    .to_json()?;
+    summary["updates"] = json!(updates);
     for (k, v) in extra {
         summary[k] = v;
     }

@@ -63,6 +63,7 @@ pub mod rig;
 pub mod run_log;
 pub mod runner;
 pub mod setup;
+mod summary;
 pub mod thesis;
 
 use std::path::{Path, PathBuf};
