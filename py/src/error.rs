@@ -1,10 +1,15 @@
 //! The one error bridge: every error of the core crates and every bad argument becomes
-//! `invdyn.InvdynError` (a `ValueError`) carrying the core's message.
+//! `invdyn.InvdynError` (a `ValueError`) carrying the core's message; a robot file that
+//! does not exist is `invdyn.InvdynFileNotFoundError`, a `FileNotFoundError` that is
+//! also an `InvdynError`.
 
 use std::sync::{Mutex, MutexGuard};
 
-use pyo3::PyErr;
-use pyo3::exceptions::PyValueError;
+use invdyn_dynamics::DynamicsError;
+use pyo3::exceptions::{PyFileNotFoundError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyDict, PyTuple, PyType};
 
 pyo3::create_exception!(
     invdyn,
@@ -14,6 +19,52 @@ pyo3::create_exception!(
      values, unknown parameters), invalid models or files, failed inverse kinematics. \
      A subclass of ValueError; the message is the Rust core's."
 );
+
+/// `invdyn.InvdynFileNotFoundError`, made once: a `FileNotFoundError` that is also an
+/// `InvdynError` (bases in that order, so that `errno`, `strerror` and `filename` are
+/// set as for any `FileNotFoundError`).
+pub(crate) fn file_not_found_type(py: Python<'_>) -> PyResult<&Bound<'_, PyType>> {
+    static TYPE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
+    let ty = TYPE.get_or_try_init(py, || -> PyResult<Py<PyType>> {
+        let bases = PyTuple::new(
+            py,
+            [
+                py.get_type::<PyFileNotFoundError>(),
+                py.get_type::<InvdynError>(),
+            ],
+        )?;
+        let dict = PyDict::new(py);
+        dict.set_item("__module__", "invdyn")?;
+        dict.set_item(
+            "__doc__",
+            "A robot file that does not exist: a FileNotFoundError (filename is the path) \
+             and an InvdynError.",
+        )?;
+        let made = py
+            .get_type::<PyType>()
+            .call1(("InvdynFileNotFoundError", bases, dict))?;
+        Ok(made.cast_into::<PyType>()?.unbind())
+    })?;
+    Ok(ty.bind(py))
+}
+
+/// A core error as a Python exception: `InvdynFileNotFoundError` (errno `ENOENT`,
+/// `filename` the path) for a file that does not exist, `InvdynError` for the rest.
+pub(crate) fn dynamics_error(py: Python<'_>, e: DynamicsError) -> PyErr {
+    if let DynamicsError::FileNotFound { path } = &e {
+        match file_not_found_type(py) {
+            Ok(ty) => {
+                const ENOENT: i32 = 2;
+                return PyErr::from_type(
+                    ty.clone(),
+                    (ENOENT, "No such file or directory", path.clone()),
+                );
+            }
+            Err(made) => return made,
+        }
+    }
+    raise(e.to_string())
+}
 
 /// An `InvdynError` with `msg`.
 pub(crate) fn raise(msg: impl Into<String>) -> PyErr {

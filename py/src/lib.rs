@@ -14,7 +14,8 @@
 //!
 //! Errors: every core error, and every bad argument (wrong shape, NaN, unknown
 //! parameter), raises `invdyn.InvdynError`, a subclass of `ValueError`, with the core's
-//! message. Batch loops run with the GIL released.
+//! message; a robot file that does not exist raises `invdyn.InvdynFileNotFoundError`
+//! (a `FileNotFoundError` and an `InvdynError`). Batch loops run with the GIL released.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -36,6 +37,7 @@ fn _invdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", invdyn::VERSION)?;
     m.add("__git_commit__", invdyn::GIT_COMMIT)?;
     m.add("InvdynError", py.get_type::<InvdynError>())?;
+    m.add("InvdynFileNotFoundError", error::file_not_found_type(py)?)?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<learners::PyLwpr>()?;
     m.add_class::<learners::PySogp>()?;

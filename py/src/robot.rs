@@ -1,28 +1,36 @@
 //! `invdyn.Robot`: a validated `invdyn_dynamics::Model` with its workspace.
 
+use std::ffi::CString;
 use std::path::PathBuf;
 use std::sync::Mutex;
 
 use invdyn_dynamics::ik::{IkOptions, IkTarget, inverse_kinematics};
 use invdyn_dynamics::kinematics::forward_kinematics_matrix;
+use invdyn_dynamics::robot_file::load_urdf;
+use invdyn_dynamics::urdf::from_urdf_str;
 use invdyn_dynamics::{
     DynamicsError, Model, Workspace, coriolis_matrix, coriolis_torque, forward_dynamics,
     forward_dynamics_full, gravity_torque, inverse_dynamics, jacobian, mass_matrix,
     mass_matrix_full, rne,
 };
 use nalgebra::{DMatrix, Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use pyo3::exceptions::PyDeprecationWarning;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde_json::Value;
 
 use crate::convert::{Rows, array, at_row, kwargs_json, out, rows, same_layout, shape_str, vec1};
-use crate::error::{OrRaise, lock, raise};
+use crate::error::{OrRaise, dynamics_error, lock, raise};
 
-/// A robot model: rigid-body dynamics, kinematics and IK on numpy arrays.
+/// A robot model: dynamics, kinematics and IK on numpy arrays.
 ///
 /// Every method takes one sample (`q` of shape `(n,)`) or a batch (`(N, n)`, rows are
-/// samples) and returns arrays of the matching layout. Robots are immutable: the edits
-/// (`with_payload`, `scaled`, `gravity_only`, `without_friction`) return new robots.
+/// samples) and returns arrays of the matching layout. The dynamics methods (`rne`,
+/// `mass_matrix`, `forward_dynamics`, `gravity`, `coriolis`, `coriolis_vector`) take
+/// `model="full"` (the default, as the Robotics Toolbox: rigid body + motor armature +
+/// friction) or `model="rigid"` (the rigid body alone, as Pinocchio). Robots are
+/// immutable: the edits (`with_payload`, `scaled`, `gravity_only`, `without_friction`)
+/// return new robots.
 #[pyclass(frozen, module = "invdyn", name = "Robot")]
 pub struct Robot {
     pub(crate) model: Model,
@@ -70,6 +78,56 @@ fn pose_from_matrix(m: &[f64]) -> Result<Isometry3<f64>, String> {
         Translation3::new(m[3], m[7], m[11]),
         rot,
     ))
+}
+
+/// Which model a dynamics method evaluates: the `model=` keyword of `rne`,
+/// `mass_matrix`, `forward_dynamics`, `gravity`, `coriolis` and `coriolis_vector`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Which {
+    /// `"full"` (the default): rigid body + armature `G^2 J_m` + friction (2.26).
+    Full,
+    /// `"rigid"`: the rigid body alone (2.23).
+    Rigid,
+}
+
+impl Which {
+    /// The model named by `model`, or by the deprecated `full=` (with a
+    /// `DeprecationWarning`); `"full"` when neither is given.
+    fn parse(
+        py: Python<'_>,
+        method: &str,
+        model: Option<&str>,
+        full: Option<bool>,
+    ) -> PyResult<Self> {
+        match (model, full) {
+            (Some(_), Some(_)) => Err(raise(format!(
+                "Robot.{method}: pass `model=` alone (`full=` is deprecated)"
+            ))),
+            (None, Some(full)) => {
+                let now = if full { "full" } else { "rigid" };
+                deprecated(
+                    py,
+                    &format!(
+                        "Robot.{method}(full={}) is deprecated: use model=\"{now}\"",
+                        if full { "True" } else { "False" }
+                    ),
+                )?;
+                Ok(if full { Self::Full } else { Self::Rigid })
+            }
+            (None | Some("full"), None) => Ok(Self::Full),
+            (Some("rigid"), None) => Ok(Self::Rigid),
+            (Some(other), None) => Err(raise(format!(
+                "Robot.{method}: `model` must be \"full\" (rigid body + armature + \
+                 friction) or \"rigid\", got {other:?}"
+            ))),
+        }
+    }
+}
+
+/// Emits a `DeprecationWarning` with `msg`, pointing at the caller's line.
+fn deprecated(py: Python<'_>, msg: &str) -> PyResult<()> {
+    let msg = CString::new(msg).map_err(|e| raise(e.to_string()))?;
+    PyErr::warn(py, &py.get_type::<PyDeprecationWarning>(), &msg, 1)
 }
 
 impl Robot {
@@ -123,21 +181,22 @@ impl Robot {
 
 #[pymethods]
 impl Robot {
-    /// Loads a shipped robot (`"puma560"`, `"crs_a460"`) or a robot file (`.toml`,
-    /// `.json`, `.urdf`). `tip` names the end-effector link of a URDF.
+    /// Loads a shipped robot (`"puma560"`, `"crs_a460"`), the shipped URDF
+    /// `"puma560.urdf"` (unless a file of that name exists) or a robot file (`.toml`,
+    /// `.json`, `.urdf`/`.xml`). `tip` names the end-effector link of a URDF. A path that
+    /// names no file raises `InvdynFileNotFoundError` (a `FileNotFoundError` and an
+    /// `InvdynError`) with the path as `filename`.
     #[staticmethod]
     #[pyo3(signature = (name_or_path, tip = None))]
-    fn load(name_or_path: PathBuf, tip: Option<&str>) -> PyResult<Self> {
-        let model = match tip {
-            None => {
-                let s = name_or_path.to_str().ok_or_else(|| {
-                    raise(format!(
-                        "path {} is not valid UTF-8",
-                        name_or_path.display()
-                    ))
-                })?;
-                Model::load(s).or_raise()?
-            }
+    fn load(py: Python<'_>, name_or_path: PathBuf, tip: Option<&str>) -> PyResult<Self> {
+        let s = name_or_path.to_str().ok_or_else(|| {
+            raise(format!(
+                "path {} is not valid UTF-8",
+                name_or_path.display()
+            ))
+        })?;
+        let loaded = match tip {
+            None => Model::load(s),
             Some(tip) => {
                 let ext = name_or_path
                     .extension()
@@ -149,10 +208,18 @@ impl Robot {
                         name_or_path.display()
                     )));
                 }
-                invdyn_dynamics::urdf::from_urdf_file(&name_or_path, Some(tip)).or_raise()?
+                load_urdf(s, Some(tip))
             }
         };
-        Ok(Self::new(model))
+        Ok(Self::new(loaded.map_err(|e| dynamics_error(py, e))?))
+    }
+
+    /// A robot from URDF text (the chain to `tip`, the end-effector link; without it the
+    /// last link of the single moving branch).
+    #[staticmethod]
+    #[pyo3(signature = (text, tip = None))]
+    fn from_urdf_string(text: &str, tip: Option<&str>) -> PyResult<Self> {
+        Ok(Self::new(from_urdf_str(text, tip).or_raise()?))
     }
 
     /// Number of joints.
@@ -194,27 +261,43 @@ impl Robot {
         self.model.is_gravity_only()
     }
 
-    /// Rigid-body inverse dynamics `M(q) qdd + C(q, qd) qd + G(q)` (no armature, no
-    /// friction).
+    /// Inverse dynamics: the joint torques for the motion `(q, qd, qdd)`.
+    ///
+    /// `model="full"` (the default, as the Robotics Toolbox's `rne`): rigid body
+    /// `M(q) qdd + C(q, qd) qd + G(q)` plus armature `G^2 J_m qdd` plus the torque that
+    /// overcomes friction (`G(q)` alone for a `gravity_only()` robot).
+    /// `model="rigid"`: the rigid body alone (Pinocchio's `rnea`). `full=` is deprecated.
+    #[pyo3(
+        signature = (q, qd, qdd, *, model = None, full = None),
+        text_signature = "(self, q, qd, qdd, *, model='full')"
+    )]
     fn rne<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
+        model: Option<&str>,
+        full: Option<bool>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let which = Which::parse(py, "rne", model, full)?;
         let args = [
             self.rows("q", q)?,
             self.rows("qd", qd)?,
             self.rows("qdd", qdd)?,
         ];
-        self.eval(py, args, &[self.dof()], |m, ws, [q, qd, qdd], o| {
-            rne(m, ws, q, qd, qdd, o)
-        })
+        self.eval(
+            py,
+            args,
+            &[self.dof()],
+            move |m, ws, [q, qd, qdd], o| match which {
+                Which::Full => inverse_dynamics(m, ws, q, qd, qdd, o),
+                Which::Rigid => rne(m, ws, q, qd, qdd, o),
+            },
+        )
     }
 
-    /// Full inverse dynamics: rigid body plus armature `G^2 J_m qdd` plus friction
-    /// (`G(q)` alone for a gravity-only robot).
+    /// Deprecated: `rne(q, qd, qdd)` (the default `model="full"`) is the same.
     fn rne_full<'py>(
         &self,
         py: Python<'py>,
@@ -222,66 +305,78 @@ impl Robot {
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let args = [
-            self.rows("q", q)?,
-            self.rows("qd", qd)?,
-            self.rows("qdd", qdd)?,
-        ];
-        self.eval(py, args, &[self.dof()], |m, ws, [q, qd, qdd], o| {
-            inverse_dynamics(m, ws, q, qd, qdd, o)
-        })
+        deprecated(
+            py,
+            "Robot.rne_full() is deprecated: use Robot.rne() (model=\"full\" is the default)",
+        )?;
+        self.rne(py, q, qd, qdd, None, None)
     }
 
-    /// Joint-space inertia matrix `M(q)`, shape `(n, n)`; `full=True` adds the motor
-    /// armature `G^2 J_m` to the diagonal.
-    #[pyo3(signature = (q, full = false))]
+    /// Joint-space inertia matrix, shape `(n, n)` (`(N, n, n)` for a batch).
+    ///
+    /// `model="full"` (the default, as the Robotics Toolbox's `inertia`): `M(q)` plus
+    /// the motor armature `G^2 J_m` on the diagonal (friction does not enter a mass
+    /// matrix). `model="rigid"`: `M(q)` of the rigid body alone (Pinocchio's `crba`).
+    /// `full=` is deprecated.
+    #[pyo3(
+        signature = (q, *, model = None, full = None),
+        text_signature = "(self, q, *, model='full')"
+    )]
     fn mass_matrix<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-        full: bool,
+        model: Option<&str>,
+        full: Option<bool>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let which = Which::parse(py, "mass_matrix", model, full)?;
         let n = self.dof();
         let mut mat = DMatrix::zeros(n, n);
         self.eval(py, [self.rows("q", q)?], &[n, n], move |m, ws, [q], o| {
-            if full {
-                mass_matrix_full(m, ws, q, &mut mat)?;
-            } else {
-                mass_matrix(m, ws, q, &mut mat)?;
+            match which {
+                Which::Full => mass_matrix_full(m, ws, q, &mut mat)?,
+                Which::Rigid => mass_matrix(m, ws, q, &mut mat)?,
             }
             row_major(&mat, o);
             Ok(())
         })
     }
 
-    /// Gravity load `G(q)`.
-    fn gravity<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    /// Gravity load `G(q)`, the torque that holds the arm still (the Robotics Toolbox's
+    /// `gravload`). `model` is accepted for uniformity: armature and friction vanish at
+    /// rest, so `"full"` and `"rigid"` give the same `G(q)`.
+    #[pyo3(
+        signature = (q, *, model = None),
+        text_signature = "(self, q, *, model='full')"
+    )]
+    fn gravity<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        model: Option<&str>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        Which::parse(py, "gravity", model, None)?;
         self.eval(py, [self.rows("q", q)?], &[self.dof()], |m, ws, [q], o| {
             gravity_torque(m, ws, q, o)
         })
     }
 
-    /// Coriolis and centripetal torque, the vector `C(q, qd) qd`.
+    /// The Coriolis matrix `C(q, qd)`, shape `(n, n)` (`(N, n, n)` for a batch), as the
+    /// Robotics Toolbox's `coriolis`: Christoffel symbols of the first kind, so that
+    /// `C @ qd` is `coriolis_vector(q, qd)` and `dM/dt - 2 C` is skew symmetric. `model`
+    /// is accepted for uniformity: armature and friction add nothing to `C`.
+    #[pyo3(
+        signature = (q, qd, *, model = None),
+        text_signature = "(self, q, qd, *, model='full')"
+    )]
     fn coriolis<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
+        model: Option<&str>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let args = [self.rows("q", q)?, self.rows("qd", qd)?];
-        self.eval(py, args, &[self.dof()], |m, ws, [q, qd], o| {
-            coriolis_torque(m, ws, q, qd, o)
-        })
-    }
-
-    /// The Coriolis matrix `C(q, qd)`, shape `(n, n)` (Christoffel symbols; `C @ qd`
-    /// equals `coriolis(q, qd)`).
-    fn coriolis_matrix<'py>(
-        &self,
-        py: Python<'py>,
-        q: &Bound<'py, PyAny>,
-        qd: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyAny>> {
+        Which::parse(py, "coriolis", model, None)?;
         let n = self.dof();
         let args = [self.rows("q", q)?, self.rows("qd", qd)?];
         let mut mat = DMatrix::zeros(n, n);
@@ -292,29 +387,75 @@ impl Robot {
         })
     }
 
-    /// Forward dynamics: joint accelerations for the torques `tau`. `full=True` (the
-    /// default) is the inverse of `rne_full` (armature and friction), `full=False` of `rne`.
-    #[pyo3(signature = (q, qd, tau, full = true))]
+    /// The Coriolis and centripetal torque, the vector `C(q, qd) qd` (one RNE pass;
+    /// Pinocchio's `nonLinearEffects` minus `computeGeneralizedGravity`). `model` as for
+    /// `coriolis`.
+    #[pyo3(
+        signature = (q, qd, *, model = None),
+        text_signature = "(self, q, qd, *, model='full')"
+    )]
+    fn coriolis_vector<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        model: Option<&str>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        Which::parse(py, "coriolis_vector", model, None)?;
+        let args = [self.rows("q", q)?, self.rows("qd", qd)?];
+        self.eval(py, args, &[self.dof()], |m, ws, [q, qd], o| {
+            coriolis_torque(m, ws, q, qd, o)
+        })
+    }
+
+    /// Deprecated: `coriolis(q, qd)` now returns the matrix.
+    fn coriolis_matrix<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        deprecated(
+            py,
+            "Robot.coriolis_matrix() is deprecated: Robot.coriolis() returns the matrix \
+             (and Robot.coriolis_vector() the vector C(q, qd) qd)",
+        )?;
+        self.coriolis(py, q, qd, None)
+    }
+
+    /// Forward dynamics: the joint accelerations for the torques `tau`, the inverse of
+    /// `rne` with the same `model`. `model="full"` (the default, as the Robotics
+    /// Toolbox's `accel`): armature in the mass matrix and friction opposing the motion
+    /// (refused for a `gravity_only()` robot). `model="rigid"`: the rigid body alone
+    /// (Pinocchio's `aba`). `full=` is deprecated.
+    #[pyo3(
+        signature = (q, qd, tau, *, model = None, full = None),
+        text_signature = "(self, q, qd, tau, *, model='full')"
+    )]
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-        full: bool,
+        model: Option<&str>,
+        full: Option<bool>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let which = Which::parse(py, "forward_dynamics", model, full)?;
         let args = [
             self.rows("q", q)?,
             self.rows("qd", qd)?,
             self.rows("tau", tau)?,
         ];
-        self.eval(py, args, &[self.dof()], move |m, ws, [q, qd, tau], o| {
-            if full {
-                forward_dynamics_full(m, ws, q, qd, tau, o)
-            } else {
-                forward_dynamics(m, ws, q, qd, tau, o)
-            }
-        })
+        self.eval(
+            py,
+            args,
+            &[self.dof()],
+            move |m, ws, [q, qd, tau], o| match which {
+                Which::Full => forward_dynamics_full(m, ws, q, qd, tau, o),
+                Which::Rigid => forward_dynamics(m, ws, q, qd, tau, o),
+            },
+        )
     }
 
     /// Tool pose in the world as a 4x4 homogeneous transform.
@@ -454,7 +595,8 @@ impl Robot {
         ))
     }
 
-    /// The gravity prior: `rne_full` returns `G(q)` alone; forward dynamics is refused.
+    /// The gravity prior: `rne` (`model="full"`) returns `G(q)` alone; full forward
+    /// dynamics is refused.
     fn gravity_only(&self) -> Self {
         Self::new(self.model.gravity_only())
     }

@@ -22,28 +22,35 @@ def test_reference_torques_and_matrices(puma, puma_ref):
     r = puma_ref
     q, qd, qdd = r["q"], r["qd"], r["qdd"]
     assert q.shape == (200, 6)
-    assert_close(puma.rne(q, qd, qdd), r["tau_rigid"])
-    assert_close(puma.rne_full(q, qd, qdd), r["tau_full"])
-    assert_close(puma.mass_matrix(q), r["M_rigid"])
-    assert_close(puma.mass_matrix(q, full=True), r["M_full"])
-    assert_close(puma.gravity(q), r["g"])
-    assert_close(puma.coriolis(q, qd), r["Cqd"])
-    assert_close(puma.coriolis_matrix(q, qd), r["C"])
+    # the defaults are the full model (RTB's defaults); model="rigid" the rigid body
+    assert_close(puma.rne(q, qd, qdd), r["tau_full"])
+    assert_close(puma.rne(q, qd, qdd, model="full"), r["tau_full"])
+    assert_close(puma.rne(q, qd, qdd, model="rigid"), r["tau_rigid"])
+    assert_close(puma.mass_matrix(q), r["M_full"])
+    assert_close(puma.mass_matrix(q, model="rigid"), r["M_rigid"])
+    for model in ("full", "rigid"):
+        assert_close(puma.gravity(q, model=model), r["g"])
+        assert_close(puma.coriolis(q, qd, model=model), r["C"])
+        assert_close(puma.coriolis_vector(q, qd, model=model), r["Cqd"])
+    assert_close(puma.coriolis(q, qd), r["C"])
+    assert_close(puma.coriolis_vector(q, qd), r["Cqd"])
     assert_close(puma.fkine(q), r["fkine"])
     assert_close(puma.jacobian(q), r["jacob0"])
     assert_close(puma.forward_dynamics(q, qd, r["tau_in"]), r["accel_full"])
-    assert_close(puma.forward_dynamics(q, qd, r["tau_in_rigid"], full=False), r["accel_rigid"])
+    assert_close(puma.forward_dynamics(q, qd, r["tau_in_rigid"], model="rigid"), r["accel_rigid"])
 
 
 def test_reference_single_samples(puma, puma_ref):
     r = puma_ref
     for k in (0, 57, 199):
         q, qd, qdd = r["q"][k], r["qd"][k], r["qdd"][k]
-        assert_close(puma.rne(q, qd, qdd), r["tau_rigid"][k])
-        assert_close(puma.rne_full(q, qd, qdd), r["tau_full"][k])
-        assert_close(puma.mass_matrix(q), r["M_rigid"][k])
+        assert_close(puma.rne(q, qd, qdd, model="rigid"), r["tau_rigid"][k])
+        assert_close(puma.rne(q, qd, qdd), r["tau_full"][k])
+        assert_close(puma.mass_matrix(q, model="rigid"), r["M_rigid"][k])
+        assert_close(puma.mass_matrix(q), r["M_full"][k])
         assert_close(puma.gravity(q), r["g"][k])
-        assert_close(puma.coriolis(q, qd), r["Cqd"][k])
+        assert_close(puma.coriolis(q, qd), r["C"][k])
+        assert_close(puma.coriolis_vector(q, qd), r["Cqd"][k])
         assert_close(puma.fkine(q), r["fkine"][k])
         assert_close(puma.jacobian(q), r["jacob0"][k])
         assert_close(puma.forward_dynamics(q, qd, r["tau_in"][k]), r["accel_full"][k])
@@ -55,7 +62,7 @@ def test_named_poses(puma, puma_ref):
     for name, p in puma_ref["named_poses"].items():
         assert_close(puma.poses[name], p["q"])
         assert_close(puma.gravity(p["q"]), p["g"])
-        assert_close(puma.mass_matrix(p["q"]), p["M_rigid"])
+        assert_close(puma.mass_matrix(p["q"], model="rigid"), p["M_rigid"])
 
 
 def test_batches_equal_loops(puma, puma_ref):
@@ -63,11 +70,10 @@ def test_batches_equal_loops(puma, puma_ref):
     q, qd, qdd, tau = r["q"][:20], r["qd"][:20], r["qdd"][:20], r["tau_in"][:20]
     checks = [
         (puma.rne, (q, qd, qdd)),
-        (puma.rne_full, (q, qd, qdd)),
         (puma.mass_matrix, (q,)),
         (puma.gravity, (q,)),
         (puma.coriolis, (q, qd)),
-        (puma.coriolis_matrix, (q, qd)),
+        (puma.coriolis_vector, (q, qd)),
         (puma.forward_dynamics, (q, qd, tau)),
         (puma.fkine, (q,)),
         (puma.jacobian, (q,)),
@@ -132,21 +138,22 @@ def test_ik_failure_is_an_error(puma):
 def test_model_edits(puma, puma_ref):
     q, qd, qdd = puma_ref["q"][:10], puma_ref["qd"][:10], puma_ref["qdd"][:10]
     # scaling every inertial parameter scales the rigid-body torques
-    np.testing.assert_allclose(puma.scaled(1.1).rne(q, qd, qdd), 1.1 * puma.rne(q, qd, qdd), rtol=1e-12, atol=1e-12)
+    rigid = puma.rne(q, qd, qdd, model="rigid")
+    np.testing.assert_allclose(puma.scaled(1.1).rne(q, qd, qdd, model="rigid"), 1.1 * rigid, rtol=1e-12, atol=1e-12)
     # a payload adds load; no payload changes nothing
     heavy = puma.with_payload(2.0, [0.0, 0.0, 0.05])
     assert not np.allclose(heavy.gravity(q), puma.gravity(q))
     assert_close(puma.with_payload(0.0, np.zeros(3)).gravity(q), puma.gravity(q))
-    # gravity prior: rne_full is G(q) for any motion; forward dynamics refused
+    # gravity prior: rne (model="full") is G(q) for any motion; forward dynamics refused
     g = puma.gravity_only()
     assert g.is_gravity_only and not puma.is_gravity_only
-    assert_close(g.rne_full(q, qd, qdd), puma.gravity(q))
+    assert_close(g.rne(q, qd, qdd), puma.gravity(q))
     with pytest.raises(invdyn.InvdynError, match="gravity-only"):
         g.forward_dynamics(q[0], qd[0], qdd[0])
-    # without friction: rne_full is rigid + armature only
+    # without friction: rne is rigid + armature only
     nf = puma.without_friction()
-    arm = puma.mass_matrix(q, full=True) - puma.mass_matrix(q)
-    assert_close(nf.rne_full(q, qd, qdd), puma.rne(q, qd, qdd) + np.einsum("nij,nj->ni", arm, qdd))
+    arm = puma.mass_matrix(q) - puma.mass_matrix(q, model="rigid")
+    assert_close(nf.rne(q, qd, qdd), rigid + np.einsum("nij,nj->ni", arm, qdd))
     with pytest.raises(invdyn.InvdynError):
         puma.with_payload(-1.0, [0, 0, 0])
     with pytest.raises(invdyn.InvdynError):
@@ -159,11 +166,14 @@ def test_urdf(puma, puma_ref, data_dir):
     q, qd, qdd = puma_ref["q"][:20], puma_ref["qd"][:20], puma_ref["qdd"][:20]
     urdf = invdyn.Robot.load(data_dir / "puma560_from_dh.urdf")
     assert urdf.dof == 6
-    assert_close(urdf.rne(q, qd, qdd), puma.rne(q, qd, qdd))
+    # a URDF has no armature and no friction: both models are the rigid body
+    want = puma.rne(q, qd, qdd, model="rigid")
+    assert_close(urdf.rne(q, qd, qdd), want)
+    assert_close(urdf.rne(q, qd, qdd, model="rigid"), want)
     shipped = REPO / "crates" / "dynamics" / "models" / "puma560.urdf"
     tipped = invdyn.Robot.load(str(shipped), tip="link6")
     assert tipped.dof == 6
-    assert_close(tipped.rne(q, qd, qdd), puma.rne(q, qd, qdd))
+    assert_close(tipped.rne(q, qd, qdd), want)
     with pytest.raises(invdyn.InvdynError, match="tip"):
         invdyn.Robot.load(str(shipped), tip="no_such_link")
     with pytest.raises(invdyn.InvdynError, match="URDF files only"):
@@ -199,3 +209,115 @@ def test_bad_input_raises_value_error(puma):
         invdyn.Robot.load("puma561")
     with pytest.raises(ValueError):
         invdyn.Robot.load(str(REPO / "Cargo.toml"))
+
+
+def test_inverse_and_forward_dynamics_round_trip(puma, puma_ref):
+    """forward_dynamics(q, qd, rne(q, qd, qdd)) == qdd with the defaults and with
+    model="rigid" on both sides; mixing the models misses qdd."""
+    r = puma_ref
+    q, qd, qdd = r["q"], r["qd"], r["qdd"]
+    np.testing.assert_allclose(puma.forward_dynamics(q, qd, puma.rne(q, qd, qdd)), qdd, rtol=1e-8, atol=1e-8)
+    rigid = puma.forward_dynamics(q, qd, puma.rne(q, qd, qdd, model="rigid"), model="rigid")
+    np.testing.assert_allclose(rigid, qdd, rtol=1e-8, atol=1e-8)
+    # the models differ: the rigid torques under the full model miss qdd by far
+    mixed = puma.forward_dynamics(q, qd, puma.rne(q, qd, qdd, model="rigid"))
+    assert np.abs(mixed - qdd).max() > 1.0
+
+
+def test_mass_matrix_and_coriolis_properties(puma, puma_ref):
+    """M qdd + C qd + G is the rigid RNE; C qd is RNE(q, qd, 0) - G; dM/dt - 2C is skew
+    symmetric (dM/dt by central differences along qd)."""
+    r = puma_ref
+    q, qd, qdd = r["q"][:30], r["qd"][:30], r["qdd"][:30]
+    m = puma.mass_matrix(q, model="rigid")
+    c = puma.coriolis(q, qd)
+    g = puma.gravity(q)
+    assert_close(np.einsum("nij,nj->ni", m, qdd) + np.einsum("nij,nj->ni", c, qd) + g, puma.rne(q, qd, qdd, model="rigid"))
+    assert_close(np.einsum("nij,nj->ni", c, qd), puma.rne(q, qd, 0 * qdd, model="rigid") - g)
+    assert_close(np.einsum("nij,nj->ni", c, qd), puma.coriolis_vector(q, qd))
+    h = 1e-6
+    mdot = (puma.mass_matrix(q + h * qd, model="rigid") - puma.mass_matrix(q - h * qd, model="rigid")) / (2 * h)
+    s = mdot - 2 * c
+    np.testing.assert_allclose(s, -np.swapaxes(s, 1, 2), atol=1e-6)
+    # the full M is the rigid M plus the armature on the diagonal
+    arm = puma.mass_matrix(q) - m
+    assert np.all(np.diagonal(arm, axis1=1, axis2=2) > 0)
+    assert_close(arm, np.stack([np.diag(np.diagonal(a)) for a in arm]))
+
+
+def test_model_keyword_and_deprecations(puma, puma_ref):
+    r = puma_ref
+    q, qd, qdd = r["q"][:5], r["qd"][:5], r["qdd"][:5]
+    for f, args in [
+        (puma.rne, (q, qd, qdd)),
+        (puma.mass_matrix, (q,)),
+        (puma.forward_dynamics, (q, qd, qdd)),
+        (puma.gravity, (q,)),
+        (puma.coriolis, (q, qd)),
+        (puma.coriolis_vector, (q, qd)),
+    ]:
+        with pytest.raises(invdyn.InvdynError, match=r'`model` must be "full".*"rigid", got "rigd"'):
+            f(*args, model="rigd")
+    # the old keyword `full=` still works, with a DeprecationWarning
+    with pytest.warns(DeprecationWarning, match='model="rigid"'):
+        assert_close(puma.mass_matrix(q, full=False), r["M_rigid"][:5])
+    with pytest.warns(DeprecationWarning, match='model="full"'):
+        assert_close(puma.mass_matrix(q, full=True), r["M_full"][:5])
+    with pytest.warns(DeprecationWarning, match='model="rigid"'):
+        assert_close(puma.forward_dynamics(q, qd, r["tau_in_rigid"][:5], full=False), r["accel_rigid"][:5])
+    with pytest.warns(DeprecationWarning, match='model="rigid"'):
+        assert_close(puma.rne(q, qd, qdd, full=False), r["tau_rigid"][:5])
+    with pytest.raises(invdyn.InvdynError, match="`model=` alone"):
+        puma.rne(q, qd, qdd, model="full", full=True)
+    with pytest.warns(DeprecationWarning, match=r"rne_full\(\) is deprecated"):
+        assert_close(puma.rne_full(q, qd, qdd), r["tau_full"][:5])
+    with pytest.warns(DeprecationWarning, match=r"coriolis_matrix\(\) is deprecated"):
+        assert_close(puma.coriolis_matrix(q, qd), r["C"][:5])
+    # the keyword is keyword-only
+    with pytest.raises(TypeError):
+        puma.mass_matrix(q, "rigid")
+
+
+def test_load_names_paths_and_urdf_text(puma, puma_ref, tmp_path, monkeypatch):
+    q, qd, qdd = puma_ref["q"][:10], puma_ref["qd"][:10], puma_ref["qdd"][:10]
+    shipped = REPO / "crates" / "dynamics" / "models" / "puma560.urdf"
+    want = puma.rne(q, qd, qdd, model="rigid")
+    monkeypatch.chdir(tmp_path)  # no file `puma560.urdf` here
+    by_name = invdyn.Robot.load("puma560.urdf")
+    assert by_name.dof == 6
+    assert_close(by_name.rne(q, qd, qdd), want)
+    assert_close(invdyn.Robot.load("puma560.urdf", tip="link6").rne(q, qd, qdd), want)
+    text = shipped.read_text()
+    from_text = invdyn.Robot.from_urdf_string(text)
+    assert_close(from_text.rne(q, qd, qdd), want)
+    assert invdyn.Robot.from_urdf_string(text, tip="link3").dof == 3
+    with pytest.raises(invdyn.InvdynError, match="tip"):
+        invdyn.Robot.from_urdf_string(text, tip="no_such_link")
+    with pytest.raises(invdyn.InvdynError, match="URDF"):
+        invdyn.Robot.from_urdf_string("<robot")
+    # an existing file of the shipped URDF's name is read instead
+    (tmp_path / "puma560.urdf").write_text(text.replace('"link6"', '"flange"'))
+    with pytest.raises(invdyn.InvdynError, match="link6"):
+        invdyn.Robot.load("puma560.urdf", tip="link6")
+    assert invdyn.Robot.load("puma560.urdf", tip="flange").dof == 6
+
+
+@pytest.mark.parametrize("tip", [None, "tool0"])
+@pytest.mark.parametrize("name", ["no_such_arm.urdf", "robots/none.toml"])
+def test_a_missing_file_is_file_not_found(tmp_path, monkeypatch, name, tip):
+    if tip and not name.endswith(".urdf"):
+        return
+    monkeypatch.chdir(tmp_path)
+    assert issubclass(invdyn.InvdynFileNotFoundError, FileNotFoundError)
+    assert issubclass(invdyn.InvdynFileNotFoundError, invdyn.InvdynError)
+    with pytest.raises(FileNotFoundError) as info:
+        invdyn.Robot.load(name, tip=tip)
+    e = info.value
+    assert isinstance(e, invdyn.InvdynError) and isinstance(e, invdyn.InvdynFileNotFoundError)
+    assert e.filename == name and e.errno == 2
+    assert name in str(e) and "unknown robot" not in str(e)
+    # a pathlib.Path as well
+    from pathlib import Path
+
+    with pytest.raises(invdyn.InvdynFileNotFoundError, match="no_such|none"):
+        invdyn.Robot.load(Path(name), tip=tip)

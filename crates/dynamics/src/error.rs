@@ -86,6 +86,13 @@ pub enum DynamicsError {
         /// The parser's message (it names the line and the field).
         message: String,
     },
+    /// A robot file does not exist (a path that names no file, rather than an unknown
+    /// shipped name).
+    #[error("no such file: {path}")]
+    FileNotFound {
+        /// The path as given.
+        path: String,
+    },
     /// A file could not be read.
     #[error("cannot read {path}: {message}")]
     Io {

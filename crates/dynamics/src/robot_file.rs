@@ -73,6 +73,10 @@ pub const SHIPPED: &[(&str, &str)] = &[
 /// The URDF of the PUMA 560 shipped with the crate (same rigid-body model as `puma560`).
 pub const PUMA560_URDF: &str = include_str!("../models/puma560.urdf");
 
+/// The URDFs shipped with the crate: `(name, URDF source)`. [`load`] and [`load_urdf`]
+/// take these names where no file of that name exists.
+pub const SHIPPED_URDF: &[(&str, &str)] = &[("puma560.urdf", PUMA560_URDF)];
+
 /// A robot file as parsed (see the module documentation for the format).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -329,7 +333,13 @@ pub(crate) fn read_limited(path: &Path) -> Result<String> {
              {MAX_ROBOT_FILE_BYTES} (MAX_ROBOT_FILE_BYTES)"
         ),
     };
-    let file = std::fs::File::open(path).map_err(io)?;
+    let file = std::fs::File::open(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            DynamicsError::FileNotFound { path: shown() }
+        } else {
+            io(e)
+        }
+    })?;
     let len = file.metadata().map_err(io)?.len();
     if len > MAX_ROBOT_FILE_BYTES {
         return Err(too_big(len));
@@ -347,21 +357,53 @@ pub(crate) fn read_limited(path: &Path) -> Result<String> {
     })
 }
 
-/// Loads a robot by shipped name or by path: a string naming a shipped robot loads that,
-/// anything else is read as a file.
+/// Loads a robot by shipped name or by path: a shipped robot's name (`puma560`,
+/// `crs_a460`) loads that; a shipped URDF's name (`puma560.urdf`) loads the shipped URDF
+/// unless a file of that name exists; anything else is read as a file. A string that
+/// looks like a path (it has an extension or a directory separator) but names no file is
+/// [`DynamicsError::FileNotFound`]; any other unknown name is
+/// [`DynamicsError::UnknownRobot`].
 pub fn load(name_or_path: &str) -> Result<Model> {
     if SHIPPED.iter().any(|(n, _)| *n == name_or_path) {
         return load_shipped(name_or_path);
     }
     let path = Path::new(name_or_path);
     if !path.exists() {
+        if let Some(text) = shipped_urdf(name_or_path) {
+            return crate::urdf::from_urdf_str(text, None);
+        }
+        if path.extension().is_some() || name_or_path.contains(['/', '\\']) {
+            return Err(DynamicsError::FileNotFound {
+                path: name_or_path.to_string(),
+            });
+        }
+        let urdfs: Vec<&str> = SHIPPED_URDF.iter().map(|(n, _)| *n).collect();
         return Err(DynamicsError::UnknownRobot {
             name: name_or_path.to_string(),
             known: format!(
-                "{} (or a path to a .toml/.json/.urdf file)",
-                shipped_names().join(", ")
+                "{}, {} (or a path to a .toml/.json/.urdf file)",
+                shipped_names().join(", "),
+                urdfs.join(", ")
             ),
         });
     }
     load_path(path)
+}
+
+/// Loads a URDF by path, or a shipped URDF by name (`puma560.urdf`) where no file of that
+/// name exists; `tip` names the end-effector link (see [`crate::urdf`]).
+pub fn load_urdf(name_or_path: &str, tip: Option<&str>) -> Result<Model> {
+    let path = Path::new(name_or_path);
+    match shipped_urdf(name_or_path) {
+        Some(text) if !path.exists() => crate::urdf::from_urdf_str(text, tip),
+        _ => crate::urdf::from_urdf_file(path, tip),
+    }
+}
+
+/// The source of the shipped URDF named `name`.
+fn shipped_urdf(name: &str) -> Option<&'static str> {
+    SHIPPED_URDF
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, text)| *text)
 }

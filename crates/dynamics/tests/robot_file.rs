@@ -3,7 +3,7 @@
 
 mod common;
 
-use invdyn_dynamics::robot_file::{RobotFile, load, load_path, shipped_names};
+use invdyn_dynamics::robot_file::{RobotFile, load, load_path, load_urdf, shipped_names};
 use invdyn_dynamics::*;
 
 const PUMA: &str = include_str!("../models/puma560.toml");
@@ -24,6 +24,60 @@ fn shipped_robots_load_by_name_and_path() {
     assert!(!by_name.has_motors());
     assert_eq!(crs.joints()[0].motor.unwrap().encoder_lines, 1000);
     assert!(crs.pose("ready").is_some());
+}
+
+#[test]
+fn the_shipped_urdf_loads_by_name() {
+    // No file `puma560.urdf` in the test's working directory (the crate root).
+    assert!(!std::path::Path::new("puma560.urdf").exists());
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    let from_file = load(dir.join("puma560.urdf").to_str().unwrap()).unwrap();
+    assert_eq!(load("puma560.urdf").unwrap(), from_file);
+    assert_eq!(load_urdf("puma560.urdf", None).unwrap(), from_file);
+    // The TOML model has the same rigid bodies.
+    let toml = Model::load("puma560").unwrap().without_friction();
+    let (q, qd, qdd) = ([0.3, -0.7, 1.1, 0.4, -0.2, 0.9], [0.5; 6], [-1.0; 6]);
+    let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+    rne(&toml, &mut Workspace::new(&toml), &q, &qd, &qdd, &mut a).unwrap();
+    rne(
+        &from_file,
+        &mut Workspace::new(&from_file),
+        &q,
+        &qd,
+        &qdd,
+        &mut b,
+    )
+    .unwrap();
+    for i in 0..6 {
+        assert!(
+            (a[i] - b[i]).abs() < 1e-9 * (1.0 + a[i].abs()),
+            "{a:?} vs {b:?}"
+        );
+    }
+}
+
+#[test]
+fn a_missing_path_is_file_not_found_not_an_unknown_robot() {
+    for path in ["no_such_arm.urdf", "models/none.toml", "/nonexistent/robot"] {
+        let e = load(path).unwrap_err();
+        assert_eq!(
+            e,
+            DynamicsError::FileNotFound {
+                path: path.to_string()
+            }
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.contains(path) && !msg.contains("unknown robot"),
+            "{msg}"
+        );
+    }
+    let e = load_urdf("no_such_arm.urdf", Some("tool0")).unwrap_err();
+    assert!(matches!(e, DynamicsError::FileNotFound { .. }), "{e}");
+    // A bare name is a robot name: the shipped names are listed.
+    let e = load("no_such_robot").unwrap_err();
+    assert!(matches!(e, DynamicsError::UnknownRobot { .. }), "{e}");
+    assert!(e.to_string().contains("puma560.urdf"), "{e}");
 }
 
 #[test]
@@ -163,7 +217,7 @@ fn malformed_files_name_the_field() {
     let e = Model::load("no_such_robot").unwrap_err().to_string();
     assert!(e.contains("puma560") && e.contains("no_such_robot"), "{e}");
     let e = load_path(std::path::Path::new("/nonexistent/robot.toml")).unwrap_err();
-    assert!(matches!(e, DynamicsError::Io { .. }), "{e}");
+    assert!(matches!(e, DynamicsError::FileNotFound { .. }), "{e}");
     let e = load_path(std::path::Path::new("src/lib.rs"))
         .unwrap_err()
         .to_string();

@@ -3,9 +3,13 @@
 A numpy API over the invdyn Rust core (the compiled module ``invdyn._invdyn``); no
 algorithm lives in Python.
 
-* :class:`Robot` -- robot models (shipped ``"puma560"``, ``"crs_a460"`` or a robot file /
-  URDF): ``rne``, ``rne_full``, ``mass_matrix``, ``gravity``, ``coriolis``,
-  ``forward_dynamics``, ``fkine``, ``jacobian``, ``ik`` and the model edits.
+* :class:`Robot` -- robot models (shipped ``"puma560"``, ``"puma560.urdf"``,
+  ``"crs_a460"``, a robot file / URDF, or ``Robot.from_urdf_string``): ``rne``,
+  ``mass_matrix``, ``gravity``, ``coriolis`` (the matrix), ``coriolis_vector``,
+  ``forward_dynamics``, ``fkine``, ``jacobian``, ``ik`` and the model edits. The dynamics
+  methods take ``model="full"`` (the default, as the Robotics Toolbox: rigid body + motor
+  armature + friction) or ``model="rigid"`` (the rigid body alone, as Pinocchio); see
+  docs/rtb-pinocchio.md for the Robotics Toolbox / Pinocchio equivalents.
 * :class:`Lwpr`, :class:`Sogp`, :class:`Spgp`, :class:`Gpr` -- learners with ``update``,
   ``predict``, ``save`` / ``load`` and an optional ``prior=robot``.
 * :func:`read_log` -- an MCAP log as a dict of numpy arrays (a :class:`Log`, which also
@@ -15,7 +19,9 @@ algorithm lives in Python.
   arrays; :mod:`invdyn.plot` draws the thesis' figures from it (needs matplotlib).
 
 Every method takes one sample (shape ``(n,)``) or a batch (``(N, n)``, rows are samples).
-Every error raises :class:`InvdynError`, a subclass of ``ValueError``.
+Every error raises :class:`InvdynError`, a subclass of ``ValueError``; a robot file that
+does not exist raises :class:`InvdynFileNotFoundError`, a ``FileNotFoundError`` that is
+also an :class:`InvdynError`.
 
 ``__version__`` is invdyn's version; ``__git_commit__`` the git commit the extension was
 built from, or ``None`` where the build had none. Every run's summary records both.
@@ -26,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 from ._invdyn import (
     Gpr,
     InvdynError,
+    InvdynFileNotFoundError,
     Lwpr,
     Robot,
     Sogp,
@@ -43,6 +50,7 @@ if TYPE_CHECKING:
 __all__ = [
     "Gpr",
     "InvdynError",
+    "InvdynFileNotFoundError",
     "Log",
     "Lwpr",
     "Robot",

@@ -9,6 +9,7 @@ import numpy.typing as npt
 __all__ = [
     "Gpr",
     "InvdynError",
+    "InvdynFileNotFoundError",
     "Lwpr",
     "Robot",
     "Sogp",
@@ -30,14 +31,29 @@ _PriorOutput = Literal["torque", "voltage"]
 class InvdynError(ValueError):
     """Every error of invdyn (bad shapes, NaN, invalid parameters, failed IK, ...)."""
 
+class InvdynFileNotFoundError(FileNotFoundError, InvdynError):
+    """A robot file that does not exist (``filename`` is the path); also an InvdynError."""
+
+_Model = Literal["full", "rigid"]
+"""Which model a dynamics method evaluates: ``"full"`` (the default, as the Robotics
+Toolbox): rigid body + motor armature ``G^2 J_m`` + friction; ``"rigid"``: the rigid
+body alone (as Pinocchio)."""
+
 @final
 class Robot:
-    """A robot model. Methods take ``(n,)`` samples or ``(N, n)`` batches."""
+    """A robot model. Methods take ``(n,)`` samples or ``(N, n)`` batches. The dynamics
+    methods take ``model="full"`` (default: rigid body + armature + friction, as the
+    Robotics Toolbox) or ``model="rigid"`` (the rigid body alone, as Pinocchio)."""
 
     @staticmethod
     def load(name_or_path: _PathLike, tip: Optional[str] = None) -> "Robot":
-        """A shipped robot (``"puma560"``, ``"crs_a460"``) or a .toml/.json/.urdf file;
-        ``tip`` names the end-effector link of a URDF."""
+        """A shipped robot (``"puma560"``, ``"crs_a460"``), the shipped URDF
+        ``"puma560.urdf"`` (unless a file of that name exists) or a .toml/.json/.urdf
+        file; ``tip`` names the end-effector link of a URDF. A missing file raises
+        :class:`InvdynFileNotFoundError`."""
+    @staticmethod
+    def from_urdf_string(text: str, tip: Optional[str] = None) -> "Robot":
+        """A robot from URDF text; ``tip`` names the end-effector link."""
     @property
     def dof(self) -> int: ...
     @property
@@ -50,22 +66,50 @@ class Robot:
         """Joint position limits, shape ``(n, 2)`` (``-inf``/``inf`` where unlimited)."""
     @property
     def is_gravity_only(self) -> bool: ...
-    def rne(self, q: _ArrayLike, qd: _ArrayLike, qdd: _ArrayLike) -> _Array:
-        """Rigid-body torques ``M qdd + C qd + G``: ``(n,)`` or ``(N, n)``."""
-    def rne_full(self, q: _ArrayLike, qd: _ArrayLike, qdd: _ArrayLike) -> _Array:
-        """Rigid body + armature + friction (``G(q)`` alone for ``gravity_only()``)."""
-    def mass_matrix(self, q: _ArrayLike, full: bool = False) -> _Array:
-        """``M(q)``: ``(n, n)`` or ``(N, n, n)``; ``full`` adds the armature."""
-    def gravity(self, q: _ArrayLike) -> _Array:
-        """Gravity load ``G(q)``."""
-    def coriolis(self, q: _ArrayLike, qd: _ArrayLike) -> _Array:
-        """The vector ``C(q, qd) qd``."""
-    def coriolis_matrix(self, q: _ArrayLike, qd: _ArrayLike) -> _Array:
-        """The matrix ``C(q, qd)``: ``(n, n)`` or ``(N, n, n)``."""
-    def forward_dynamics(
-        self, q: _ArrayLike, qd: _ArrayLike, tau: _ArrayLike, full: bool = True
+    def rne(
+        self,
+        q: _ArrayLike,
+        qd: _ArrayLike,
+        qdd: _ArrayLike,
+        *,
+        model: _Model = "full",
+        full: Optional[bool] = None,
     ) -> _Array:
-        """Accelerations for ``tau``; inverse of ``rne_full`` (``full=False``: of ``rne``)."""
+        """Joint torques: ``(n,)`` or ``(N, n)``. ``"full"``: ``M qdd + C qd + G`` +
+        armature ``G^2 J_m qdd`` + friction (RTB's ``rne``; ``G(q)`` alone for
+        ``gravity_only()``); ``"rigid"``: ``M qdd + C qd + G`` (Pinocchio's ``rnea``).
+        ``full=`` is deprecated."""
+    def rne_full(self, q: _ArrayLike, qd: _ArrayLike, qdd: _ArrayLike) -> _Array:
+        """Deprecated: ``rne(q, qd, qdd)``."""
+    def mass_matrix(
+        self, q: _ArrayLike, *, model: _Model = "full", full: Optional[bool] = None
+    ) -> _Array:
+        """Inertia matrix: ``(n, n)`` or ``(N, n, n)``. ``"full"``: ``M(q)`` + armature
+        ``diag(G^2 J_m)`` (RTB's ``inertia``); ``"rigid"``: ``M(q)`` (Pinocchio's
+        ``crba``). ``full=`` is deprecated."""
+    def gravity(self, q: _ArrayLike, *, model: _Model = "full") -> _Array:
+        """Gravity load ``G(q)`` (the same for both models)."""
+    def coriolis(self, q: _ArrayLike, qd: _ArrayLike, *, model: _Model = "full") -> _Array:
+        """The Coriolis matrix ``C(q, qd)`` (RTB's ``coriolis``): ``(n, n)`` or
+        ``(N, n, n)``; ``C @ qd == coriolis_vector(q, qd)`` (the same for both models)."""
+    def coriolis_vector(
+        self, q: _ArrayLike, qd: _ArrayLike, *, model: _Model = "full"
+    ) -> _Array:
+        """The vector ``C(q, qd) qd`` (the same for both models)."""
+    def coriolis_matrix(self, q: _ArrayLike, qd: _ArrayLike) -> _Array:
+        """Deprecated: ``coriolis(q, qd)``."""
+    def forward_dynamics(
+        self,
+        q: _ArrayLike,
+        qd: _ArrayLike,
+        tau: _ArrayLike,
+        *,
+        model: _Model = "full",
+        full: Optional[bool] = None,
+    ) -> _Array:
+        """Accelerations for ``tau``, the inverse of ``rne`` with the same ``model``
+        (``"full"``: RTB's ``accel``; ``"rigid"``: Pinocchio's ``aba``). ``full=`` is
+        deprecated."""
     def fkine(self, q: _ArrayLike) -> _Array:
         """Tool pose, 4x4: ``(4, 4)`` or ``(N, 4, 4)``."""
     def jacobian(self, q: _ArrayLike) -> _Array:
@@ -89,7 +133,7 @@ class Robot:
     def scaled(self, factor: float) -> "Robot":
         """Every link's inertial parameters times ``factor``."""
     def gravity_only(self) -> "Robot":
-        """The gravity prior: ``rne_full`` returns ``G(q)`` alone."""
+        """The gravity prior: ``rne`` (``model="full"``) returns ``G(q)`` alone."""
     def without_friction(self) -> "Robot": ...
 
 class _LwprOutputStats(TypedDict):
