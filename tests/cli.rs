@@ -10,7 +10,24 @@ use std::process::{Command, Output};
 use invdyn::dynamics::{self as dy, Model, Workspace};
 use nalgebra::DMatrix;
 
-const QUANTITIES: [&str; 7] = ["tau", "tau-full", "gravity", "mass", "fk", "fd", "fd-full"];
+/// `(--quantity, --model)`: every quantity with the default model and with `--model
+/// rigid` / `--model full`, and the deprecated spellings `tau-full` and `fd-full`.
+const QUANTITIES: [(&str, Option<&str>); 14] = [
+    ("tau", None),
+    ("tau", Some("rigid")),
+    ("tau", Some("full")),
+    ("tau-full", None),
+    ("gravity", None),
+    ("gravity", Some("rigid")),
+    ("mass", None),
+    ("mass", Some("rigid")),
+    ("fk", None),
+    ("fk", Some("rigid")),
+    ("fd", None),
+    ("fd", Some("rigid")),
+    ("fd", Some("full")),
+    ("fd-full", None),
+];
 
 fn arm7_path() -> String {
     format!(
@@ -162,31 +179,40 @@ fn states(n: usize, rows: usize, seed: u64, scale: [f64; 3]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The library's answer for one quantity on one row (`q, qd, third`), row-major.
-fn library(model: &Model, quantity: &str, row: &[f64]) -> Vec<f64> {
+/// The library's answer for one quantity on one row (`q, qd, third`), row-major, for the
+/// full model or (`rigid`) the rigid body.
+fn library(model: &Model, quantity: &str, rigid: bool, row: &[f64]) -> Vec<f64> {
     let n = model.dof();
     let mut ws = Workspace::new(model);
     let (q, qd, x) = (&row[..n], &row[n..2 * n], &row[2 * n..3 * n]);
     let mut out = vec![0.0; n];
-    match quantity {
-        "tau" => dy::rne(model, &mut ws, q, qd, x, &mut out).unwrap(),
-        "tau-full" => dy::inverse_dynamics(model, &mut ws, q, qd, x, &mut out).unwrap(),
-        "gravity" => dy::gravity_torque(model, &mut ws, q, &mut out).unwrap(),
-        "fd" => dy::forward_dynamics(model, &mut ws, q, qd, x, &mut out).unwrap(),
-        "fd-full" => dy::forward_dynamics_full(model, &mut ws, q, qd, x, &mut out).unwrap(),
-        "mass" => {
+    match (quantity, rigid) {
+        ("tau", true) => dy::rne(model, &mut ws, q, qd, x, &mut out).unwrap(),
+        ("tau" | "tau-full", false) => {
+            dy::inverse_dynamics(model, &mut ws, q, qd, x, &mut out).unwrap()
+        }
+        ("gravity", _) => dy::gravity_torque(model, &mut ws, q, &mut out).unwrap(),
+        ("fd", true) => dy::forward_dynamics(model, &mut ws, q, qd, x, &mut out).unwrap(),
+        ("fd" | "fd-full", false) => {
+            dy::forward_dynamics_full(model, &mut ws, q, qd, x, &mut out).unwrap()
+        }
+        ("mass", _) => {
             let mut m = DMatrix::zeros(n, n);
-            dy::mass_matrix(model, &mut ws, q, &mut m).unwrap();
+            if rigid {
+                dy::mass_matrix(model, &mut ws, q, &mut m).unwrap();
+            } else {
+                dy::mass_matrix_full(model, &mut ws, q, &mut m).unwrap();
+            }
             // DMatrix is column-major; the CLI writes row-major.
             return m.transpose().as_slice().to_vec();
         }
-        "fk" => {
+        ("fk", _) => {
             let (r, p) = dy::kinematics::forward_kinematics_matrix(model, &mut ws, q).unwrap();
             let mut v = p.as_slice().to_vec();
             v.extend(r.transpose().as_slice());
             return v;
         }
-        other => panic!("unknown quantity {other}"),
+        (other, _) => panic!("unknown quantity {other}"),
     }
     out
 }
@@ -225,7 +251,6 @@ fn tau_matches_the_independent_reference() {
         json_rows(&text, "qd", k),
         json_rows(&text, "qdd", k),
     );
-    let tau_ref = json_rows(&text, "tau_rigid", k);
     let g_ref = json_rows(&text, "g", k);
     let rows: Vec<Vec<f64>> = (0..k)
         .map(|i| [q[i].clone(), qd[i].clone(), qdd[i].clone()].concat())
@@ -239,20 +264,36 @@ fn tau_matches_the_independent_reference() {
     );
     let input = input.to_str().unwrap();
 
-    let (header, tau) = parse_csv(&ok(&invdyn(&[
-        "dynamics",
-        "--robot",
-        "puma560",
-        "--input",
-        input,
-        "--quantity",
-        "tau",
-    ])));
-    assert_eq!(header, names(&["tau"], 6));
-    assert_eq!(tau.len(), k);
-    for i in 0..k {
-        // Wrist torques are tiny: absolute plus relative tolerance.
-        assert_close(&format!("tau row {i}"), &tau[i], &tau_ref[i], 1e-9, 1e-9);
+    // The default is the full model (RTB's rne); --model rigid the rigid body.
+    for (extra, field) in [
+        (&[][..], "tau_full"),
+        (&["--model", "full"][..], "tau_full"),
+        (&["--model", "rigid"][..], "tau_rigid"),
+    ] {
+        let tau_ref = json_rows(&text, field, k);
+        let mut args = vec![
+            "dynamics",
+            "--robot",
+            "puma560",
+            "--input",
+            input,
+            "--quantity",
+            "tau",
+        ];
+        args.extend(extra);
+        let (header, tau) = parse_csv(&ok(&invdyn(&args)));
+        assert_eq!(header, names(&["tau"], 6));
+        assert_eq!(tau.len(), k);
+        for i in 0..k {
+            // Wrist torques are tiny: absolute plus relative tolerance.
+            assert_close(
+                &format!("{field} row {i}"),
+                &tau[i],
+                &tau_ref[i],
+                1e-9,
+                1e-9,
+            );
+        }
     }
     let (_, g) = parse_csv(&ok(&invdyn(&[
         "dynamics",
@@ -285,7 +326,7 @@ fn every_quantity_has_its_header_shape_and_the_library_values() {
     for (robot, tip, model) in &cases {
         let n = model.dof();
         let rows = states(n, 5, 7, [2.0, 1.5, 4.0]);
-        for quantity in QUANTITIES {
+        for (quantity, choice) in QUANTITIES {
             let file = format!("{}_{quantity}.csv", model.name());
             let input = write_csv(dir.path(), &file, &input_header(quantity, n), &rows);
             let mut args = vec!["dynamics", "--robot", robot];
@@ -293,12 +334,24 @@ fn every_quantity_has_its_header_shape_and_the_library_values() {
                 args.extend(["--tip", t]);
             }
             args.extend(["--input", input.to_str().unwrap(), "--quantity", quantity]);
-            let (header, out) = parse_csv(&ok(&invdyn(&args)));
-            let what = format!("{} {quantity}", model.name());
+            if let Some(c) = choice {
+                args.extend(["--model", c]);
+            }
+            let o = invdyn(&args);
+            let (header, out) = parse_csv(&ok(&o));
+            let deprecated = quantity.ends_with("-full");
+            assert_eq!(
+                stderr(&o).contains("deprecated"),
+                deprecated,
+                "{quantity}: {}",
+                stderr(&o)
+            );
+            let rigid = choice == Some("rigid");
+            let what = format!("{} {quantity} {choice:?}", model.name());
             assert_eq!(header, output_header(quantity, n), "{what}");
             assert_eq!(out.len(), rows.len(), "{what}: rows");
             for (r, (got, row)) in out.iter().zip(&rows).enumerate() {
-                let want = library(model, quantity, row);
+                let want = library(model, quantity, rigid, row);
                 assert_eq!(got.len(), header.len(), "{what} row {r}: width");
                 for (g, w) in got.iter().zip(&want) {
                     assert_eq!(
@@ -312,15 +365,21 @@ fn every_quantity_has_its_header_shape_and_the_library_values() {
     }
 }
 
-/// `fd` inverts `tau` and `fd-full` inverts `tau-full`, through CSV files.
+/// `fd` inverts `tau` with the same `--model` (and `fd-full` inverts `tau-full`), through
+/// CSV files; the full and the rigid model differ.
 #[test]
 fn forward_dynamics_inverts_inverse_dynamics() {
     let dir = tempfile::tempdir().unwrap();
-    for (inverse, forward) in [("tau", "fd"), ("tau-full", "fd-full")] {
+    let mut taus = Vec::new();
+    for (inverse, forward, extra) in [
+        ("tau", "fd", &[][..]),
+        ("tau", "fd", &["--model", "rigid"][..]),
+        ("tau-full", "fd-full", &[][..]),
+    ] {
         let n = 6;
         let rows = states(n, 6, 42, [2.5, 2.0, 5.0]);
         let input = write_csv(dir.path(), "in.csv", &names(&["q", "qd", "qdd"], n), &rows);
-        let (_, tau) = parse_csv(&ok(&invdyn(&[
+        let mut args = vec![
             "dynamics",
             "--robot",
             "puma560",
@@ -328,7 +387,10 @@ fn forward_dynamics_inverts_inverse_dynamics() {
             input.to_str().unwrap(),
             "--quantity",
             inverse,
-        ])));
+        ];
+        args.extend(extra);
+        let (_, tau) = parse_csv(&ok(&invdyn(&args)));
+        taus.push(tau.clone());
         let fd_rows: Vec<Vec<f64>> = rows
             .iter()
             .zip(&tau)
@@ -341,7 +403,7 @@ fn forward_dynamics_inverts_inverse_dynamics() {
             &fd_rows,
         );
         let out_path = dir.path().join("qdd.csv");
-        let o = invdyn(&[
+        let mut args = vec![
             "dynamics",
             "--robot",
             "puma560",
@@ -351,13 +413,15 @@ fn forward_dynamics_inverts_inverse_dynamics() {
             forward,
             "--output",
             out_path.to_str().unwrap(),
-        ]);
+        ];
+        args.extend(extra);
+        let o = invdyn(&args);
         assert!(ok(&o).is_empty(), "--output leaves stdout empty");
         let (header, qdd) = parse_csv(&std::fs::read_to_string(&out_path).unwrap());
         assert_eq!(header, names(&["qdd"], n));
         for (r, (got, row)) in qdd.iter().zip(&rows).enumerate() {
             assert_close(
-                &format!("{forward} row {r}"),
+                &format!("{forward} {extra:?} row {r}"),
                 got,
                 &row[2 * n..],
                 1e-9,
@@ -365,6 +429,15 @@ fn forward_dynamics_inverts_inverse_dynamics() {
             );
         }
     }
+    // The deprecated tau-full is the default tau; the rigid torques differ from both.
+    assert_eq!(taus[0], taus[2]);
+    let gap = taus[0]
+        .iter()
+        .flatten()
+        .zip(taus[1].iter().flatten())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(gap > 0.1, "full and rigid tau differ by only {gap}");
 }
 
 #[test]
@@ -483,6 +556,37 @@ fn robots_lists_the_shipped_robots_with_their_dof() {
 }
 
 #[test]
+fn list_aligns_the_descriptions_after_the_longest_name() {
+    let out = ok(&invdyn(&["list"]));
+    let names = invdyn::experiments::EXPERIMENTS;
+    let width = names.iter().map(|e| e.name.len()).max().unwrap();
+    assert!(
+        width > 10,
+        "no name longer than the old 10 columns: the test cannot fail"
+    );
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), names.len(), "{out}");
+    for (line, e) in lines.iter().zip(names) {
+        assert_eq!(*line, format!("{:<width$}  {}", e.name, e.description));
+        assert_eq!(&line[width..width + 2], "  ", "{line}");
+        assert_ne!(&line[width + 2..width + 3], " ", "{line}");
+    }
+}
+
+#[test]
+fn run_help_names_the_output_files() {
+    let out = ok(&invdyn(&["run", "--help"]));
+    let at = out.find("--out").expect("--out in `invdyn run --help`");
+    let text = &out[at..];
+    for file in ["summary.json", "table.md", "run.mcap"] {
+        assert!(
+            text.contains(file),
+            "`invdyn run --help` does not name {file}:\n{out}"
+        );
+    }
+}
+
+#[test]
 fn bad_input_fails_with_a_clear_message() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -564,6 +668,20 @@ fn bad_input_fails_with_a_clear_message() {
         &run("no_such_robot", &good, "tau", &[]),
         &["unknown robot `no_such_robot`", "puma560", "crs_a460"],
     );
+    // A deprecated full-model quantity with --model rigid.
+    fails_with(
+        &run("puma560", &good, "tau-full", &["--model", "rigid"]),
+        &["tau-full", "--model rigid"],
+    );
+    // A robot path that names no file: not an unknown robot.
+    for (robot, extra) in [
+        ("no_such_arm.urdf", &[][..]),
+        ("no_such_arm.urdf", &["--tip", "tool0"][..]),
+        ("robots/none.toml", &[][..]),
+    ] {
+        let e = fails_with(&run(robot, &good, "tau", extra), &["no such file", robot]);
+        assert!(!e.contains("unknown robot"), "{e}");
+    }
     // --tip on a robot that is not a URDF.
     fails_with(
         &run("puma560", &good, "tau", &["--tip", "tool0"]),

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
-use super::quantity::Quantity;
+use super::quantity::{ModelChoice, Quantity};
 
 /// Learning robot inverse dynamics: rigid-body dynamics of the shipped robots and of
 /// URDF arms, evaluated on a CSV of joint states.
@@ -122,6 +122,12 @@ pub struct DynamicsArgs {
     /// The quantity to compute for every row.
     #[arg(long, value_enum)]
     pub quantity: Quantity,
+    /// Which model: `full` (rigid body + motor armature + friction, as the Robotics
+    /// Toolbox and the Python package's default `model="full"`) or `rigid` (the rigid
+    /// body alone, as Pinocchio). Changes tau, mass and fd; gravity and fk are the same
+    /// for both. [default: full]
+    #[arg(long, value_enum, value_name = "MODEL")]
+    pub model: Option<ModelChoice>,
     /// Output CSV (default: stdout). Written only once every row has been computed and
     /// found finite, under a temporary name renamed onto FILE when complete.
     #[arg(long, value_name = "FILE")]
@@ -129,20 +135,29 @@ pub struct DynamicsArgs {
 }
 
 const AFTER_DYNAMICS_HELP: &str = "\
+Models (--model, the words of the Python package's `model=`):
+  full (default)         rigid body + armature G^2 J_m + friction: tau = M qdd + C qd + G
+                         + G^2 J_m qdd + friction(qd); mass = M + diag(G^2 J_m); fd is the
+                         inverse of tau (the Robotics Toolbox's rne, inertia, accel)
+  rigid                  the rigid body alone: tau = M qdd + C qd + G, mass = M, fd its
+                         inverse (Pinocchio's rnea, crba, aba)
+  tau-full and fd-full are deprecated spellings of tau and fd with --model full.
+
 Input columns (n = the robot's degrees of freedom; the header must name them in order):
-  tau, tau-full          q1..qn,qd1..qdn,qdd1..qddn
-  fd, fd-full            q1..qn,qd1..qdn,tau1..taun
+  tau                    q1..qn,qd1..qdn,qdd1..qddn
+  fd                     q1..qn,qd1..qdn,tau1..taun
   gravity, mass, fk      q1..qn  (qd1..qdn and qdd1..qddn may follow; they are ignored)
 
 Output columns:
-  tau, tau-full          tau1..taun
+  tau                    tau1..taun
   gravity                g1..gn
   mass                   m11,m12,...,mnn (row-major; m1_1,...,mn_n when n >= 10)
   fk                     x,y,z,r11,r12,r13,r21,r22,r23,r31,r32,r33 (tool frame in the world)
-  fd, fd-full            qdd1..qddn
+  fd                     qdd1..qddn
 
 Units: SI and radians. Numbers are written with the shortest representation that reads
 back to the same double.
 
 Example:
-  invdyn dynamics --robot puma560 --input states.csv --quantity tau --output tau.csv";
+  invdyn dynamics --robot puma560 --input states.csv --quantity tau --output tau.csv
+  invdyn dynamics --robot puma560 --input states.csv --quantity tau --model rigid";

@@ -10,17 +10,25 @@ use super::{output, robot};
 /// output (nothing is written if any row fails or gives a value that is not finite; a
 /// file is written atomically).
 pub fn run(args: &DynamicsArgs) -> Result<(), CliError> {
+    let (quantity, choice) = args.quantity.resolve(args.model).map_err(CliError::Usage)?;
+    if quantity != args.quantity {
+        eprintln!(
+            "warning: --quantity {} is deprecated; write --quantity {} (--model full is the default)",
+            args.quantity.name(),
+            quantity.name()
+        );
+    }
     let model = robot::load(&args.robot, args.tip.as_deref())?;
     let n = model.dof();
     let exp = Expectation {
-        layout: args.quantity.input_layout(),
+        layout: quantity.input_layout(),
         dof: n,
         robot: model.name(),
-        quantity: args.quantity.name(),
+        quantity: quantity.name(),
     };
     let states = states::read(&args.input, &exp)?;
-    let columns = args.quantity.output_columns(n);
-    let mut eval = Evaluator::new(&model, args.quantity);
+    let columns = quantity.output_columns(n);
+    let mut eval = Evaluator::new(&model, quantity, choice);
     let width = eval.output_len();
     let mut values = vec![0.0; states.rows() * width];
     for (r, out) in values.chunks_mut(width).enumerate() {
@@ -39,7 +47,7 @@ pub fn run(args: &DynamicsArgs) -> Result<(), CliError> {
                 path: args.input.display().to_string(),
                 row: r + 1,
                 line: states.lines[r],
-                quantity: args.quantity.name(),
+                quantity: quantity.name(),
                 column: columns[c].clone(),
                 value: out[c],
             });

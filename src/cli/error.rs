@@ -33,6 +33,9 @@ pub enum CliError {
         /// The `--robot` argument.
         robot: String,
     },
+    /// Arguments that contradict each other (e.g. `--quantity tau-full --model rigid`).
+    #[error("{0}")]
+    Usage(String),
     /// A file could not be read.
     #[error("cannot read {path}: {source}")]
     Read {

@@ -5,26 +5,40 @@ use clap::ValueEnum;
 use invdyn_dynamics::kinematics::forward_kinematics_matrix;
 use invdyn_dynamics::{
     DynamicsError, Model, Workspace, forward_dynamics, forward_dynamics_full, gravity_torque,
-    inverse_dynamics, mass_matrix, rne,
+    inverse_dynamics, mass_matrix, mass_matrix_full, rne,
 };
 use nalgebra::DMatrix;
+
+/// Which model `--model` evaluates, the words of the Python package's `model=`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum)]
+pub enum ModelChoice {
+    /// Rigid body + motor armature G^2 J_m + friction (2.26), as the Robotics Toolbox.
+    #[default]
+    Full,
+    /// The rigid body alone (2.23), as Pinocchio.
+    Rigid,
+}
 
 /// A quantity of the joint-space dynamics, evaluated per input row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Quantity {
-    /// Rigid-body inverse dynamics (RNE): tau = M(q) qdd + C(q, qd) qd + G(q).
+    /// Inverse dynamics: M(q) qdd + C(q, qd) qd + G(q), plus armature and friction for
+    /// --model full.
     Tau,
-    /// Full inverse dynamics: rigid body + armature G^2 J_m qdd + friction (2.26).
+    /// Deprecated: `tau` (--model full is the default).
+    #[value(hide = true)]
     TauFull,
-    /// Gravity load G(q).
+    /// Gravity load G(q) (the same for both models).
     Gravity,
-    /// Rigid-body joint-space inertia matrix M(q), row-major.
+    /// Joint-space inertia matrix, row-major: M(q), plus the armature diag(G^2 J_m) for
+    /// --model full.
     Mass,
     /// Forward kinematics of the tool frame: position and rotation matrix.
     Fk,
-    /// Rigid-body forward dynamics: qdd from (q, qd, tau).
+    /// Forward dynamics: qdd from (q, qd, tau), the inverse of `tau` with the same model.
     Fd,
-    /// Full forward dynamics (armature and friction), the inverse of tau-full.
+    /// Deprecated: `fd` (--model full is the default).
+    #[value(hide = true)]
     FdFull,
 }
 
@@ -98,6 +112,26 @@ impl Quantity {
         }
     }
 
+    /// The quantity and model that `self` and `--model` (if given) name: the deprecated
+    /// `tau-full` and `fd-full` are `tau` and `fd` of the full model (an error with
+    /// `--model rigid`; the second value is then the message).
+    pub fn resolve(self, model: Option<ModelChoice>) -> Result<(Quantity, ModelChoice), String> {
+        let (q, implied) = match self {
+            Quantity::TauFull => (Quantity::Tau, Some(ModelChoice::Full)),
+            Quantity::FdFull => (Quantity::Fd, Some(ModelChoice::Full)),
+            other => (other, None),
+        };
+        match (implied, model) {
+            (Some(_), Some(ModelChoice::Rigid)) => Err(format!(
+                "--quantity {} is the full model (deprecated; write --quantity {}) and \
+                 contradicts --model rigid",
+                self.name(),
+                q.name()
+            )),
+            (_, m) => Ok((q, m.unwrap_or_default())),
+        }
+    }
+
     /// The input columns this quantity reads.
     pub fn input_layout(self) -> InputLayout {
         match self {
@@ -143,17 +177,20 @@ const FK_COLUMNS: [&str; 12] = [
 pub struct Evaluator<'m> {
     model: &'m Model,
     quantity: Quantity,
+    choice: ModelChoice,
     ws: Workspace,
     mass: DMatrix<f64>,
 }
 
 impl<'m> Evaluator<'m> {
-    /// Allocates the workspace and buffers for `model`.
-    pub fn new(model: &'m Model, quantity: Quantity) -> Self {
+    /// Allocates the workspace and buffers for `model`; `choice` says which model
+    /// (`tau-full` and `fd-full` are the full model whatever `choice` is).
+    pub fn new(model: &'m Model, quantity: Quantity, choice: ModelChoice) -> Self {
         let n = model.dof();
         Self {
             model,
             quantity,
+            choice,
             ws: Workspace::new(model),
             mass: DMatrix::zeros(n, n),
         }
@@ -175,14 +212,19 @@ impl<'m> Evaluator<'m> {
         out: &mut [f64],
     ) -> Result<(), DynamicsError> {
         let (model, ws) = (self.model, &mut self.ws);
+        let full = self.choice == ModelChoice::Full;
         match self.quantity {
-            Quantity::Tau => rne(model, ws, q, qd, third, out),
-            Quantity::TauFull => inverse_dynamics(model, ws, q, qd, third, out),
+            Quantity::Tau if !full => rne(model, ws, q, qd, third, out),
+            Quantity::Tau | Quantity::TauFull => inverse_dynamics(model, ws, q, qd, third, out),
             Quantity::Gravity => gravity_torque(model, ws, q, out),
-            Quantity::Fd => forward_dynamics(model, ws, q, qd, third, out),
-            Quantity::FdFull => forward_dynamics_full(model, ws, q, qd, third, out),
+            Quantity::Fd if !full => forward_dynamics(model, ws, q, qd, third, out),
+            Quantity::Fd | Quantity::FdFull => forward_dynamics_full(model, ws, q, qd, third, out),
             Quantity::Mass => {
-                mass_matrix(model, ws, q, &mut self.mass)?;
+                if full {
+                    mass_matrix_full(model, ws, q, &mut self.mass)?;
+                } else {
+                    mass_matrix(model, ws, q, &mut self.mass)?;
+                }
                 let n = model.dof();
                 for i in 0..n {
                     for j in 0..n {

@@ -2,12 +2,13 @@
 
 use std::path::Path;
 
-use invdyn_dynamics::{DynamicsError, Model, robot_file, urdf};
+use invdyn_dynamics::{DynamicsError, Model, robot_file};
 
 use super::error::CliError;
 
-/// True when `robot` names a URDF file (by extension, `.urdf` or `.xml`) rather than a
-/// shipped robot or a `.toml`/`.json` robot file.
+/// True when `robot` names a URDF (by extension, `.urdf` or `.xml`: a file, or a
+/// shipped URDF such as `puma560.urdf`) rather than a shipped robot or a
+/// `.toml`/`.json` robot file.
 pub fn is_urdf(robot: &str) -> bool {
     if robot_file::shipped_names().contains(&robot) {
         return false;
@@ -28,7 +29,7 @@ pub fn load(robot: &str, tip: Option<&str>) -> Result<Model, CliError> {
         });
     }
     let loaded = if urdf {
-        urdf::from_urdf_file(Path::new(robot), tip)
+        robot_file::load_urdf(robot, tip)
     } else {
         Model::load(robot)
     };

@@ -17,11 +17,13 @@ fn out(text: &str) -> Result<(), CliError> {
         })
 }
 
-/// Lists the experiments.
+/// Lists the experiments, one a line: the name padded to the longest name, two spaces,
+/// the description (so the descriptions start in one column).
 pub fn list() -> Result<(), CliError> {
+    let width = EXPERIMENTS.iter().map(|e| e.name.len()).max().unwrap_or(0);
     let mut s = String::new();
     for e in EXPERIMENTS {
-        s.push_str(&format!("{:<10} {}\n", e.name, e.description));
+        s.push_str(&format!("{:<width$}  {}\n", e.name, e.description));
     }
     out(&s)
 }
