@@ -10,14 +10,15 @@ use std::sync::{Arc, Mutex};
 
 use invdyn_controller::{Output, RbdPrior, gp_prior, lwpr_prior};
 use invdyn_lwpr::{Lwpr, LwprConfig};
-use invdyn_sogp::{GpConfig, Gpr, Sogp, Spgp};
+use invdyn_sogp::{GpConfig, Gpr, LearnStatus, Sogp, Spgp};
 use nalgebra::DMatrix;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde_json::{Map, Value};
 
 use crate::convert::{Rows, at_row, batch, dim, kwargs_json, out, rows, same_layout, to_py};
-use crate::error::{OrRaise, lock, raise};
+use crate::error::{OrRaise, lock, raise, read_text};
+use crate::params;
 use crate::robot::Robot;
 
 /// The rigid-body model of `robot` as a prior of a learner with `n_in` inputs and `n_out`
@@ -143,8 +144,7 @@ fn learn<T: Send>(
 }
 
 fn lwpr_config(params: Map<String, Value>) -> PyResult<LwprConfig> {
-    serde_json::from_value(Value::Object(params))
-        .map_err(|e| raise(format!("invalid LWPR parameter: {e}")))
+    params::parse("LWPR", params::LWPR_KEYS, params).map_err(raise)
 }
 
 /// Population standard deviation of every column of `r` (the `"std"` of `norm_in` /
@@ -450,8 +450,13 @@ impl PyLwpr {
     /// Loads a model saved by `save`; attach the prior again with `prior=`.
     #[staticmethod]
     #[pyo3(signature = (path, *, prior = None, prior_output = "torque"))]
-    fn load(path: PathBuf, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
-        let m = Lwpr::load(&path).or_raise()?;
+    fn load(
+        py: Python<'_>,
+        path: PathBuf,
+        prior: Option<PyRef<'_, Robot>>,
+        prior_output: &str,
+    ) -> PyResult<Self> {
+        let m = Lwpr::from_json(&read_text(py, "LWPR model", &path)?).or_raise()?;
         Self::wrap(m, None, prior.as_deref(), prior_output)
     }
 
@@ -488,8 +493,7 @@ impl PyLwpr {
 }
 
 fn gp_config(params: Map<String, Value>) -> PyResult<GpConfig> {
-    serde_json::from_value(Value::Object(params))
-        .map_err(|e| raise(format!("invalid GP parameter: {e}")))
+    params::parse("GP", params::GP_KEYS, params).map_err(raise)
 }
 
 /// One Python class per GP model of crates/sogp; they share the interface.
@@ -646,8 +650,8 @@ macro_rules! gp_class {
             /// Loads a model saved by `save`; attach the prior again with `prior=`.
             #[staticmethod]
             #[pyo3(signature = (path, *, prior = None, prior_output = "torque"))]
-            fn load(path: PathBuf, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
-                let m = $model::load(&path).or_raise()?;
+            fn load(py: Python<'_>, path: PathBuf, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
+                let m = $model::from_json(&read_text(py, concat!($py, " model"), &path)?).or_raise()?;
                 Self::wrap(m, prior.as_deref(), prior_output)
             }
 
@@ -661,8 +665,8 @@ macro_rules! gp_class {
 
             $(
                 #[doc = $learn_doc]
-                fn learn_step(&self, py: Python<'_>) -> Option<(usize, String)> {
-                    step_result(self.with(py, |m| m.learn_step()))
+                fn learn_step(&self, py: Python<'_>) -> Option<LearnStep> {
+                    self.with(py, |m| m.learn_step().map(|(j, s)| LearnStep::new(j, s, m.step_progress(j))))
                 }
 
                 #[doc = $apply_doc]
@@ -676,10 +680,83 @@ macro_rules! gp_class {
     };
 }
 
-/// What one bounded learning step did, for Python: `None` if learning is off, else
-/// `(output, status)`.
-fn step_result(r: Option<(usize, invdyn_sogp::LearnStatus)>) -> Option<(usize, String)> {
-    r.map(|(j, s)| (j, format!("{s:?}")))
+/// What one `learn_step()` of a `Sogp` / `Spgp` did (`invdyn.LearnStep`).
+#[pyclass(frozen, module = "invdyn", name = "LearnStep", eq, get_all)]
+#[derive(Clone, PartialEq)]
+pub struct LearnStep {
+    /// The output whose optimisation advanced (round robin).
+    output: usize,
+    /// `"not_enough_data"` (fewer than 8 distinct samples), `"running"` (an
+    /// optimisation or its validation is under way), `"swapped"` (one finished and its
+    /// hyperparameters were swapped in) or `"kept"` (one finished without improving:
+    /// the hyperparameters stay).
+    state: &'static str,
+    /// Optimiser iterations of this output's current optimisation (`None` where the
+    /// model does not report them).
+    iteration: Option<usize>,
+    /// Objective evaluations of it.
+    evaluations: Option<usize>,
+    /// The best objective (negative log evidence, normalised units) it reached so far,
+    /// `None` before its first evaluation.
+    objective: Option<f64>,
+}
+
+impl LearnStep {
+    fn new(output: usize, s: LearnStatus, progress: Option<(usize, usize, f64)>) -> Self {
+        let state = match s {
+            LearnStatus::NotEnoughData => "not_enough_data",
+            LearnStatus::Running => "running",
+            LearnStatus::Swapped => "swapped",
+            LearnStatus::Kept => "kept",
+        };
+        let (iteration, evaluations, objective) = match progress {
+            Some((i, e, f)) => (Some(i), Some(e), f.is_finite().then_some(f)),
+            None => (None, None, None),
+        };
+        Self {
+            output,
+            state,
+            iteration,
+            evaluations,
+            objective,
+        }
+    }
+}
+
+#[pymethods]
+impl LearnStep {
+    fn __repr__(&self) -> String {
+        let opt = |v: Option<String>| v.unwrap_or_else(|| "None".into());
+        format!(
+            "LearnStep(output={}, state={:?}, iteration={}, evaluations={}, objective={})",
+            self.output,
+            self.state,
+            opt(self.iteration.map(|i| i.to_string())),
+            opt(self.evaluations.map(|i| i.to_string())),
+            opt(self.objective.map(|f| f.to_string()))
+        )
+    }
+}
+
+/// The progress of output `j`'s hyperparameter optimisation: `(iterations,
+/// evaluations, best objective)`, where the model exposes it.
+trait StepProgress {
+    fn step_progress(&self, j: usize) -> Option<(usize, usize, f64)>;
+}
+
+impl StepProgress for Sogp {
+    fn step_progress(&self, j: usize) -> Option<(usize, usize, f64)> {
+        self.learner(j).map(|l| {
+            let n = l.ncg();
+            (n.iterations(), n.evaluations(), n.best_value())
+        })
+    }
+}
+
+impl StepProgress for Spgp {
+    fn step_progress(&self, _j: usize) -> Option<(usize, usize, f64)> {
+        None
+    }
 }
 
 gp_class!(
@@ -693,7 +770,7 @@ gp_class!(
     "(n_in, n_out, capacity=35, *, prior=None, prior_output='torque', **params)",
     learning:
         " One bounded step of online hyperparameter learning (one output, round\n \
-         robin): `None` if `optimise` is off, else `(output, status)`.",
+         robin): `None` if `optimise` is off, else a `LearnStep`.",
         " Ends running optimisations and swaps in the best hyperparameters so far.",
     {
         /// Basis vectors in use, per output.
@@ -719,7 +796,7 @@ gp_class!(
     "(n_in, n_out, capacity=35, *, prior=None, prior_output='torque', **params)",
     learning:
         " One bounded step of incremental re-optimisation: `None` if `optimise` is\n \
-         off, else `(output, status)`.",
+         off, else a `LearnStep`.",
         " Ends running re-optimisations and swaps in the best result so far.",
     {
         /// Pseudo-inputs per output.

@@ -23,6 +23,7 @@ mod error;
 pub mod experiments;
 pub mod learners;
 pub mod log;
+mod params;
 pub mod robot;
 
 use pyo3::prelude::*;
@@ -41,6 +42,9 @@ fn _invdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<learners::PySogp>()?;
     m.add_class::<learners::PySpgp>()?;
     m.add_class::<learners::PyGpr>()?;
+    m.add_class::<learners::LearnStep>()?;
+    m.add("FileNotFoundError", error::file_not_found_type(py)?)?;
+    m.add_function(wrap_pyfunction!(params::config_keys, m)?)?;
     m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::experiments, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::run_experiment, m)?)?;

@@ -1,5 +1,6 @@
 """Type stubs of the compiled module ``invdyn._invdyn``."""
 
+import builtins
 import os
 from typing import Any, Callable, Dict, List, Literal, Optional, Tuple, TypedDict, Union, final
 
@@ -7,14 +8,17 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "FileNotFoundError",
     "Gpr",
     "InvdynError",
+    "LearnStep",
     "Lwpr",
     "Robot",
     "Sogp",
     "Spgp",
     "__git_commit__",
     "__version__",
+    "_config_keys",
     "experiments",
     "read_log",
     "run_experiment",
@@ -29,6 +33,31 @@ _PriorOutput = Literal["torque", "voltage"]
 
 class InvdynError(ValueError):
     """Every error of invdyn (bad shapes, NaN, invalid parameters, failed IK, ...)."""
+
+class FileNotFoundError(builtins.FileNotFoundError, InvdynError):
+    """A file that does not exist (``errno``, ``filename`` set): both the builtin
+    ``FileNotFoundError`` and an :class:`InvdynError`."""
+
+@final
+class LearnStep:
+    """What one ``learn_step()`` did (frozen)."""
+
+    @property
+    def output(self) -> int:
+        """The output whose optimisation advanced (round robin)."""
+    @property
+    def state(self) -> Literal["not_enough_data", "running", "swapped", "kept"]: ...
+    @property
+    def iteration(self) -> Optional[int]:
+        """Optimiser iterations of the current optimisation (``None`` for SPGP)."""
+    @property
+    def evaluations(self) -> Optional[int]: ...
+    @property
+    def objective(self) -> Optional[float]:
+        """Best objective so far (negative log evidence, normalised units)."""
+
+def _config_keys(kind: Literal["lwpr", "gp"]) -> List[Tuple[str, str, Any, str, str]]:
+    """Every configuration key as ``(name, accepts, default, default_text, meaning)``."""
 
 @final
 class Robot:
@@ -221,7 +250,7 @@ class Sogp(_Gp):
     ) -> "Sogp": ...
     @property
     def basis_vectors(self) -> List[int]: ...
-    def learn_step(self) -> Optional[Tuple[int, str]]: ...
+    def learn_step(self) -> Optional[LearnStep]: ...
     def apply_learned_now(self) -> None: ...
     @staticmethod
     def load(
@@ -248,7 +277,7 @@ class Spgp(_Gp):
     ) -> "Spgp": ...
     @property
     def pseudo_inputs(self) -> List[int]: ...
-    def learn_step(self) -> Optional[Tuple[int, str]]: ...
+    def learn_step(self) -> Optional[LearnStep]: ...
     def apply_learned_now(self) -> None: ...
     @staticmethod
     def load(
