@@ -38,9 +38,9 @@ def round_trip(model, cls, tmp_path, x):
     model.save(path)
     loaded = cls.load(path)
     again = cls.from_json(model.to_json())
-    want = model.predict(x)
+    want = model.predict(x, return_std=True)
     for copy in (loaded, again):
-        got = copy.predict(x)
+        got = copy.predict(x, return_std=True)
         for g, w in zip(got, want):
             np.testing.assert_array_equal(g, w)
     return loaded
@@ -53,7 +53,7 @@ def test_lwpr_learns_and_round_trips(data1, tmp_path):
     x, y = data1
     m = invdyn.Lwpr(1, 1, init_D=100.0)
     m.update(x, y)
-    mean, conf = m.predict(GRID1)
+    mean, conf = m.predict(GRID1, return_std=True)
     assert mean.shape == conf.shape == (41, 1)
     assert rmse(mean, f1(GRID1)) < 0.05
     assert np.all(conf > 0) and np.all(np.isfinite(conf))
@@ -65,11 +65,11 @@ def test_lwpr_learns_and_round_trips(data1, tmp_path):
     # the copy goes on learning exactly as the original
     m.update(x[:100], y[:100])
     loaded.update(x[:100], y[:100])
-    np.testing.assert_array_equal(m.predict(GRID1)[0], loaded.predict(GRID1)[0])
+    np.testing.assert_array_equal(m.predict(GRID1), loaded.predict(GRID1))
     # a single sample predicts as its row of the batch
-    one, _ = m.predict(GRID1[5])
+    one = m.predict(GRID1[5])
     assert one.shape == (1,)
-    assert one[0] == m.predict(GRID1)[0][5, 0]
+    assert one[0] == m.predict(GRID1)[5, 0]
 
 
 def test_lwpr_batch_update_equals_loop(data2):
@@ -79,8 +79,8 @@ def test_lwpr_batch_update_equals_loop(data2):
     for xi, yi in zip(x, y):
         b.update(xi, yi)
     grid = np.random.default_rng(3).uniform(-0.8, 0.8, (30, 2))
-    np.testing.assert_array_equal(a.predict(grid)[0], b.predict(grid)[0])
-    assert rmse(a.predict(grid)[0], f2(grid)) < 0.1
+    np.testing.assert_array_equal(a.predict(grid), b.predict(grid))
+    assert rmse(a.predict(grid), f2(grid)) < 0.1
 
 
 def test_lwpr_norm_std_is_resolved_from_the_first_batch(data2, tmp_path):
@@ -89,7 +89,7 @@ def test_lwpr_norm_std_is_resolved_from_the_first_batch(data2, tmp_path):
     params = dict(init_D=50, w_gen=0.2)
     m = invdyn.Lwpr(2, 1, norm_in="std", norm_out="std", **params)
     assert m.config["norm_in"] == "std" and m.config["norm_out"] == "std"
-    assert "pending" in repr(m)
+    assert "pending" in repr(m.model_)
     # before a batch: a single sample, query and saving are refused, saying what to do
     with pytest.raises(invdyn.InvdynError, match=r"fit\(x, y\) or update\(x, y\) with a batch of at least 2"):
         m.update(xs[0], y[0])
@@ -100,19 +100,19 @@ def test_lwpr_norm_std_is_resolved_from_the_first_batch(data2, tmp_path):
             call()
     assert m.n_data == 0 and m.num_rfs == [0]
     # an empty model predicts zeros meanwhile
-    np.testing.assert_array_equal(m.predict(xs[:3])[0], np.zeros((3, 1)))
+    np.testing.assert_array_equal(m.predict(xs[:3]), np.zeros((3, 1)))
     # fit resolves the factors (population standard deviations) from its data, then learns
     m.fit(xs, y)
     norm_in, norm_out = m.config["norm_in"], m.config["norm_out"]
     np.testing.assert_allclose(norm_in, xs.std(axis=0), rtol=1e-12)
     np.testing.assert_allclose(norm_out, y.std(axis=0), rtol=1e-12)
-    assert m.n_data == 400 and "pending" not in repr(m)
+    assert m.n_data == 400 and "pending" not in repr(m.model_)
     # the same as a model given those factors as numbers
     ref = invdyn.Lwpr(2, 1, norm_in=norm_in, norm_out=norm_out, **params)
     ref.update(xs, y)
     grid = np.random.default_rng(5).uniform(-0.8, 0.8, (30, 2)) * np.array([1.0, 100.0])
-    np.testing.assert_array_equal(m.predict(grid)[0], ref.predict(grid)[0])
-    assert rmse(m.predict(grid)[0], f2(grid / np.array([1.0, 100.0]))) < 0.1
+    np.testing.assert_array_equal(m.predict(grid), ref.predict(grid))
+    assert rmse(m.predict(grid), f2(grid / np.array([1.0, 100.0]))) < 0.1
     # without "std" the input scale would matter: init_D = 50 on a column of spread 60
     # makes RFs far too narrow there
     plain = invdyn.Lwpr(2, 1, **params)
@@ -132,8 +132,8 @@ def test_lwpr_norm_std_from_a_batch_update_and_fit_needs_a_batch(data2):
     a.update(x, y)  # a batch resolves it as fit does
     b.fit(x, y)
     assert a.config["norm_in"] == b.config["norm_in"] and a.config["norm_out"] == 1.0
-    np.testing.assert_array_equal(a.predict(x[:20])[0], b.predict(x[:20])[0])
-    with pytest.raises(ValueError, match="batch of shape"):
+    np.testing.assert_array_equal(a.predict(x[:20]), b.predict(x[:20]))
+    with pytest.raises(ValueError, match="Reshape your data"):
         b.fit(x[0], y[0])
     # a constant column gets the factor 1
     c = invdyn.Lwpr(2, 1, norm_in="std")
@@ -163,13 +163,15 @@ def test_sogp_learns_online_and_round_trips(data2, tmp_path):
         m.update(x[i], y[i])
         if i % 5 == 0:
             step = m.learn_step()
-            assert step is not None and step[0] == 0
+            assert isinstance(step, invdyn.LearnStep) and step.output == 0
     m.apply_learned_now()
     grid = np.random.default_rng(4).uniform(-0.8, 0.8, (30, 2))
-    mean, var = m.predict(grid)
+    mean, std = m.predict(grid, return_std=True)
+    var = std**2
     assert rmse(mean, f2(grid)) < 0.05
     assert np.all(var >= 0)
-    _, var_noisy = m.predict(grid, include_noise=True)
+    _, std_noisy = m.predict(grid, return_std=True, include_noise=True)
+    var_noisy = std_noisy**2
     np.testing.assert_allclose(var_noisy, var + m.noise_variance)
     assert 0 < m.basis_vectors[0] <= 25
     assert m.stats()["outputs"][0]["capacity"] == 25
@@ -180,15 +182,15 @@ def test_sogp_learns_online_and_round_trips(data2, tmp_path):
 def test_sogp_fit_and_batch_update(data1):
     x, y = data1[0][:500], data1[1][:500]
     m = invdyn.Sogp(1, 1, capacity=20)
-    report = m.fit(x, y)
+    report = m.fit(x, y).fit_report_
     assert report["samples"] == 500
-    assert rmse(m.predict(GRID1)[0], f1(GRID1)) < 0.05
+    assert rmse(m.predict(GRID1), f1(GRID1)) < 0.05
     fixed = dict(lengthscales=[0.5], signal_variance=1.0, noise_variance=1e-4, optimise=False)
     a, b = invdyn.Sogp(1, 1, 20, **fixed), invdyn.Sogp(1, 1, 20, **fixed)
     a.update(x, y)
     for xi, yi in zip(x, y):
         b.update(xi, yi)
-    for g, w in zip(a.predict(GRID1), b.predict(GRID1)):
+    for g, w in zip(a.predict(GRID1, return_std=True), b.predict(GRID1, return_std=True)):
         np.testing.assert_array_equal(g, w)
 
 
@@ -196,7 +198,8 @@ def test_spgp_learns_and_round_trips(data1, tmp_path):
     x, y = data1[0][:300], data1[1][:300]
     m = invdyn.Spgp(1, 1, capacity=10, max_iterations=20)
     m.fit(x, y)
-    mean, var = m.predict(GRID1)
+    mean, std = m.predict(GRID1, return_std=True)
+    var = std**2
     assert rmse(mean, f1(GRID1)) < 0.05 and np.all(var >= 0)
     assert m.pseudo_inputs == [10]
     m.update(x[:5], y[:5])  # incremental updates after the fit
@@ -208,7 +211,7 @@ def test_gpr_learns_and_round_trips(data2, tmp_path):
     m = invdyn.Gpr(2, 1)
     m.fit(x, y)
     grid = np.random.default_rng(5).uniform(-0.8, 0.8, (30, 2))
-    assert rmse(m.predict(grid)[0], f2(grid)) < 0.05
+    assert rmse(m.predict(grid), f2(grid)) < 0.05
     assert m.points == 150
     round_trip(m, invdyn.Gpr, tmp_path, grid)
     small = invdyn.Gpr(1, 1, capacity=2)
@@ -224,16 +227,16 @@ def test_robot_prior_with_no_data_predicts_the_prior(cls, puma, tmp_path):
     x = np.hstack([q, qd, qdd])
     want = puma.rne_full(q, qd, qdd)
     m = cls(18, 6, prior=puma)
-    mean, _ = m.predict(x)
+    mean = m.predict(x)
     np.testing.assert_allclose(mean, want, rtol=1e-12, atol=1e-12)
     # the prior is not saved: loading takes it again
     path = tmp_path / "m.json"
     m.save(path)
-    np.testing.assert_allclose(cls.load(path, prior=puma).predict(x)[0], want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(cls.load(path, prior=puma).predict(x), want, rtol=1e-12, atol=1e-12)
     m.set_prior(None)
-    assert np.abs(m.predict(x)[0] - want).max() > 1.0
+    assert np.abs(m.predict(x) - want).max() > 1.0
     m.set_prior(puma.gravity_only())
-    np.testing.assert_allclose(m.predict(x)[0], puma.gravity(q), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(m.predict(x), puma.gravity(q), rtol=1e-12, atol=1e-12)
 
 
 def test_lwpr_query_creates_fields_from_the_prior(puma):
@@ -253,7 +256,7 @@ def test_prior_mismatch_and_bad_parameters(puma):
         invdyn.Sogp(18, 6, prior=puma, prior_output="volt")
     with pytest.raises(invdyn.InvdynError, match="DC-motor"):
         invdyn.Sogp(18, 6, prior=puma, prior_output="voltage")
-    with pytest.raises(invdyn.InvdynError, match="unknown field `init_d`"):
+    with pytest.raises(invdyn.InvdynError, match="unknown LWPR parameter `init_d`"):
         invdyn.Lwpr(1, 1, init_d=3)
     with pytest.raises(invdyn.InvdynError, match="rbf"):
         invdyn.Sogp(1, 1, kernel="rbf")
@@ -299,13 +302,13 @@ def test_bad_samples_raise_value_error_and_change_nothing(cls):
 @pytest.mark.parametrize("cls", [invdyn.Lwpr, invdyn.Sogp, invdyn.Spgp, invdyn.Gpr])
 def test_fit_needs_a_batch(cls):
     m = cls(2, 1)
-    with pytest.raises(ValueError, match="batch of shape"):
+    with pytest.raises(ValueError, match="Reshape your data"):
         m.fit([0.0, 0.0], [0.0])
-    with pytest.raises(ValueError, match="rows"):
+    with pytest.raises(ValueError, match="inconsistent numbers of samples"):
         m.fit(np.zeros((4, 2)), np.zeros((3, 1)))
     x = np.zeros((4, 2))
     x[1, 1] = np.nan
-    with pytest.raises(ValueError, match=r"`x\[1, 1\]` is not finite"):
+    with pytest.raises(ValueError, match="Input X contains NaN"):
         m.fit(x, np.zeros((4, 1)))
 
 
@@ -340,7 +343,7 @@ def test_a_poisoning_sample_is_refused_and_the_model_keeps_learning(cls):
         m.update([0.2, 0.1], [1e200, 1e200])
     assert m.to_json() == before
     m.update(x[30:], y[30:])
-    mean = m.predict(x)[0]
+    mean = m.predict(x)
     assert np.all(np.isfinite(mean)) and np.max(np.abs(mean)) < 10
 
 

@@ -6,8 +6,10 @@ algorithm lives in Python.
 * :class:`Robot` -- robot models (shipped ``"puma560"``, ``"crs_a460"`` or a robot file /
   URDF): ``rne``, ``rne_full``, ``mass_matrix``, ``gravity``, ``coriolis``,
   ``forward_dynamics``, ``fkine``, ``jacobian``, ``ik`` and the model edits.
-* :class:`Lwpr`, :class:`Sogp`, :class:`Spgp`, :class:`Gpr` -- learners with ``update``,
-  ``predict``, ``save`` / ``load`` and an optional ``prior=robot``.
+* :class:`Lwpr`, :class:`Sogp`, :class:`Spgp`, :class:`Gpr` -- learners, scikit-learn
+  style estimators (``fit``, ``partial_fit``, ``predict(X, return_std=False)``,
+  ``score``, ``get_params`` / ``set_params``; scikit-learn itself is optional) with
+  ``update`` (one sample, online), ``save`` / ``load`` and an optional ``prior=robot``.
 * :func:`read_log` -- an MCAP log as a dict of numpy arrays (a :class:`Log`, which also
   holds the file's Metadata records and the segments of its runs).
 * :func:`experiments`, :func:`run` -- the thesis' experiments: ``run(name, quick=True)``
@@ -15,7 +17,10 @@ algorithm lives in Python.
   arrays; :mod:`invdyn.plot` draws the thesis' figures from it (needs matplotlib).
 
 Every method takes one sample (shape ``(n,)``) or a batch (``(N, n)``, rows are samples).
-Every error raises :class:`InvdynError`, a subclass of ``ValueError``.
+Every error raises :class:`InvdynError`, a subclass of ``ValueError``; a missing file
+``invdyn.FileNotFoundError``, both an ``InvdynError`` and the builtin
+``FileNotFoundError`` (not in ``__all__``, so that ``from invdyn import *`` leaves the
+builtin alone).
 
 ``__version__`` is invdyn's version; ``__git_commit__`` the git commit the extension was
 built from, or ``None`` where the build had none. Every run's summary records both.
@@ -23,13 +28,11 @@ built from, or ``None`` where the build had none. Every run's summary records bo
 
 from typing import TYPE_CHECKING, Any
 
+from ._estimators import Gpr, LearnStep, Lwpr, NotFittedError, Sogp, Spgp
 from ._invdyn import (
-    Gpr,
+    FileNotFoundError,
     InvdynError,
-    Lwpr,
     Robot,
-    Sogp,
-    Spgp,
     __git_commit__,
     __version__,
     experiments,
@@ -43,8 +46,10 @@ if TYPE_CHECKING:
 __all__ = [
     "Gpr",
     "InvdynError",
+    "LearnStep",
     "Log",
     "Lwpr",
+    "NotFittedError",
     "Robot",
     "RunResult",
     "Sogp",
