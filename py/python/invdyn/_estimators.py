@@ -12,6 +12,7 @@ construction (so that a prior predicts before any data, and bad parameters raise
 once). The compiled model is ``estimator.model_``.
 """
 
+import sys
 import threading
 from typing import Any, Dict, Optional, Tuple
 
@@ -26,6 +27,23 @@ LearnStep = _invdyn.LearnStep
 
 class NotFittedError(_invdyn.InvdynError, AttributeError):
     """The estimator has no model yet: call ``fit`` (or give ``n_in`` and ``n_out``)."""
+
+
+_SK_NOT_FITTED: Dict[Any, type] = {}
+
+
+def _not_fitted(msg: str) -> NotFittedError:
+    """A :class:`NotFittedError`; once scikit-learn is loaded, one that is also
+    scikit-learn's ``NotFittedError`` (without importing scikit-learn here)."""
+    sk = sys.modules.get("sklearn.exceptions")
+    base = getattr(sk, "NotFittedError", None)
+    if base is None:
+        return NotFittedError(msg)
+    if base not in _SK_NOT_FITTED:
+        _SK_NOT_FITTED[base] = type(
+            "NotFittedError", (NotFittedError, base), {"__module__": NotFittedError.__module__}
+        )
+    return _SK_NOT_FITTED[base](msg)
 
 
 def _keys(kind: str) -> Dict[str, Tuple[str, Any, str, str]]:
@@ -107,7 +125,7 @@ class _Learner:
             setattr(self, k, v)
         self._params = dict(params)
         self._lock = threading.Lock()
-        self.model_ = None
+        self._model = None
         if own.get("n_in") is not None and own.get("n_out") is not None:
             self._build(own["n_in"], own["n_out"])
 
@@ -164,8 +182,13 @@ class _Learner:
 
     _estimator_type = "regressor"
 
+    @property
+    def model_(self) -> Any:
+        """The compiled model (``invdyn._invdyn.Lwpr``, ...) once fitted."""
+        return self._fitted()
+
     def __sklearn_is_fitted__(self) -> bool:
-        return self.model_ is not None
+        return self._model is not None
 
     def __sklearn_tags__(self):
         from sklearn.utils import InputTags, RegressorTags, Tags, TargetTags
@@ -180,11 +203,11 @@ class _Learner:
     _poor_score = False
 
     def __getstate__(self) -> Dict[str, Any]:
-        state = {k: v for k, v in vars(self).items() if k not in ("_lock", "model_")}
+        state = {k: v for k, v in vars(self).items() if k not in ("_lock", "_model")}
         state["_model_json"] = None
-        if self.model_ is not None:
+        if self._model is not None:
             try:
-                state["_model_json"] = self.model_.to_json()
+                state["_model_json"] = self._model.to_json()
             except _invdyn.InvdynError:  # an LWPR still waiting for its "std" batch
                 state["_model_json"] = "rebuild"
         return state
@@ -193,11 +216,11 @@ class _Learner:
         text = state.pop("_model_json", None)
         self.__dict__.update(state)
         self._lock = threading.Lock()
-        self.model_ = None
+        self._model = None
         if text == "rebuild":
             self._build(self.n_features_in_, self.n_outputs_)
         elif text is not None:
-            self.model_ = self._native.from_json(
+            self._model = self._native.from_json(
                 text, prior=self.prior, prior_output=self.prior_output
             )
 
@@ -215,7 +238,7 @@ class _Learner:
             prior_output=self.prior_output,
             **self._params,
         )
-        self.model_ = m
+        self._model = m
         self.n_features_in_ = int(n_in)
         self.n_outputs_ = int(n_out)
         if not hasattr(self, "_y_1d"):
@@ -223,9 +246,9 @@ class _Learner:
         return m
 
     def _fitted(self) -> Any:
-        m = self.model_
+        m = self._model
         if m is None:
-            raise NotFittedError(
+            raise _not_fitted(
                 f"This {type(self).__name__} instance is not fitted yet: call fit(X, Y) "
                 "first (or construct it with n_in and n_out)."
             )
@@ -253,7 +276,7 @@ class _Learner:
         for name, given, got in (("n_in", self.n_in, n_in), ("n_out", self.n_out, n_out)):
             if given is not None and given != got:
                 raise ValueError(f"{who} was constructed with {name}={given}, but the data has {got}")
-        if not reset and self.model_ is not None:
+        if not reset and self._model is not None:
             self._check_features(x)
         return x, y, y1d
 
@@ -277,22 +300,22 @@ class _Learner:
         dimensions if there is none). Returns the estimator."""
         x, y, y1d = self._xy(X, Y, reset=False)
         with self._lock:
-            if self.model_ is None:
+            if self._model is None:
                 self._y_1d = y1d
                 self._build(x.shape[1], y.shape[1])
-        self.model_.update(x, y)
+        self._model.update(x, y)
         return self
 
     def update(self, x: Any, y: Any) -> None:
         """Learns one sample (``x`` of shape ``(n_in,)``, ``y`` of ``(n_out,)``) or a
         batch of rows, in order (the online step of a control loop)."""
-        if self.model_ is None:
+        if self._model is None:
             xa, ya, y1d = self._xy(x, y, reset=False, allow_1d=True)
             with self._lock:
-                if self.model_ is None:
+                if self._model is None:
                     self._y_1d = y1d
                     self._build(xa.shape[-1], ya.shape[-1])
-        self.model_.update(x, y)
+        self._model.update(x, y)
 
     def _predict(self, X: Any, **kw: Any):
         m = self._fitted()
@@ -301,7 +324,7 @@ class _Learner:
         return m.predict(x, **kw)
 
     def _out(self, a: np.ndarray) -> np.ndarray:
-        return a[..., 0] if self._y_1d and a.ndim == 2 else a
+        return a[..., 0] if self._y_1d else a
 
     def score(self, X: Any, y: Any, sample_weight: Any = None) -> float:
         """The coefficient of determination R^2 of ``predict(X)`` (scikit-learn's
@@ -353,7 +376,7 @@ class _Learner:
         keys = cls._config_keys()
         est._params = {k: v for k, v in config.items() if k in keys}
         est._lock = threading.Lock()
-        est.model_ = m
+        est._model = m
         est.n_features_in_, est.n_outputs_, est._y_1d = m.n_in, m.n_out, False
         return est
 
@@ -382,7 +405,9 @@ class Lwpr(_Learner):
     _kind = "lwpr"
     _native = _invdyn.Lwpr
     _own = ("n_in", "n_out", "prior", "prior_output", "n_passes")
-    _poor_score = False
+    # scikit-learn's training check fits 200 samples in 10 dimensions once: local
+    # models of the default init_D = 25 cover little of that space (R^2 < 0.5 there).
+    _poor_score = True
 
     def __init__(
         self,
