@@ -394,16 +394,16 @@ fn defaults<T: Serialize + Default>() -> PyResult<Map<String, Value>> {
     }
 }
 
+/// One row of `_config_keys`: `(name, accepts, default, default_text, meaning)`.
+type KeyRow<'py> = (String, String, Bound<'py, PyAny>, String, String);
+
 /// `_invdyn._config_keys(kind)`, `kind` `"lwpr"` or `"gp"`: every key of that
 /// configuration as `(name, accepts, default, default_text, meaning)`, `default` the
 /// value the configuration starts from (`None` where unset) and `default_text` it in
 /// words.
 #[pyfunction]
 #[pyo3(name = "_config_keys")]
-pub fn config_keys<'py>(
-    py: Python<'py>,
-    kind: &str,
-) -> PyResult<Vec<(String, String, Bound<'py, PyAny>, String, String)>> {
+pub fn config_keys<'py>(py: Python<'py>, kind: &str) -> PyResult<Vec<KeyRow<'py>>> {
     let (keys, defaults) = match kind {
         "lwpr" => (LWPR_KEYS, defaults::<LwprConfig>()?),
         "gp" => (GP_KEYS, defaults::<GpConfig>()?),
