@@ -1,8 +1,9 @@
 //! The one error bridge: every error of the core crates and every bad argument becomes
-//! `invdyn.InvdynError` (a `ValueError`) carrying the core's message; a robot file that
-//! does not exist is `invdyn.InvdynFileNotFoundError`, a `FileNotFoundError` that is
-//! also an `InvdynError`.
+//! `invdyn.InvdynError` (a `ValueError`) carrying the core's message; a file that does
+//! not exist (a robot, a saved model) is `invdyn.InvdynFileNotFoundError`, a
+//! `FileNotFoundError` that is also an `InvdynError`.
 
+use std::path::Path;
 use std::sync::{Mutex, MutexGuard};
 
 use invdyn_dynamics::DynamicsError;
@@ -37,8 +38,8 @@ pub(crate) fn file_not_found_type(py: Python<'_>) -> PyResult<&Bound<'_, PyType>
         dict.set_item("__module__", "invdyn")?;
         dict.set_item(
             "__doc__",
-            "A robot file that does not exist: a FileNotFoundError (filename is the path) \
-             and an InvdynError.",
+            "A file that does not exist (a robot, a saved model): a FileNotFoundError \
+             (filename is the path) and an InvdynError.",
         )?;
         let made = py
             .get_type::<PyType>()
@@ -87,4 +88,25 @@ impl<T, E: std::fmt::Display> OrRaise<T> for Result<T, E> {
 /// touching state, so a panic cannot leave them half-updated).
 pub(crate) fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// The text of the file at `path` (`what` names it in messages): a missing file raises
+/// `invdyn.InvdynFileNotFoundError` naming the path, any other failure `InvdynError`.
+pub(crate) fn read_text(py: Python<'_>, what: &str, path: &Path) -> PyResult<String> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok(text),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let t = file_not_found_type(py)?;
+            let msg = format!("no {what} file at {}", path.display());
+            Err(PyErr::from_value(t.call1((
+                2,
+                msg,
+                path.display().to_string(),
+            ))?))
+        }
+        Err(e) => Err(raise(format!(
+            "cannot read the {what} file {}: {e}",
+            path.display()
+        ))),
+    }
 }

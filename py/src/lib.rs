@@ -24,6 +24,7 @@ mod error;
 pub mod experiments;
 pub mod learners;
 pub mod log;
+mod params;
 pub mod robot;
 
 use pyo3::prelude::*;
@@ -43,6 +44,8 @@ fn _invdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<learners::PySogp>()?;
     m.add_class::<learners::PySpgp>()?;
     m.add_class::<learners::PyGpr>()?;
+    m.add_class::<learners::LearnStep>()?;
+    m.add_function(wrap_pyfunction!(params::config_keys, m)?)?;
     m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::experiments, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::run_experiment, m)?)?;

@@ -10,8 +10,10 @@ algorithm lives in Python.
   methods take ``model="full"`` (the default, as the Robotics Toolbox: rigid body + motor
   armature + friction) or ``model="rigid"`` (the rigid body alone, as Pinocchio); see
   docs/rtb-pinocchio.md for the Robotics Toolbox / Pinocchio equivalents.
-* :class:`Lwpr`, :class:`Sogp`, :class:`Spgp`, :class:`Gpr` -- learners with ``update``,
-  ``predict``, ``save`` / ``load`` and an optional ``prior=robot``.
+* :class:`Lwpr`, :class:`Sogp`, :class:`Spgp`, :class:`Gpr` -- learners, scikit-learn
+  style estimators (``fit``, ``partial_fit``, ``predict(X, return_std=False)``,
+  ``score``, ``get_params`` / ``set_params``; scikit-learn itself is optional) with
+  ``update`` (one sample, online), ``save`` / ``load`` and an optional ``prior=robot``.
 * :func:`read_log` -- an MCAP log as a dict of numpy arrays (a :class:`Log`, which also
   holds the file's Metadata records and the segments of its runs).
 * :func:`experiments`, :func:`run` -- the thesis' experiments: ``run(name, quick=True)``
@@ -19,9 +21,9 @@ algorithm lives in Python.
   arrays; :mod:`invdyn.plot` draws the thesis' figures from it (needs matplotlib).
 
 Every method takes one sample (shape ``(n,)``) or a batch (``(N, n)``, rows are samples).
-Every error raises :class:`InvdynError`, a subclass of ``ValueError``; a robot file that
-does not exist raises :class:`InvdynFileNotFoundError`, a ``FileNotFoundError`` that is
-also an :class:`InvdynError`.
+Every error raises :class:`InvdynError`, a subclass of ``ValueError``; a file that does
+not exist (a robot, a saved model) raises :class:`InvdynFileNotFoundError`, a
+``FileNotFoundError`` that is also an :class:`InvdynError`.
 
 ``__version__`` is invdyn's version; ``__git_commit__`` the git commit the extension was
 built from, or ``None`` where the build had none. Every run's summary records both.
@@ -29,14 +31,11 @@ built from, or ``None`` where the build had none. Every run's summary records bo
 
 from typing import TYPE_CHECKING, Any
 
+from ._estimators import Gpr, LearnStep, Lwpr, NotFittedError, Sogp, Spgp
 from ._invdyn import (
-    Gpr,
     InvdynError,
     InvdynFileNotFoundError,
-    Lwpr,
     Robot,
-    Sogp,
-    Spgp,
     __git_commit__,
     __version__,
     experiments,
@@ -51,8 +50,10 @@ __all__ = [
     "Gpr",
     "InvdynError",
     "InvdynFileNotFoundError",
+    "LearnStep",
     "Log",
     "Lwpr",
+    "NotFittedError",
     "Robot",
     "RunResult",
     "Sogp",
