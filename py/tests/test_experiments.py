@@ -77,6 +77,14 @@ def test_ch4_signals(ch4_run):
 
 def test_ch4_outputs(ch4_run):
     r, out = ch4_run
+    # the printed table carries the notes and the unreproduced orderings, as the CLI's
+    text = str(r.table)
+    assert r.table.notes == r.summary["notes"] and len(r.table.notes) >= 2
+    for n in r.table.notes:
+        assert f"note: {n}" in text
+    assert r.table.not_reproduced == r.summary["not_reproduced"]
+    if r.table.not_reproduced:
+        assert f"orderings of the thesis not reproduced: {len(r.table.not_reproduced)}" in text
     with open(out / "summary.json") as f:
         written = json.load(f)
     assert written == r.summary

@@ -34,12 +34,24 @@ class Table(Sequence[Row]):
     A sequence of rows; each row is a dict ``{"label": str, "ours": {column: value},
     "thesis": {column: value}, "sd": {column: value}}`` (a value is ``None`` where the
     thesis has ``/`` or nothing; ``sd`` is the standard deviation over seeds, ``None``
-    for a single seed). ``table["PD"]`` finds a row by its label.
+    for a single seed). ``table["PD"]`` finds a row by its label. ``notes`` are the notes
+    printed under it (what the run had to decide), ``not_reproduced`` the thesis' row
+    orderings our figures do not reproduce; ``str(table)`` prints all three, as
+    ``invdyn run`` does.
     """
 
-    def __init__(self, caption: str, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]):
+    def __init__(
+        self,
+        caption: str,
+        columns: Sequence[str],
+        rows: Sequence[Mapping[str, Any]],
+        notes: Sequence[str] = (),
+        not_reproduced: Sequence[str] = (),
+    ):
         self.caption: str = caption
         self.columns: List[str] = list(columns)
+        self.notes: List[str] = [str(n) for n in notes]
+        self.not_reproduced: List[str] = [str(d) for d in not_reproduced]
         self.rows: List[Row] = []
         for r in rows:
             sd = list(r.get("sd") or [])
@@ -54,9 +66,21 @@ class Table(Sequence[Row]):
             )
 
     @classmethod
-    def from_json(cls, table: Mapping[str, Any]) -> "Table":
-        """From the JSON form (``summary["table"]``: caption, columns, rows with lists)."""
-        return cls(table["caption"], table["columns"], table["rows"])
+    def from_json(
+        cls, table: Mapping[str, Any], summary: Optional[Mapping[str, Any]] = None
+    ) -> "Table":
+        """From the JSON form (``summary["table"]``: caption, columns, rows with lists),
+        with the notes and unreproduced orderings of ``summary`` if given."""
+        summary = summary or {}
+        not_reproduced = summary.get("not_reproduced") or []
+        return cls(
+            table["caption"],
+            table["columns"],
+            table["rows"],
+            notes=summary.get("notes") or [],
+            # A claims report lists claim ids there, not orderings of rows.
+            not_reproduced=[] if "claims" in summary else list(not_reproduced),
+        )
 
     @property
     def labels(self) -> List[str]:
@@ -93,6 +117,14 @@ class Table(Sequence[Row]):
                 for c in self.columns
             )
             lines.append(f"{r['label']:<{width}}{cells}")
+        lines.extend(f"note: {n}" for n in self.notes)
+        if self.not_reproduced:
+            lines.append(f"orderings of the thesis not reproduced: {len(self.not_reproduced)}")
+            lines.extend(f"  {d}" for d in self.not_reproduced[:10])
+            if len(self.not_reproduced) > 10:
+                lines.append(
+                    f"  ... {len(self.not_reproduced) - 10} more in summary.json (`not_reproduced`)"
+                )
         return "\n".join(lines)
 
     def __repr__(self) -> str:
@@ -134,7 +166,7 @@ class RunResult:
                 signals[k] = np.asarray(v, dtype=float)  # null -> NaN
         return cls(
             str(summary.get("experiment", "")),
-            Table.from_json(summary["table"]),
+            Table.from_json(summary["table"], summary),
             dict(summary),
             signals,
             log_path if log_path is not None else summary.get("log"),
@@ -203,4 +235,6 @@ def run(
     6, ``thesis-claims``); with ``seeds > 1`` the repeated runs report none.
     """
     r = _invdyn.run_experiment(name, quick, seed, config, out, seeds, progress)
-    return RunResult(name, Table.from_json(r["table"]), r["summary"], r["signals"], r["log_path"])
+    return RunResult(
+        name, Table.from_json(r["table"], r["summary"]), r["summary"], r["signals"], r["log_path"]
+    )
