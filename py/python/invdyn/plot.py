@@ -3,25 +3,35 @@
 Every function takes a result -- an :class:`invdyn.RunResult` from :func:`invdyn.run`, a
 summary dict, or the path of a ``summary.json`` (or of the folder holding it) written by
 ``invdyn run --out`` -- draws from its ``signals`` and returns the matplotlib
-:class:`~matplotlib.figure.Figure`; ``save=path`` also writes it as a PNG. A result
-without the signals a figure needs raises :class:`invdyn.InvdynError` (a ``ValueError``).
+:class:`~matplotlib.figure.Figure`; ``save=path`` also writes it (PNG, or PDF for a
+``.pdf`` path). A result without the signals a figure needs raises
+:class:`invdyn.InvdynError` (a ``ValueError``).
 
-* :func:`cycles` -- per-cycle RMS joint error, one subplot per joint, one line per run
-  (thesis Figures 6.4, 6.5, 6.8-6.15; signals ``cycles/<label>``).
-* :func:`joints` -- joint tracking against the desired trajectory (Figures 5.4-5.7;
+* :func:`cycles` -- per-cycle RMS joint error (deg), one subplot per joint, one line per
+  run (thesis Figures 6.4, 6.5, 6.8-6.15; signals ``cycles/<label>``); with
+  ``kind="task_cycles"`` the task-space error (mm) along x, y, z (``task_cycles/<label>``).
+* :func:`joints` -- joint angles against the desired trajectory (Figures 5.4-5.7;
   ``time``, ``joints/desired``, ``joints/<label>``).
+* :func:`joint_errors` -- the tracking error beside it: desired minus measured joint
+  angle over time, per joint (the runs of :func:`joints` are often indistinguishable).
 * :func:`paths` -- end-effector paths against the desired one in the XY or ZY plane
   (Figures 4.1-4.6, 6.6, 6.7; ``path/desired``, ``path/<label>``).
-* :func:`prediction_time` -- time of one prediction against training points processed
-  (Figure 5.8; ``prediction_time/points``, ``prediction_time/<learner>``).
+* :func:`path_errors` -- the distance (mm) between the actual and desired path over time.
+* :func:`prediction_time` -- time of one prediction (µs) against training points
+  processed (Figure 5.8; ``prediction_time/points``, ``prediction_time/<learner>``).
 * :func:`table` -- the table, ours beside the thesis' numbers.
-* :func:`all` -- every figure the result's signals support, written into a folder.
+* :func:`all` -- every figure the result's signals support, written into a folder as
+  PNG and PDF.
 
-Figures are made without pyplot (no global figure registry); without a display the
-Agg backend is selected. Nothing here computes a result: every number comes from the
-Rust run.
+The figures are sized for print (a paper column is 3.5 in wide, a page 7 in) with 7-9 pt
+fonts, legends outside the data and constrained layout. That style is applied only
+while a figure is drawn or written here (a :func:`matplotlib.rc_context`), so the
+caller's ``rcParams`` are never changed. Figures are made without pyplot (no global
+figure registry); without a display the Agg backend is selected. Nothing here computes
+a result: every number comes from the Rust run.
 """
 
+import functools
 import math
 import os
 import sys
@@ -40,6 +50,7 @@ if (
 
 import numpy as np
 import numpy.typing as npt
+from matplotlib import cycler
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
@@ -47,7 +58,17 @@ from matplotlib.ticker import MaxNLocator
 from ._invdyn import InvdynError
 from ._run import RunResult, _cell
 
-__all__ = ["all", "cycles", "joints", "paths", "prediction_time", "table"]
+__all__ = [
+    "all",
+    "cycles",
+    "joint_errors",
+    "joints",
+    "path_errors",
+    "paths",
+    "prediction_time",
+    "style",
+    "table",
+]
 
 _PathLike = Union[str, "os.PathLike[str]"]
 ResultLike = Union[RunResult, Mapping[str, Any], _PathLike]
@@ -111,11 +132,74 @@ def _joint_list(joints: Optional[Sequence[int]], n: int) -> List[int]:
     return out
 
 
-def _grid(count: int, xlabel: str, width: float = 5.0, height: float = 2.6) -> Tuple[Figure, List[Axes]]:
-    """`count` subplots sharing x (one column up to 3, else two), x labelled at the bottom."""
+#: Width of one column of a paper, and of a whole page, in inches.
+COLUMN = 3.5
+PAGE = 7.0
+
+# Okabe-Ito's colour-blind safe palette without black: black is the desired trajectory.
+_COLOURS = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#999999"]
+# Markers and line styles cycled with the colours, so that coinciding lines stay
+# visible and the figures read in grey-scale print.
+_MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*"]
+_LINESTYLES = ["-", "--", "-.", ":", (0, (5, 1, 1, 1)), (0, (3, 1, 1, 1, 1, 1)), "-", "--"]
+
+#: The rcParams of every figure here (applied with :func:`style`, never globally).
+STYLE: Dict[str, Any] = {
+    "font.size": 8,
+    "axes.titlesize": 8,
+    "axes.labelsize": 8,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+    "legend.fontsize": 7,
+    "figure.titlesize": 9,
+    "axes.linewidth": 0.6,
+    "axes.prop_cycle": cycler(color=_COLOURS),
+    "axes.grid": True,
+    "grid.linewidth": 0.4,
+    "grid.alpha": 0.4,
+    "lines.linewidth": 1.0,
+    "lines.markersize": 3.5,
+    "legend.frameon": False,
+    "legend.handlelength": 2.6,
+    "figure.dpi": 100,
+    "savefig.dpi": 300,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.02,
+    # fonts embedded as TrueType (journals refuse Type 3)
+    "pdf.fonttype": 42,
+    "ps.fonttype": 42,
+}
+
+# "outside" legend placement of constrained layout exists from matplotlib 3.7.
+_OUTSIDE = tuple(int(x) for x in matplotlib.__version__.split(".")[:2]) >= (3, 7)
+
+_DESIRED = dict(color="black", linestyle=(0, (4, 2)), linewidth=1.1, zorder=10, label="desired")
+
+
+def style() -> Any:
+    """A context manager applying :data:`STYLE` (``with invdyn.plot.style(): ...``), e.g.
+    to write a figure of this module again with the same fonts; the previous rcParams
+    come back at its end."""
+    return matplotlib.rc_context(STYLE)
+
+
+def _styled(draw: Any) -> Any:
+    """Runs a figure function inside :func:`style`."""
+
+    @functools.wraps(draw)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with style():
+            return draw(*args, **kwargs)
+
+    return wrapper
+
+
+def _grid(count: int, xlabel: str, height: float = 1.6) -> Tuple[Figure, List[Axes]]:
+    """`count` subplots sharing x (one column up to 3, else two), x labelled at the bottom;
+    a column wide for one column, a page wide for two."""
     ncols = 1 if count <= 3 else 2
     nrows = math.ceil(count / ncols)
-    fig = Figure(figsize=(width * ncols, height * nrows + 0.6), layout="constrained")
+    fig = Figure(figsize=(COLUMN if ncols == 1 else PAGE, height * nrows + 0.9), layout="constrained")
     grid = fig.subplots(nrows, ncols, squeeze=False, sharex=True)
     axes = grid.ravel().tolist()
     for ax in axes[count:]:
@@ -128,9 +212,26 @@ def _grid(count: int, xlabel: str, width: float = 5.0, height: float = 2.6) -> T
     return fig, axes[:count]
 
 
+def _legend(fig: Figure, axes: Sequence[Axes]) -> None:
+    """One legend for the figure, below the axes (outside the data)."""
+    handles: Dict[str, Any] = {}
+    for ax in axes:
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, h)
+    if not handles:
+        return
+    width = fig.get_figwidth()
+    longest = max(len(x) for x in handles)
+    ncol = max(1, min(len(handles), int(width / (0.35 + 0.065 * longest))))
+    if _OUTSIDE:
+        fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=ncol)
+    else:  # pragma: no cover - matplotlib < 3.7
+        axes[0].legend(list(handles.values()), list(handles), loc="best", ncol=1)
+
+
 def _finish(fig: Figure, save: Optional[_PathLike]) -> Figure:
     if save is not None:
-        fig.savefig(os.fspath(save), dpi=110)
+        fig.savefig(os.fspath(save))
     return fig
 
 
@@ -138,6 +239,26 @@ def _title(r: RunResult, what: str) -> str:
     return f"{r.name}: {what}" if r.name else what
 
 
+def _line(k: int, length: int) -> Dict[str, Any]:
+    """The k-th run's line: colour (from the cycle), line style and, for short series,
+    a marker (every few points for longer ones), open for every second run."""
+    out: Dict[str, Any] = {"linestyle": _LINESTYLES[k % len(_LINESTYLES)]}
+    if length <= 60:
+        out["marker"] = _MARKERS[k % len(_MARKERS)]
+        out["markevery"] = max(1, length // 12)
+        if k % 2:
+            out["markerfacecolor"] = "none"
+    return out
+
+
+def _time(r: RunResult, length: int) -> Tuple[_Array, str]:
+    t = r.signals.get("time")
+    if t is None or len(t) != length:
+        return np.arange(length, dtype=float), "sample"
+    return t, "time [s]"
+
+
+@_styled
 def cycles(
     result: ResultLike,
     joints: Optional[Sequence[int]] = None,
@@ -148,26 +269,44 @@ def cycles(
 ) -> Figure:
     """Per-cycle RMS joint error (deg) against cycle number: one subplot per joint
     (``joints``: 1-based numbers, default all), one line per ``cycles/<label>`` signal
-    (``labels``: a selection). ``kind="task_cycles"`` plots such signals instead."""
+    (``labels``: a selection). ``kind="task_cycles"`` plots the task-space error (mm) of
+    the ``task_cycles/<label>`` signals instead, one subplot per axis x, y, z
+    (``joints`` then selects among 1, 2, 3 = x, y, z)."""
+    if kind not in ("cycles", "task_cycles"):
+        raise InvdynError(f"kind must be 'cycles' or 'task_cycles', got {kind!r}")
     r = _result(result)
+    task = kind == "task_cycles"
     found = _group(r, kind, labels, "plot.cycles")
     n = max(v.shape[1] if v.ndim == 2 else 1 for v in found.values())
     js = _joint_list(joints, n)
     fig, axes = _grid(len(js), "cycle")
     for ax, j in zip(axes, js):
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        for label, v in found.items():
+        for k, (label, v) in enumerate(found.items()):
             v = v.reshape(len(v), -1)
             if j <= v.shape[1]:
-                ax.plot(np.arange(1, len(v) + 1), v[:, j - 1], marker="." if len(v) < 30 else None, label=label)
-        ax.set_title(f"Joint {j}")
-        ax.set_ylabel("RMS error [deg]")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize="small")
-    fig.suptitle(_title(r, "joint space per-cycle RMS error"))
+                ax.plot(np.arange(1, len(v) + 1), v[:, j - 1], label=label, **_line(k, len(v)))
+        ax.set_title("xyz"[j - 1] if task and j <= 3 else f"Joint {j}")
+        ax.set_ylabel("RMS error [mm]" if task else "RMS error [deg]")
+    _legend(fig, axes)
+    fig.suptitle(_title(r, "task space per-cycle RMS error" if task else "joint space per-cycle RMS error"))
     return _finish(fig, save)
 
 
+def _joint_signals(
+    r: RunResult, joints_: Optional[Sequence[int]], labels: Optional[Sequence[str]], figure: str
+) -> Tuple[Dict[str, _Array], Optional[_Array], List[int]]:
+    found = _group(r, "joints", labels, figure)
+    n = next(iter(found.values())).shape[1]
+    js = _joint_list(joints_, n)
+    length = len(next(iter(found.values())))
+    desired = r.signals.get("joints/desired")
+    if desired is not None and desired.shape != (length, n):
+        desired = None
+    return found, desired, js
+
+
+@_styled
 def joints(
     result: ResultLike,
     joints: Optional[Sequence[int]] = None,
@@ -176,35 +315,69 @@ def joints(
     degrees: bool = True,
     save: Optional[_PathLike] = None,
 ) -> Figure:
-    """Joint angles against time, each ``joints/<label>`` with ``joints/desired``: one
-    subplot per joint (``joints``: 1-based numbers, default all; the thesis' Figures
-    5.4-5.7 show joint 2)."""
+    """Joint angles against time, each ``joints/<label>`` with ``joints/desired`` (black,
+    dashed, on top): one subplot per joint (``joints``: 1-based numbers, default all; the
+    thesis' Figures 5.4-5.7 show joint 2). See :func:`joint_errors` for the difference."""
     r = _result(result)
-    found = _group(r, "joints", labels, "plot.joints")
-    desired = r.signals.get("joints/desired")
-    n = next(iter(found.values())).shape[1]
-    js = _joint_list(joints, n)
-    length = len(next(iter(found.values())))
-    t = r.signals.get("time")
-    if t is None or len(t) != length:
-        t, xlabel = np.arange(length, dtype=float), "sample"
-    else:
-        xlabel = "time in cycle [s]"
+    found, desired, js = _joint_signals(r, joints, labels, "plot.joints")
+    t, xlabel = _time(r, len(next(iter(found.values()))))
     scale = 180.0 / np.pi if degrees else 1.0
-    fig, axes = _grid(len(js), xlabel, width=6.0)
+    fig, axes = _grid(len(js), xlabel)
     for ax, j in zip(axes, js):
-        if desired is not None and len(desired) == length:
-            ax.plot(t, desired[:, j - 1] * scale, "k--", linewidth=1.2, label="desired")
-        for label, v in found.items():
-            ax.plot(t, v[:, j - 1] * scale, linewidth=0.9, label=label)
+        for k, (label, v) in enumerate(found.items()):
+            ax.plot(t, v[:, j - 1] * scale, label=label, linestyle="-", zorder=2 + 0.01 * k)
+        if desired is not None:
+            ax.plot(t, desired[:, j - 1] * scale, **_DESIRED)
         ax.set_title(f"Joint {j}")
         ax.set_ylabel("angle [deg]" if degrees else "angle [rad]")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize="small")
+    _legend(fig, axes)
     fig.suptitle(_title(r, "joint space tracking"))
     return _finish(fig, save)
 
 
+@_styled
+def joint_errors(
+    result: ResultLike,
+    joints: Optional[Sequence[int]] = None,
+    labels: Optional[Sequence[str]] = None,
+    *,
+    degrees: bool = True,
+    save: Optional[_PathLike] = None,
+) -> Figure:
+    """Tracking error ``joints/desired - joints/<label>`` against time: one subplot per
+    joint (``joints``: 1-based numbers, default all), one line per run."""
+    r = _result(result)
+    found, desired, js = _joint_signals(r, joints, labels, "plot.joint_errors")
+    if desired is None:
+        raise InvdynError(
+            f"plot.joint_errors needs `joints/desired` of the shape of `joints/<label>`; "
+            f"{r.name or 'this result'} has {'none' if 'joints/desired' not in r.signals else 'another shape'}"
+        )
+    t, xlabel = _time(r, len(desired))
+    scale = 180.0 / np.pi if degrees else 1.0
+    fig, axes = _grid(len(js), xlabel)
+    for ax, j in zip(axes, js):
+        ax.axhline(0.0, color="black", linewidth=0.6, zorder=1)
+        for k, (label, v) in enumerate(found.items()):
+            ax.plot(t, (desired[:, j - 1] - v[:, j - 1]) * scale, label=label, **_line(k, len(t)))
+        ax.set_title(f"Joint {j}")
+        ax.set_ylabel("error [deg]" if degrees else "error [rad]")
+    _legend(fig, axes)
+    fig.suptitle(_title(r, "joint tracking error (desired - measured)"))
+    return _finish(fig, save)
+
+
+def _planes(plane: Union[str, Sequence[str]]) -> List[str]:
+    planes = [plane] if isinstance(plane, str) else list(plane)
+    for p in planes:
+        if not (isinstance(p, str) and len(p) == 2 and p[0] in _AXES and p[1] in _AXES and p[0] != p[1]):
+            raise InvdynError(f"plane must be two of x, y, z such as 'xy' or 'zy', got {p!r}")
+    if not planes:
+        raise InvdynError("`plane` is empty")
+    return planes
+
+
+@_styled
 def paths(
     result: ResultLike,
     plane: Union[str, Sequence[str]] = "xy",
@@ -212,36 +385,66 @@ def paths(
     *,
     save: Optional[_PathLike] = None,
 ) -> Figure:
-    """End-effector paths (m) of every ``path/<label>`` with ``path/desired``, projected
-    on ``plane``: ``"xy"`` (horizontal x, vertical y), ``"zy"``, ... or several, e.g.
-    ``["xy", "zy"]`` as the thesis' Figures 6.6, 6.7."""
+    """End-effector paths (m) of every ``path/<label>`` with ``path/desired`` (black,
+    dashed, on top), projected on ``plane``: ``"xy"`` (horizontal x, vertical y),
+    ``"zy"``, ... or several, e.g. ``["xy", "zy"]`` as the thesis' Figures 6.6, 6.7.
+    See :func:`path_errors` for the distance between them."""
     r = _result(result)
     found = _group(r, "path", labels, "plot.paths")
-    planes = [plane] if isinstance(plane, str) else list(plane)
-    for p in planes:
-        if not (isinstance(p, str) and len(p) == 2 and p[0] in _AXES and p[1] in _AXES and p[0] != p[1]):
-            raise InvdynError(f"plane must be two of x, y, z such as 'xy' or 'zy', got {p!r}")
-    if not planes:
-        raise InvdynError("`plane` is empty")
+    planes = _planes(plane)
     desired = r.signals.get("path/desired")
-    fig = Figure(figsize=(5.2 * len(planes), 5.0), layout="constrained")
-    axes = fig.subplots(1, len(planes), squeeze=False).ravel()
+    width = COLUMN if len(planes) == 1 else PAGE
+    fig = Figure(figsize=(width, width / len(planes) + 0.9), layout="constrained")
+    axes = fig.subplots(1, len(planes), squeeze=False).ravel().tolist()
     for ax, p in zip(axes, planes):
         a, b = _AXES[p[0]], _AXES[p[1]]
+        for k, (label, v) in enumerate(found.items()):
+            ax.plot(v[:, a], v[:, b], label=label, linestyle="-", zorder=2 + 0.01 * k)
         if desired is not None:
-            ax.plot(desired[:, a], desired[:, b], "k--", linewidth=1.2, label="desired")
-        for label, v in found.items():
-            ax.plot(v[:, a], v[:, b], linewidth=0.9, label=label)
+            ax.plot(desired[:, a], desired[:, b], **_DESIRED)
         ax.set_xlabel(f"{p[0]} [m]")
         ax.set_ylabel(f"{p[1]} [m]")
         ax.set_title(f"{p.upper()} plane")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize="small")
+    _legend(fig, axes)
     fig.suptitle(_title(r, "end-effector path"))
     return _finish(fig, save)
 
 
+@_styled
+def path_errors(
+    result: ResultLike,
+    labels: Optional[Sequence[str]] = None,
+    *,
+    save: Optional[_PathLike] = None,
+) -> Figure:
+    """Path error ``|path/desired - path/<label>|`` (mm) against time, one line per run
+    (runs whose path has another length than the desired one are left out)."""
+    r = _result(result)
+    found = _group(r, "path", labels, "plot.path_errors")
+    desired = r.signals.get("path/desired")
+    if desired is None:
+        raise InvdynError(f"plot.path_errors needs `path/desired`; {r.name or 'this result'} has none")
+    same = {k: v for k, v in found.items() if v.shape == desired.shape}
+    if not same:
+        raise InvdynError(
+            f"plot.path_errors needs `path/<label>` signals as long as `path/desired` "
+            f"({len(desired)} samples); {r.name or 'this result'} has none"
+        )
+    t, xlabel = _time(r, len(desired))
+    fig = Figure(figsize=(COLUMN, 2.4 + 0.9), layout="constrained")
+    ax = fig.subplots()
+    for k, (label, v) in enumerate(same.items()):
+        ax.plot(t, 1000.0 * np.linalg.norm(desired - v, axis=1), label=label, **_line(k, len(t)))
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("path error [mm]")
+    ax.set_ylim(bottom=0.0)
+    _legend(fig, [ax])
+    fig.suptitle(_title(r, "end-effector path error"))
+    return _finish(fig, save)
+
+
+@_styled
 def prediction_time(
     result: ResultLike,
     *,
@@ -249,7 +452,8 @@ def prediction_time(
     save: Optional[_PathLike] = None,
 ) -> Figure:
     """Microseconds per prediction against training points processed, one line per
-    learner (``prediction_time/<learner>`` over ``prediction_time/points``; Figure 5.8)."""
+    learner (``prediction_time/<learner>`` over ``prediction_time/points``; Figure 5.8),
+    each with its own marker and line style so coinciding lines stay visible."""
     r = _result(result)
     points = r.signals.get("prediction_time/points")
     found = r.group("prediction_time")
@@ -260,20 +464,32 @@ def prediction_time(
             f"`prediction_time/<learner>` signals; {r.name or 'this result'} has "
             f"{'none' if points is None else 'no learner'} (its signals: {_kinds(r)})"
         )
-    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
+    fig = Figure(figsize=(COLUMN, 2.6 + 0.9), layout="constrained")
     ax = fig.subplots()
-    for learner, us in found.items():
-        ax.plot(points, us, marker="o", label=learner)
+    for k, (learner, us) in enumerate(found.items()):
+        # later lines drawn thinner and with open, larger markers: one on top of another
+        # leaves both visible
+        ax.plot(
+            points,
+            us,
+            label=learner,
+            linestyle=_LINESTYLES[k % len(_LINESTYLES)],
+            marker=_MARKERS[k % len(_MARKERS)],
+            markersize=3.5 + 1.5 * k,
+            markerfacecolor="none" if k else None,
+            linewidth=max(0.6, 1.4 - 0.3 * k),
+            zorder=3 + k,
+        )
     ax.set_xlabel("training points processed")
-    ax.set_ylabel("time of one prediction [us]")
+    ax.set_ylabel("time of one prediction [µs]")
     if log:
         ax.set_yscale("log")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
+    _legend(fig, [ax])
     fig.suptitle(_title(r, "computation time of a single prediction"))
     return _finish(fig, save)
 
 
+@_styled
 def table(result: ResultLike, *, save: Optional[_PathLike] = None) -> Figure:
     """The result's table as a figure: every cell ``ours (thesis)``."""
     r = _result(result)
@@ -293,33 +509,42 @@ def table(result: ResultLike, *, save: Optional[_PathLike] = None) -> Figure:
     tab.auto_set_font_size(False)
     tab.set_fontsize(8)
     tab.auto_set_column_width(list(range(-1, len(t.columns))))
-    ax.set_title(f"{t.caption}\nours (thesis)", fontsize=9)
+    ax.set_title(f"{t.caption}\nours (thesis)")
     return _finish(fig, save)
 
 
-def all(result: ResultLike, folder: _PathLike) -> Dict[str, Path]:
-    """Writes every figure the result supports into ``folder`` (made if needed) as PNG:
-    ``table``, ``cycles`` / ``task_cycles``, ``joints``, ``paths_xy`` and ``paths_zy``,
-    ``prediction_time``. Returns ``{figure name: path written}``."""
+def all(result: ResultLike, folder: _PathLike) -> Dict[str, Tuple[Path, Path]]:
+    """Writes every figure the result supports into ``folder`` (made if needed), each as
+    ``<name>.png`` and ``<name>.pdf``: ``table``, ``cycles``, ``task_cycles``,
+    ``joints`` and ``joint_errors``, ``paths_xy``, ``paths_zy`` and ``path_errors``,
+    ``prediction_time``. Returns ``{figure name: (png path, pdf path)}``."""
     r = _result(result)
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    kinds = {k.split("/", 1)[0] for k in r.signals}
-    jobs: List[Tuple[str, Any]] = [("table", lambda p: table(r, save=p))]
+    jobs: List[Tuple[str, Any]] = [("table", lambda: table(r))]
     if r.group("cycles"):
-        jobs.append(("cycles", lambda p: cycles(r, save=p)))
+        jobs.append(("cycles", lambda: cycles(r)))
     if r.group("task_cycles"):
-        jobs.append(("task_cycles", lambda p: cycles(r, kind="task_cycles", save=p)))
+        jobs.append(("task_cycles", lambda: cycles(r, kind="task_cycles")))
     if r.group("joints"):
-        jobs.append(("joints", lambda p: joints(r, save=p)))
-    if r.group("path"):
-        jobs.append(("paths_xy", lambda p: paths(r, "xy", save=p)))
-        jobs.append(("paths_zy", lambda p: paths(r, "zy", save=p)))
-    if "prediction_time" in kinds and "prediction_time/points" in r.signals:
-        jobs.append(("prediction_time", lambda p: prediction_time(r, save=p)))
-    written: Dict[str, Path] = {}
+        jobs.append(("joints", lambda: joints(r)))
+        if "joints/desired" in r.signals:
+            jobs.append(("joint_errors", lambda: joint_errors(r)))
+    path = r.group("path")
+    if path:
+        jobs.append(("paths_xy", lambda: paths(r, "xy")))
+        jobs.append(("paths_zy", lambda: paths(r, "zy")))
+        desired = r.signals.get("path/desired")
+        if desired is not None and any(v.shape == desired.shape for v in path.values()):
+            jobs.append(("path_errors", lambda: path_errors(r)))
+    if "prediction_time/points" in r.signals and len(r.group("prediction_time")) > 1:
+        jobs.append(("prediction_time", lambda: prediction_time(r)))
+    written: Dict[str, Tuple[Path, Path]] = {}
     for name, draw in jobs:
-        path = out / f"{name}.png"
-        draw(path)
-        written[name] = path
+        fig = draw()
+        png, pdf = out / f"{name}.png", out / f"{name}.pdf"
+        with style():
+            fig.savefig(png)
+            fig.savefig(pdf)
+        written[name] = (png, pdf)
     return written
