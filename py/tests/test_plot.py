@@ -27,6 +27,11 @@ def assert_pdf(path):
     assert data.startswith(PDF) and len(data) > 2000, path
 
 
+def suptitle(fig):
+    """The figure's title, on one line (a long one is broken after the experiment)."""
+    return fig.get_suptitle().replace(":\n", ": ")
+
+
 def visible_axes(fig):
     return [a for a in fig.axes if a.get_visible()]
 
@@ -105,7 +110,7 @@ def test_ch4_figures(ch4_run, tmp_path):
 
 def test_joint_space_cycles_labels_and_units(ch6_like):
     fig = invdyn.plot.cycles(ch6_like)
-    assert fig.get_suptitle() == "ch6-like: joint space per-cycle RMS error"
+    assert suptitle(fig) == "ch6-like: joint space per-cycle RMS error"
     assert titles(fig) == [f"Joint {j}" for j in range(1, 7)]
     assert ylabels(fig) == {"RMS error [deg]"}  # cycles/<label>: (C, n) deg
     assert xlabels(fig) == {"cycle"}
@@ -115,7 +120,7 @@ def test_joint_space_cycles_labels_and_units(ch6_like):
 def test_task_space_cycles_labels_and_units(ch6_like):
     """task_cycles/<label> is (C, 3) mm along x, y, z: not joints, not degrees."""
     fig = invdyn.plot.cycles(ch6_like, kind="task_cycles")
-    assert fig.get_suptitle() == "ch6-like: task space per-cycle RMS error"
+    assert suptitle(fig) == "ch6-like: task space per-cycle RMS error"
     assert titles(fig) == ["x", "y", "z"]
     assert ylabels(fig) == {"RMS error [mm]"}
     assert xlabels(fig) == {"cycle"}
@@ -141,7 +146,7 @@ def test_all_on_a_chapter_6_result_labels_task_cycles_in_mm(ch6_like, tmp_path):
 def test_joints_labels_units_and_desired_on_top(ch4_run):
     r, _ = ch4_run
     fig = invdyn.plot.joints(r)
-    assert fig.get_suptitle() == "ch4-sim1: joint space tracking"
+    assert suptitle(fig) == "ch4-sim1: joint space tracking"
     assert titles(fig) == [f"Joint {j}" for j in range(1, 7)]
     assert ylabels(fig) == {"angle [deg]"}
     assert xlabels(fig) == {"time [s]"}
@@ -166,7 +171,7 @@ def test_joints_labels_units_and_desired_on_top(ch4_run):
 def test_joint_errors_are_desired_minus_measured_in_deg(ch4_run):
     r, _ = ch4_run
     fig = invdyn.plot.joint_errors(r, joints=[1, 2])
-    assert fig.get_suptitle() == "ch4-sim1: joint tracking error (desired - measured)"
+    assert suptitle(fig) == "ch4-sim1: joint tracking error (desired - measured)"
     assert titles(fig) == ["Joint 1", "Joint 2"]
     assert ylabels(fig) == {"error [deg]"}
     assert xlabels(fig) == {"time [s]"}
@@ -183,7 +188,7 @@ def test_joint_errors_are_desired_minus_measured_in_deg(ch4_run):
 def test_paths_labels_units_and_desired_on_top(ch4_run):
     r, _ = ch4_run
     fig = invdyn.plot.paths(r, plane=["xy", "zy"])
-    assert fig.get_suptitle() == "ch4-sim1: end-effector path"
+    assert suptitle(fig) == "ch4-sim1: end-effector path"
     assert titles(fig) == ["XY plane", "ZY plane"]
     assert [a.get_xlabel() for a in fig.axes] == ["x [m]", "z [m]"]
     assert [a.get_ylabel() for a in fig.axes] == ["y [m]", "y [m]"]
@@ -198,7 +203,7 @@ def test_paths_labels_units_and_desired_on_top(ch4_run):
 def test_path_errors_are_the_distance_in_mm(ch4_run):
     r, _ = ch4_run
     fig = invdyn.plot.path_errors(r)
-    assert fig.get_suptitle() == "ch4-sim1: end-effector path error"
+    assert suptitle(fig) == "ch4-sim1: end-effector path error"
     assert ylabels(fig) == {"path error [mm]"}
     assert xlabels(fig) == {"time [s]"}
     ax = fig.axes[0]
@@ -225,7 +230,7 @@ def test_prediction_time_labels_units_and_overlapping_lines(timing, tmp_path):
     fig = invdyn.plot.prediction_time(timing, save=tmp_path / "pt.png")
     assert isinstance(fig, Figure)
     assert_png(tmp_path / "pt.png")
-    assert fig.get_suptitle() == "synthetic: computation time of a single prediction"
+    assert suptitle(fig) == "synthetic: computation time of a single prediction"
     ax = fig.axes[0]
     assert ax.get_xlabel() == "training points processed"
     assert ax.get_ylabel() == "time of one prediction [µs]"  # micro sign, not "us"

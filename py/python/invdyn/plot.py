@@ -235,8 +235,13 @@ def _finish(fig: Figure, save: Optional[_PathLike]) -> Figure:
     return fig
 
 
-def _title(r: RunResult, what: str) -> str:
-    return f"{r.name}: {what}" if r.name else what
+def _suptitle(fig: Figure, r: RunResult, what: str) -> None:
+    """`<experiment>: <what>` over the figure, on two lines when one would be wider than
+    the figure (about 0.068 in a character at 9 pt)."""
+    text = f"{r.name}: {what}" if r.name else what
+    if r.name and 0.068 * len(text) > fig.get_figwidth():
+        text = f"{r.name}:\n{what}"
+    fig.suptitle(text)
 
 
 def _line(k: int, length: int) -> Dict[str, Any]:
@@ -289,7 +294,7 @@ def cycles(
         ax.set_title("xyz"[j - 1] if task and j <= 3 else f"Joint {j}")
         ax.set_ylabel("RMS error [mm]" if task else "RMS error [deg]")
     _legend(fig, axes)
-    fig.suptitle(_title(r, "task space per-cycle RMS error" if task else "joint space per-cycle RMS error"))
+    _suptitle(fig, r, "task space per-cycle RMS error" if task else "joint space per-cycle RMS error")
     return _finish(fig, save)
 
 
@@ -325,13 +330,13 @@ def joints(
     fig, axes = _grid(len(js), xlabel)
     for ax, j in zip(axes, js):
         for k, (label, v) in enumerate(found.items()):
-            ax.plot(t, v[:, j - 1] * scale, label=label, linestyle="-", zorder=2 + 0.01 * k)
+            ax.plot(t, v[:, j - 1] * scale, label=label, zorder=2 + 0.01 * k, **_line(k, len(t)))
         if desired is not None:
             ax.plot(t, desired[:, j - 1] * scale, **_DESIRED)
         ax.set_title(f"Joint {j}")
         ax.set_ylabel("angle [deg]" if degrees else "angle [rad]")
     _legend(fig, axes)
-    fig.suptitle(_title(r, "joint space tracking"))
+    _suptitle(fig, r, "joint space tracking")
     return _finish(fig, save)
 
 
@@ -363,7 +368,7 @@ def joint_errors(
         ax.set_title(f"Joint {j}")
         ax.set_ylabel("error [deg]" if degrees else "error [rad]")
     _legend(fig, axes)
-    fig.suptitle(_title(r, "joint tracking error (desired - measured)"))
+    _suptitle(fig, r, "joint tracking error (desired - measured)")
     return _finish(fig, save)
 
 
@@ -399,7 +404,7 @@ def paths(
     for ax, p in zip(axes, planes):
         a, b = _AXES[p[0]], _AXES[p[1]]
         for k, (label, v) in enumerate(found.items()):
-            ax.plot(v[:, a], v[:, b], label=label, linestyle="-", zorder=2 + 0.01 * k)
+            ax.plot(v[:, a], v[:, b], label=label, zorder=2 + 0.01 * k, **_line(k, len(v)))
         if desired is not None:
             ax.plot(desired[:, a], desired[:, b], **_DESIRED)
         ax.set_xlabel(f"{p[0]} [m]")
@@ -407,7 +412,7 @@ def paths(
         ax.set_title(f"{p.upper()} plane")
         ax.set_aspect("equal", adjustable="datalim")
     _legend(fig, axes)
-    fig.suptitle(_title(r, "end-effector path"))
+    _suptitle(fig, r, "end-effector path")
     return _finish(fig, save)
 
 
@@ -440,7 +445,7 @@ def path_errors(
     ax.set_ylabel("path error [mm]")
     ax.set_ylim(bottom=0.0)
     _legend(fig, [ax])
-    fig.suptitle(_title(r, "end-effector path error"))
+    _suptitle(fig, r, "end-effector path error")
     return _finish(fig, save)
 
 
@@ -485,7 +490,7 @@ def prediction_time(
     if log:
         ax.set_yscale("log")
     _legend(fig, [ax])
-    fig.suptitle(_title(r, "computation time of a single prediction"))
+    _suptitle(fig, r, "computation time of a single prediction")
     return _finish(fig, save)
 
 
