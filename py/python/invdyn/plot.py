@@ -505,9 +505,11 @@ def table(result: ResultLike, *, save: Optional[_PathLike] = None) -> Figure:
         [f"{_cell(row['ours'][c], row['sd'][c])} ({_cell(row['thesis'][c])})" for c in t.columns]
         for row in t.rows
     ]
+    # about 0.075 in a character at 8 pt: as wide as the cells, at most a page
     label_width = max(len(x) for x in t.labels)
-    width = 1.6 * len(t.columns) + 0.09 * label_width + 0.6
-    fig = Figure(figsize=(max(width, 5.0), 0.32 * (len(t.rows) + 2) + 0.9), layout="constrained")
+    cell_width = max(len(x) for row in cells + [list(t.columns)] for x in row)
+    width = 0.075 * ((cell_width + 2) * len(t.columns) + label_width + 2) + 0.2
+    fig = Figure(figsize=(min(max(width, COLUMN), PAGE), 0.22 * (len(t.rows) + 1) + 0.7), layout="constrained")
     ax = fig.subplots()
     ax.axis("off")
     tab = ax.table(cellText=cells, rowLabels=t.labels, colLabels=t.columns, loc="center", cellLoc="right")
