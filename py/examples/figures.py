@@ -40,8 +40,8 @@ def main(argv=None) -> int:
         return 2
     print(result.table)
     print(f"({time.perf_counter() - start:.1f} s)")
-    for name, path in invdyn.plot.all(result, args.outdir).items():
-        print(f"{name:16} {path}")
+    for name, (png, pdf) in invdyn.plot.all(result, args.outdir).items():
+        print(f"{name:16} {png} {pdf}")
     return 0
 
 

@@ -139,7 +139,7 @@ class RunResult:
     * ``signals``: ``{name: numpy array}`` from ``summary["signals"]`` for plotting:
       ``time`` (N,), ``joints/desired`` and ``joints/<label>`` (N, n) rad,
       ``path/desired`` and ``path/<label>`` (N, 3) m, ``cycles/<label>`` (C, n) deg,
-      ``prediction_time/points`` and ``prediction_time/<learner>`` (K,) us.
+      ``prediction_time/points`` and ``prediction_time/<learner>`` (K,) µs.
     * ``log_path``: the MCAP log the run wrote (with ``out=``), or ``None``.
     """
 
