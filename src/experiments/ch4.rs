@@ -764,13 +764,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         _ => generalisation(&mut ch, &mut notes)?,
     };
     progress.finish();
-    let log_path = match &opts.out {
-        Some(dir) => Some(super::run_log::write(
-            dir,
-            &done.runs.iter().collect::<Vec<_>>(),
-        )?),
-        None => None,
-    };
+    let records: Vec<&RunRecord> = done.runs.iter().collect();
+    let log_path = super::run_log::write_to(opts.out.as_deref(), &records)?;
     if opts.quick {
         notes.push(format!(
             "quick mode: every duration divided by {}",
@@ -786,7 +781,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         notes: &notes,
         signals: trace_signals(&done.kept, DT),
         log: log_path.as_ref(),
-        runs: &done.runs.iter().collect::<Vec<_>>(),
+        runs: &records,
         started: wall,
     }
     .to_json()?;

@@ -443,13 +443,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         ));
     }
     progress.finish();
-    let log_path = match &opts.out {
-        Some(dir) => Some(super::run_log::write(
-            dir,
-            &runs.iter().collect::<Vec<_>>(),
-        )?),
-        None => None,
-    };
+    let records: Vec<&RunRecord> = runs.iter().collect();
+    let log_path = super::run_log::write_to(opts.out.as_deref(), &records)?;
     let summary = Summary {
         name: &cfg.name,
         opts,
@@ -458,7 +453,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         notes: &notes,
         signals,
         log: log_path.as_ref(),
-        runs: &runs.iter().collect::<Vec<_>>(),
+        runs: &records,
         started: wall,
     }
     .to_json()?;

@@ -862,14 +862,8 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         .iter()
         .map(|r| (r.label.clone(), json!(r.updates)))
         .collect();
-    let log_path = match &opts.out {
-        Some(dir) => Some(super::run_log::write(
-            dir,
-            &runs.iter().map(|r| &r.record).collect::<Vec<_>>(),
-        )?),
-        None => None,
-    };
     let records: Vec<&RunRecord> = runs.iter().map(|r| &r.record).collect();
+    let log_path = super::run_log::write_to(opts.out.as_deref(), &records)?;
     let mut summary = Summary {
         name: &cfg.name,
         opts,

@@ -140,6 +140,14 @@ pub struct Series {
     pub rows: Vec<(f64, Vec<f64>)>,
 }
 
+/// The log of `runs` in `out` (`--out`), if there is one: [`write()`]'s path, or `None`.
+pub fn write_to(
+    out: Option<&Path>,
+    runs: &[&RunRecord],
+) -> Result<Option<PathBuf>, ExperimentError> {
+    out.map(|dir| write(dir, runs)).transpose()
+}
+
 /// Writes the log of `runs` (in this order) to `dir/run.mcap`, under a temporary name
 /// renamed when complete. Runs without a trace are left out.
 pub fn write(dir: &Path, runs: &[&RunRecord]) -> Result<PathBuf, ExperimentError> {

@@ -170,16 +170,7 @@ pub(super) fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, Exper
     let mut specs = Vec::new();
     for (ci, &(payload, error)) in conditions.iter().enumerate() {
         let c = ci + 1;
-        for (r, law) in [Law::Pd, Law::ComputedTorque].into_iter().enumerate() {
-            specs.push(
-                RunSpec::new(
-                    format!("{} {c}", labels[r]),
-                    ControllerSpec::new(law),
-                    settle_and_evaluate(0).to_vec(),
-                )
-                .on_plant(c),
-            );
-        }
+        specs.extend(pd_and_ct(&labels, c));
         specs.push(ch.act(format!("{} {c}", labels[2]), c, AdaptiveFriction::None));
         // Back at the start: a payload is attached to the nominal plant; a parameter
         // error is a plant of its own.
@@ -210,6 +201,20 @@ pub(super) fn sim23(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, Exper
         conditions.len(),
         runs,
     )
+}
+
+/// The PD and CT runs of Simulations II-IV on plant condition `c` (rows 0 and 1 of
+/// `labels`): one settling and one evaluated cycle each.
+fn pd_and_ct(labels: &[String], c: usize) -> [RunSpec; 2] {
+    [Law::Pd, Law::ComputedTorque].map(|law| {
+        let r = usize::from(law == Law::ComputedTorque);
+        RunSpec::new(
+            format!("{} {c}", labels[r]),
+            ControllerSpec::new(law),
+            settle_and_evaluate(0).to_vec(),
+        )
+        .on_plant(c)
+    })
 }
 
 /// The table of Simulations II-IV from runs made condition by condition (run
@@ -292,16 +297,7 @@ pub(super) fn sim4(ch: &mut Ch4, notes: &mut Vec<String>) -> Result<Done, Experi
     let mut specs = Vec::new();
     for ci in 0..errors.len() {
         let c = ci + 1;
-        for (r, law) in [Law::Pd, Law::ComputedTorque].into_iter().enumerate() {
-            specs.push(
-                RunSpec::new(
-                    format!("{} {c}", labels[r]),
-                    ControllerSpec::new(law),
-                    settle_and_evaluate(0).to_vec(),
-                )
-                .on_plant(c),
-            );
-        }
+        specs.extend(pd_and_ct(&labels, c));
         // Thesis 4.4: "only partial knowledge ... (in this case only viscous friction)".
         specs.push(ch.act(
             format!("{} {c}", labels[2]),
