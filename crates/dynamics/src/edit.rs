@@ -77,6 +77,104 @@ impl ParameterError {
     };
 }
 
+/// Per-joint relative errors of each parameter group, for
+/// [`Model::with_link_errors`]: each vector is empty (that group is exact) or has one
+/// error per joint (`0.1`: +10 %).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LinkErrors {
+    /// Each link's mass.
+    pub masses: Vec<f64>,
+    /// Each link's centre of mass (its coordinates in the link frame).
+    pub centres_of_mass: Vec<f64>,
+    /// Each link's inertia tensor about its centre of mass.
+    pub inertias: Vec<f64>,
+    /// Each joint's viscous coefficient and both Coulomb levels.
+    pub friction: Vec<f64>,
+    /// Each joint's rotor (motor armature) inertia.
+    pub rotor_inertia: Vec<f64>,
+}
+
+impl LinkErrors {
+    /// The groups: name, errors and the one target each scales.
+    fn groups(&self) -> [(&'static str, &[f64], ParameterError); 5] {
+        let only = ParameterError::default();
+        [
+            (
+                "masses",
+                &self.masses,
+                ParameterError {
+                    masses: true,
+                    ..only
+                },
+            ),
+            (
+                "centres_of_mass",
+                &self.centres_of_mass,
+                ParameterError {
+                    centres_of_mass: true,
+                    ..only
+                },
+            ),
+            (
+                "inertias",
+                &self.inertias,
+                ParameterError {
+                    inertias: true,
+                    ..only
+                },
+            ),
+            (
+                "friction",
+                &self.friction,
+                ParameterError {
+                    friction: true,
+                    ..only
+                },
+            ),
+            (
+                "rotor_inertia",
+                &self.rotor_inertia,
+                ParameterError {
+                    rotor_inertia: true,
+                    ..only
+                },
+            ),
+        ]
+    }
+}
+
+/// Multiplies the parameters of joint `j` that `targets` names by `f`.
+fn scale_joint(j: &mut crate::model::JointSpec, targets: ParameterError, f: f64) {
+    let i = &mut j.inertial;
+    if targets.masses {
+        i.mass *= f;
+    }
+    if targets.centres_of_mass {
+        i.com *= f;
+    }
+    if targets.inertias {
+        i.inertia *= f;
+    }
+    if targets.friction {
+        j.drive.viscous *= f;
+        j.drive.coulomb = [j.drive.coulomb[0] * f, j.drive.coulomb[1] * f];
+    }
+    if targets.rotor_inertia {
+        j.drive.motor_inertia *= f;
+    }
+}
+
+/// `spec` as a model; an invalid one is an error on the edit's parameter `name`.
+fn revalidated(spec: ModelSpec, name: &str, what: &str) -> Result<Model> {
+    Model::from_spec(spec).map_err(|e| match e {
+        DynamicsError::InvalidParameter { field, reason } => {
+            invalid(name, format!("{what} makes `{field}` invalid: {reason}"))
+        }
+        other => other,
+    })
+}
+
 impl Model {
     /// The model with the parameters `targets` names multiplied by `1 + error` (e.g.
     /// `0.1` for "+10 % error"; `-1 < error`, finite). `error = 0` returns the same
@@ -113,30 +211,59 @@ impl Model {
     ) -> Result<Model> {
         let mut spec = self.spec().clone();
         for j in &mut spec.joints {
-            let i = &mut j.inertial;
-            if targets.masses {
-                i.mass *= f;
+            scale_joint(j, targets, f);
+        }
+        revalidated(spec, name, what)
+    }
+
+    /// The model with each joint's parameters multiplied by its own `1 + error`, group by
+    /// group ([`LinkErrors`]: one error per joint, or none, for the masses, centres of
+    /// mass, inertias, friction and rotor inertias): the samples of a Monte Carlo study
+    /// over an "error set" (thesis 7.2.1). Every error must be finite and `> -1`; the
+    /// result must be physical, or the error names the group and joint (`masses[2]`).
+    pub fn with_link_errors(&self, errors: &LinkErrors) -> Result<Model> {
+        let n = self.dof();
+        let groups = errors.groups();
+        for (group, values, _) in &groups {
+            if !values.is_empty() && values.len() != n {
+                return Err(invalid(
+                    *group,
+                    format!("has {} errors, the model has {n} joints", values.len()),
+                ));
             }
-            if targets.centres_of_mass {
-                i.com *= f;
-            }
-            if targets.inertias {
-                i.inertia *= f;
-            }
-            if targets.friction {
-                j.drive.viscous *= f;
-                j.drive.coulomb = [j.drive.coulomb[0] * f, j.drive.coulomb[1] * f];
-            }
-            if targets.rotor_inertia {
-                j.drive.motor_inertia *= f;
+            if let Some((i, e)) = values
+                .iter()
+                .enumerate()
+                .find(|(_, e)| !(e.is_finite() && **e > -1.0))
+            {
+                return Err(invalid(
+                    &format!("{group}[{i}]"),
+                    format!("must be finite and > -1, got {}", Num(*e)),
+                ));
             }
         }
-        Model::from_spec(spec).map_err(|e| match e {
-            DynamicsError::InvalidParameter { field, reason } => {
-                invalid(name, format!("{what} makes `{field}` invalid: {reason}"))
+        let mut spec = self.spec().clone();
+        for (group, values, target) in &groups {
+            for (i, (j, e)) in spec.joints.iter_mut().zip(values.iter()).enumerate() {
+                scale_joint(j, *target, 1.0 + e);
+                // Each group's edit is checked on its own, so the error names it.
+                let field = format!("joint[{i}] ({})", j.name);
+                let checked = j
+                    .inertial
+                    .validate_in_chain(&format!("{field}.inertial"))
+                    .and_then(|()| j.drive.validate(&format!("{field}.drive")));
+                if let Err(err) = checked {
+                    return Err(match err {
+                        DynamicsError::InvalidParameter { field, reason } => invalid(
+                            &format!("{group}[{i}]"),
+                            format!("an error of {} makes `{field}` invalid: {reason}", Num(*e)),
+                        ),
+                        other => other,
+                    });
+                }
             }
-            other => other,
-        })
+        }
+        revalidated(spec, "errors", "the link errors")
     }
 
     /// Attaches a rigid payload to the tool. `payload` is expressed in the tool frame

@@ -60,7 +60,7 @@ pub mod workspace;
 pub use crba::{mass_matrix, mass_matrix_full};
 pub use dh::{DhLink, DhRobot};
 pub use drive::{DcMotor, Drive};
-pub use edit::ParameterError;
+pub use edit::{LinkErrors, ParameterError};
 pub use error::{DynamicsError, Result};
 pub use forward::{forward_dynamics, forward_dynamics_full, solve_mass};
 pub use ik::{IkOptions, IkSolution, IkTarget, inverse_kinematics};
