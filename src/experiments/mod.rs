@@ -64,6 +64,7 @@ pub mod run_log;
 pub mod runner;
 pub mod setup;
 mod summary;
+pub mod sweep;
 pub mod thesis;
 
 use std::path::{Path, PathBuf};
