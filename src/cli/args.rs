@@ -31,6 +31,35 @@ pub enum Command {
     List,
     /// Run an experiment headless and print its table beside the thesis' numbers.
     Run(RunArgs),
+    /// Run a Monte Carlo sweep (a shipped sweep, see `invdyn list`, or a sweep TOML
+    /// file) on the local cores and print its summary per controller.
+    Sweep(SweepArgs),
+}
+
+/// Arguments of `invdyn sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// A shipped sweep's name (see `invdyn list`) or a sweep definition file.
+    pub sweep: String,
+    /// Write rows.parquet, summary.md and summary.json (rows.csv with --csv,
+    /// curves.parquet when the sweep asks for curves) into this folder. A journal of
+    /// finished samples is kept there: running the same sweep into the same folder
+    /// again resumes it (finished samples are not run again).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Worker threads (default: every core).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub workers: usize,
+    /// The sweep's `quick_samples` and the base's --quick durations (for tests and a
+    /// first look).
+    #[arg(long)]
+    pub quick: bool,
+    /// Also write rows.csv.
+    #[arg(long)]
+    pub csv: bool,
+    /// Start over: ignore the journal of an earlier run in --out.
+    #[arg(long)]
+    pub fresh: bool,
 }
 
 /// Arguments of `invdyn run`.

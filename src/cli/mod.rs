@@ -11,7 +11,8 @@
 //! * [`dynamics`] — the `dynamics` subcommand;
 //! * [`robots`] — the `robots` subcommand;
 //! * [`run`] — the `list` and `run` subcommands (experiments);
-//! * [`fit`] — the `fit` subcommand (the work is in the library's `invdyn::fit`).
+//! * [`fit`] — the `fit` subcommand (the work is in the library's `invdyn::fit`);
+//! * [`sweep`] — the `sweep` subcommand (the work is in `invdyn::experiments::sweep`).
 
 pub mod args;
 pub mod dynamics;
@@ -23,6 +24,7 @@ pub mod robot;
 pub mod robots;
 pub mod run;
 pub mod states;
+pub mod sweep;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -61,5 +63,6 @@ pub fn run(command: Command) -> Result<(), CliError> {
         Command::Fit(args) => fit::run(&args),
         Command::List => run::list(),
         Command::Run(args) => run::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
     }
 }

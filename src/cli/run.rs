@@ -20,10 +20,20 @@ fn out(text: &str) -> Result<(), CliError> {
 /// Lists the experiments, one a line: the name padded to the longest name, two spaces,
 /// the description (so the descriptions start in one column).
 pub fn list() -> Result<(), CliError> {
-    let width = EXPERIMENTS.iter().map(|e| e.name.len()).max().unwrap_or(0);
-    let mut s = String::new();
+    use invdyn::experiments::sweep::SWEEPS;
+    let width = EXPERIMENTS
+        .iter()
+        .map(|e| e.name.len())
+        .chain(SWEEPS.iter().map(|s| s.name.len()))
+        .max()
+        .unwrap_or(0);
+    let mut s = String::from("experiments (invdyn run NAME):\n");
     for e in EXPERIMENTS {
-        s.push_str(&format!("{:<width$}  {}\n", e.name, e.description));
+        s.push_str(&format!("  {:<width$}  {}\n", e.name, e.description));
+    }
+    s.push_str("sweeps (invdyn sweep NAME):\n");
+    for e in SWEEPS {
+        s.push_str(&format!("  {:<width$}  {}\n", e.name, e.description));
     }
     out(&s)
 }

@@ -55,7 +55,10 @@ use super::summary::Summary;
 use super::{ExperimentError, Outcome, RunOptions, limits};
 use tables::{generalisation, sim1, sim4, sim23};
 
+mod sweep;
 mod tables;
+
+pub(crate) use sweep::sweep_bench;
 
 /// The TOML definition of a chapter-4 experiment.
 ///
@@ -691,10 +694,17 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
     prepare(text, opts).map(drop)
 }
 
-/// Runs a chapter-4 experiment from its TOML text.
-pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
-    let wall = Instant::now();
-    let (cfg, nominal, scale, total_ticks) = prepare(text, opts)?;
+/// What the tables share, from a checked definition: the nominal robot, gains, rates,
+/// ACT and LWPR settings on a rig without plants or trajectories yet (each table sets
+/// its own); `out`: runs keep a log.
+fn setup(
+    cfg: Ch4Config,
+    nominal: Model,
+    scale: f64,
+    seed: u64,
+    progress: Progress,
+    out: bool,
+) -> Result<Ch4, ExperimentError> {
     let n = nominal.dof();
     let lwpr_cfg = cfg.lwpr_config()?;
     // Gains: CT/ACT acceleration gains; PD/FF torque gains scaled by each joint's inertia.
@@ -702,7 +712,6 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let gains_ct = Gains::from_natural_frequency(n, g.ct_omega(), g.zeta);
     let gains_pd = torque_gains(&nominal, &cfg.trajectory.ik_seed, g.omega, g.zeta)?;
     let lwpr_hz = cfg.rates.get("lwpr_hz")?;
-    let progress = Progress::from_options(opts, total_ticks, "ticks");
     // What the model-based controllers know: the nominal model, with friction if the
     // plant has friction.
     let known = if cfg.plant.friction {
@@ -740,21 +749,38 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         gp_babbling_every: 1,
         hyper_batch: None,
         scale,
-        progress: progress.clone(),
-        log: opts.out.as_ref().map(|_| LogSettings::default()),
+        progress,
+        log: out.then(LogSettings::default),
     };
-    let mut ch = Ch4 {
-        cfg: cfg.clone(),
+    Ok(Ch4 {
+        cfg,
         lwpr_hz,
         nominal,
         scale,
-        seed: opts.seed,
+        seed,
         lwpr_cfg,
         rig,
-    };
+    })
+}
+
+/// Runs a chapter-4 experiment from its TOML text.
+pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let wall = Instant::now();
+    let (cfg, nominal, scale, total_ticks) = prepare(text, opts)?;
+    let lwpr_hz = cfg.rates.get("lwpr_hz")?;
+    let omega = cfg.gains.omega;
+    let progress = Progress::from_options(opts, total_ticks, "ticks");
+    let mut ch = setup(
+        cfg.clone(),
+        nominal,
+        scale,
+        opts.seed,
+        progress.clone(),
+        opts.out.is_some(),
+    )?;
     let mut notes: Vec<String> = vec![format!(
         "LWPR learns online inside its own feedforward controller (PD with the same gains plus the LWPR output, updates at {} Hz from the measured state and applied torque), not under a separate low-gain PD; gains are our choice (error dynamics at {} rad/s), the thesis gives none",
-        lwpr_hz, cfg.gains.omega
+        lwpr_hz, omega
     )];
     let done = match cfg.table.as_str() {
         "sim1" => sim1(&mut ch, &mut notes)?,

@@ -33,6 +33,10 @@
 //! The thesis' numbers printed beside ours are read from `experiments/thesis-tables.toml`
 //! ([`super::thesis`], Tables 6.1-6.7).
 
+mod sweep;
+
+pub(crate) use sweep::sweep_bench;
+
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -146,6 +150,10 @@ pub struct Ch6Trajectory {
     pub period: f64,
     /// `T_c` of the fast figure-8, s (thesis: 5).
     pub fast_period: f64,
+    /// Multiplies the figure-8's width and length (default 1: the thesis' 0.2 m x
+    /// 0.4 m); a sweep's `trajectory.amplitude` axis sets it.
+    #[serde(default = "super::definition::one")]
+    pub amplitude: f64,
 }
 
 /// Chapter 6's `[durations]`, in cycles.
@@ -308,6 +316,7 @@ impl Ch6Config {
             )));
         }
         all_finite("trajectory.ik_seed", &self.trajectory.ik_seed)?;
+        positive("trajectory.amplitude", self.trajectory.amplitude)?;
         let ls = limits::trajectory("trajectory.period", self.trajectory.period)?;
         let lf = limits::trajectory("trajectory.fast_period", self.trajectory.fast_period)?;
         for (key, c) in [
@@ -434,13 +443,22 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
 }
 
 /// Runs a chapter-6 experiment from its TOML text.
-pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
-    let wall = Instant::now();
-    let (cfg, total_ticks) = prepare(text, opts)?;
-    let progress = Progress::from_options(opts, total_ticks, "ticks");
-    progress.message(&cfg.name);
-    let cycles = cfg.shorten(cfg.durations.cycles, opts.quick);
-    let fast_cycles = cfg.shorten(cfg.durations.fast_cycles, opts.quick);
+/// The figure-8 of (6.1) with period `t_c`, in `t`'s shape and size.
+fn figure8(t: &Ch6Trajectory, t_c: f64) -> Figure8 {
+    let mut f = Figure8::thesis_ch6(t_c).with_shape(t.shape);
+    f.width *= t.amplitude;
+    f.length *= t.amplitude;
+    f
+}
+
+/// The bench of a checked definition: the plant (the first three joints, wrist
+/// locked), the controllers' erroneous model, both figure-8s and their paths, gains,
+/// learners and rates (no babbling data yet); `out`: runs keep a log.
+pub(crate) fn bench(
+    cfg: &Ch6Config,
+    progress: Progress,
+    out: bool,
+) -> Result<Bench, ExperimentError> {
     let full = Model::load(&cfg.robot).map_err(ExperimentError::dynamics)?;
     if full.dof() < 3 {
         return Err(cfg_err("chapter 6 needs a robot with at least 3 joints"));
@@ -462,14 +480,14 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     let conv = IkConversion::default();
     let slow_traj = to_joint_space(
         &plant,
-        &Figure8::thesis_ch6(cfg.trajectory.period).with_shape(cfg.trajectory.shape),
+        &figure8(&cfg.trajectory, cfg.trajectory.period),
         &cfg.trajectory.ik_seed,
         &conv,
     )
     .map_err(ExperimentError::sim)?;
     let fast_traj = to_joint_space(
         &plant,
-        &Figure8::thesis_ch6(cfg.trajectory.fast_period).with_shape(cfg.trajectory.shape),
+        &figure8(&cfg.trajectory, cfg.trajectory.fast_period),
         &cfg.trajectory.ik_seed,
         &conv,
     )
@@ -491,7 +509,7 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
     // The sensors are built by every run; check their settings once before any run.
     invdyn_sim::Sensors::new(&plant, DT, cfg.sensors.clone())
         .map_err(|e| cfg_err(format!("sensors: {e}")))?;
-    let mut bench = Bench {
+    Ok(Bench {
         slow_path: tool_path(&plant, &slow_traj)?,
         fast_path: tool_path(&plant, &fast_traj)?,
         gains_v: voltage_gains(&model, &centre, cfg.gains.omega, cfg.gains.zeta)?,
@@ -506,13 +524,23 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         babbling: None,
         sogp_babbling_every: cfg.babbling.gp_every,
         blend: cfg.blend.clone(),
-        progress: progress.clone(),
-        log: opts.out.as_ref().map(|_| LogSettings::default()),
+        progress,
+        log: out.then(LogSettings::default),
         plant,
         model,
         slow: slow_traj,
         fast: fast_traj,
-    };
+    })
+}
+
+pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
+    let wall = Instant::now();
+    let (cfg, total_ticks) = prepare(text, opts)?;
+    let progress = Progress::from_options(opts, total_ticks, "ticks");
+    progress.message(&cfg.name);
+    let cycles = cfg.shorten(cfg.durations.cycles, opts.quick);
+    let fast_cycles = cfg.shorten(cfg.durations.fast_cycles, opts.quick);
+    let mut bench = bench(&cfg, progress.clone(), opts.out.is_some())?;
     let mut notes = vec![
         format!(
             "plant: CRS A460 joints 1-3 (wrist locked at 0, tool at the wrist centre), motor-voltage input, RK4 at 1 kHz; controllers' model: the plant with +{} % on every inertial, friction and rotor-inertia parameter (the thesis' identified model was inaccurate by an unknown amount)",

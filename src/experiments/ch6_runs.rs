@@ -243,7 +243,7 @@ impl Bench {
     }
 
     /// The plan of a run.
-    fn plan(&self, spec: &RunSpec) -> Result<plan::RunSpec, ExperimentError> {
+    pub(crate) fn plan(&self, spec: &RunSpec) -> Result<plan::RunSpec, ExperimentError> {
         let controller = match spec.ctl {
             Ctl::Pd => ControllerSpec::new(Law::Pd),
             Ctl::Ff => ControllerSpec::new(Law::Feedforward),

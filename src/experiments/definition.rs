@@ -34,16 +34,20 @@ pub enum Kind {
     /// The claims report over the other experiments.
     #[serde(rename = "claims")]
     Claims,
+    /// A Monte Carlo sweep over a chapter-4 or chapter-6 experiment (`invdyn sweep`).
+    #[serde(rename = "sweep")]
+    Sweep,
 }
 
 impl Kind {
     /// Every kind, as written in a definition.
-    pub const ALL: [(&'static str, Kind); 5] = [
+    pub const ALL: [(&'static str, Kind); 6] = [
         ("ch4", Kind::Ch4),
         ("ch5", Kind::Ch5),
         ("prediction-time", Kind::PredictionTime),
         ("ch6", Kind::Ch6),
         ("claims", Kind::Claims),
+        ("sweep", Kind::Sweep),
     ];
 
     /// How a definition writes it.
@@ -100,7 +104,7 @@ pub struct Gains {
     pub limit: Option<f64>,
 }
 
-fn one() -> f64 {
+pub(crate) fn one() -> f64 {
     1.0
 }
 

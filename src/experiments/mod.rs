@@ -400,7 +400,15 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
         Kind::PredictionTime => ch5_timing::check(text, opts),
         Kind::Ch6 => ch6::check(text, opts),
         Kind::Claims => claims::check(text),
+        Kind::Sweep => Err(sweep_is_not_run()),
     }
+}
+
+/// A sweep definition given to `invdyn run`.
+fn sweep_is_not_run() -> ExperimentError {
+    ExperimentError::Config(
+        "this is a sweep definition (kind = \"sweep\"): run it with `invdyn sweep FILE`".into(),
+    )
 }
 
 fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
@@ -410,6 +418,7 @@ fn dispatch(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         Kind::PredictionTime => ch5_timing::run(text, opts),
         Kind::Ch6 => ch6::run(text, opts),
         Kind::Claims => claims::run(text, opts),
+        Kind::Sweep => Err(sweep_is_not_run()),
     }
 }
 

@@ -237,7 +237,7 @@ impl Model {
                 .find(|(_, e)| !(e.is_finite() && **e > -1.0))
             {
                 return Err(invalid(
-                    &format!("{group}[{i}]"),
+                    format!("{group}[{i}]"),
                     format!("must be finite and > -1, got {}", Num(*e)),
                 ));
             }
@@ -255,7 +255,7 @@ impl Model {
                 if let Err(err) = checked {
                     return Err(match err {
                         DynamicsError::InvalidParameter { field, reason } => invalid(
-                            &format!("{group}[{i}]"),
+                            format!("{group}[{i}]"),
                             format!("an error of {} makes `{field}` invalid: {reason}", Num(*e)),
                         ),
                         other => other,
