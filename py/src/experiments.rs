@@ -14,8 +14,8 @@ use serde_json::Value;
 
 use invdyn::experiments::{EXPERIMENTS, ProgressEvent, ProgressHook, RunOptions};
 
-use crate::convert::{from_json, to_py};
-use crate::error::{OrRaise, lock, raise};
+use crate::convert::{from_json, integer, to_py, type_name};
+use crate::error::{OrRaise, lock, raise, type_error};
 
 /// `{name: description}` of every shipped experiment, in the order `invdyn list` shows.
 #[pyfunction]
@@ -27,31 +27,11 @@ pub fn experiments(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(d)
 }
 
-/// The name of `obj`'s type, for messages.
-fn type_name(obj: &Bound<'_, PyAny>) -> String {
-    obj.get_type()
-        .name()
-        .map(|n| n.to_string())
-        .unwrap_or_else(|_| "?".into())
-}
-
-/// A non-negative integer argument (`bool` is refused).
+/// A non-negative integer argument (`bool`, float and `str` are refused with
+/// `InvdynTypeError`, a negative integer with `InvdynValueError`).
 fn count(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<u64> {
-    if obj.is_instance_of::<PyBool>() {
-        return Err(raise(format!(
-            "`{what}` must be a non-negative integer, got a bool"
-        )));
-    }
-    obj.extract::<u64>().map_err(|_| {
-        let shown = obj
-            .repr()
-            .map(|r| r.to_string())
-            .unwrap_or_else(|_| type_name(obj));
-        raise(format!(
-            "`{what}` must be a non-negative integer, got {shown} ({})",
-            type_name(obj)
-        ))
-    })
+    let v = integer(what, obj, "a non-negative integer")?;
+    u64::try_from(v).map_err(|_| raise(format!("`{what}` must be a non-negative integer, got {v}")))
 }
 
 /// `None` or a path (`str` or `os.PathLike`).
@@ -59,12 +39,7 @@ fn path(what: &str, obj: &Bound<'_, PyAny>) -> PyResult<Option<PathBuf>> {
     if obj.is_none() {
         return Ok(None);
     }
-    obj.extract::<PathBuf>().map(Some).map_err(|_| {
-        raise(format!(
-            "`{what}` must be None or a path (str or os.PathLike), got {}",
-            type_name(obj)
-        ))
-    })
+    crate::convert::path(what, obj, "None or a path (str or os.PathLike)").map(Some)
 }
 
 /// One signal of the summary as a numpy array: an array of numbers becomes `(N,)`, an
@@ -169,7 +144,7 @@ fn progress_option(obj: &Bound<'_, PyAny>) -> PyResult<(bool, Option<Arc<Reporte
             })),
         ));
     }
-    Err(raise(format!(
+    Err(type_error(format!(
         "`progress` must be None, a bool or a callable f(done, total, message), got {}",
         type_name(obj)
     )))
@@ -177,8 +152,8 @@ fn progress_option(obj: &Bound<'_, PyAny>) -> PyResult<(bool, Option<Arc<Reporte
 
 /// Runs a shipped experiment (`invdyn run NAME`) with the GIL released and returns
 /// `{"table": {caption, columns, rows}, "summary": dict, "signals": {name: array},
-/// "log_path": str | None}`. Every argument is checked here, so that a wrong type raises
-/// `InvdynError` (a `ValueError`) like the core's own errors.
+/// "log_path": str | None}`. Every argument is checked here: a wrong type raises
+/// `InvdynTypeError`, a bad value `InvdynValueError`, like the core's own errors.
 ///
 /// `progress`: `True` shows the core's bar on stderr; a callable `f(done, total,
 /// message)` is called as the run advances (see [`Reporter`]): if it raises, the run
@@ -202,15 +177,13 @@ pub fn run_experiment<'py>(
     let name = name
         .cast::<PyString>()
         .map_err(|_| {
-            raise(format!(
+            type_error(format!(
                 "`name` must be an experiment name (str), got {}",
                 type_name(name)
             ))
         })?
         .to_string();
-    let quick = quick
-        .extract::<bool>()
-        .map_err(|_| raise(format!("`quick` must be a bool, got {}", type_name(quick))))?;
+    let quick = crate::convert::flag("quick", quick)?;
     let seed = count("seed", seed)?;
     let seeds = count("seeds", seeds)?;
     if seeds == 0 {

@@ -5,7 +5,6 @@
 //! Each model sits behind a mutex that is locked only with the GIL released, so
 //! concurrent Python threads take turns instead of deadlocking.
 
-use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 use invdyn_controller::{Output, RbdPrior, gp_prior, lwpr_prior};
@@ -16,8 +15,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde_json::{Map, Value};
 
-use crate::convert::{Rows, at_row, batch, dim, kwargs_json, out, rows, same_layout, to_py};
-use crate::error::{OrRaise, lock, raise, read_text};
+use crate::convert::{
+    Rows, at_row, batch, dim, flag, kwargs_json, opt_string, out, path, rows, same_layout, string,
+    to_py, type_name,
+};
+use crate::error::{OrRaise, lock, raise, read_text, type_error};
 use crate::params;
 use crate::robot::Robot;
 
@@ -45,14 +47,46 @@ fn rbd_prior(robot: &Robot, output: &str, n_in: usize, n_out: usize) -> PyResult
     RbdPrior::new(robot.model.clone(), out).or_raise()
 }
 
-/// [`rbd_prior`] of an optional robot.
-fn make_prior(
-    prior: Option<&Robot>,
-    output: &str,
-    n_in: usize,
-    n_out: usize,
-) -> PyResult<Option<Arc<RbdPrior>>> {
-    prior.map(|r| rbd_prior(r, output, n_in, n_out)).transpose()
+/// The arguments `prior` (a `Robot` or `None`) and `prior_output` (named `output_name`;
+/// `"torque"`, `"voltage"`, or `None` for `"torque"`) as given from Python.
+struct PriorArgs<'py> {
+    robot: Option<PyRef<'py, Robot>>,
+    output: String,
+}
+
+impl<'py> PriorArgs<'py> {
+    fn new(
+        prior: Option<&Bound<'py, PyAny>>,
+        output: Option<&Bound<'py, PyAny>>,
+        output_name: &str,
+    ) -> PyResult<Self> {
+        let robot = match prior.filter(|p| !p.is_none()) {
+            None => None,
+            Some(p) => Some(p.extract::<PyRef<'py, Robot>>().map_err(|_| {
+                type_error(format!(
+                    "`prior` must be an invdyn.Robot or None, got {}",
+                    type_name(p)
+                ))
+            })?),
+        };
+        let output = opt_string(output_name, output, "\"torque\" or \"voltage\"")?
+            .unwrap_or_else(|| "torque".into());
+        Ok(Self { robot, output })
+    }
+
+    /// The prior for a learner of `n_in` inputs and `n_out` outputs ([`rbd_prior`]).
+    fn make(&self, n_in: usize, n_out: usize) -> PyResult<Option<Arc<RbdPrior>>> {
+        self.robot
+            .as_deref()
+            .map(|r| rbd_prior(r, &self.output, n_in, n_out))
+            .transpose()
+    }
+}
+
+/// The text of a saved model at `path` (a `str` or `os.PathLike`).
+fn model_text(py: Python<'_>, what: &str, p: &Bound<'_, PyAny>) -> PyResult<String> {
+    let p = path("path", p, "a path (str or os.PathLike)")?;
+    read_text(py, what, &p)
 }
 
 /// Samples `x` (width `n_in`) and targets `y` (width `n_out`) in the same layout, finite.
@@ -144,7 +178,7 @@ fn learn<T: Send>(
 }
 
 fn lwpr_config(params: Map<String, Value>) -> PyResult<LwprConfig> {
-    params::parse("LWPR", params::LWPR_KEYS, params).map_err(raise)
+    params::parse("LWPR", params::LWPR_KEYS, params)
 }
 
 /// Population standard deviation of every column of `r` (the `"std"` of `norm_in` /
@@ -256,13 +290,8 @@ pub struct PyLwpr {
 }
 
 impl PyLwpr {
-    fn wrap(
-        m: Lwpr,
-        pending: Option<LwprConfig>,
-        prior: Option<&Robot>,
-        output: &str,
-    ) -> PyResult<Self> {
-        let p = make_prior(prior, output, m.n_in(), m.n_out())?;
+    fn wrap(m: Lwpr, pending: Option<LwprConfig>, prior: &PriorArgs<'_>) -> PyResult<Self> {
+        let p = prior.make(m.n_in(), m.n_out())?;
         let mut state = LwprState {
             model: m,
             pending,
@@ -299,16 +328,20 @@ impl PyLwpr {
 #[pymethods]
 impl PyLwpr {
     #[new]
-    #[pyo3(signature = (n_in, n_out, *, prior = None, prior_output = "torque", **params))]
+    #[pyo3(
+        signature = (n_in, n_out, *, prior = None, prior_output = None, **params),
+        text_signature = "(n_in, n_out, *, prior=None, prior_output='torque', **params)"
+    )]
     fn new(
-        n_in: i64,
-        n_out: i64,
-        prior: Option<PyRef<'_, Robot>>,
-        prior_output: &str,
+        n_in: &Bound<'_, PyAny>,
+        n_out: &Bound<'_, PyAny>,
+        prior: Option<&Bound<'_, PyAny>>,
+        prior_output: Option<&Bound<'_, PyAny>>,
         params: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let config = lwpr_config(kwargs_json(params)?)?;
         let (n_in, n_out) = (dim("n_in", n_in)?, dim("n_out", n_out)?);
+        let prior = PriorArgs::new(prior, prior_output, "prior_output")?;
+        let config = lwpr_config(kwargs_json(params)?)?;
         let (stand_in, pending) = if config.needs_std() {
             // validate everything else now: factor 1 in place of "std"
             let mut c = config.clone();
@@ -318,7 +351,7 @@ impl PyLwpr {
             (config, None)
         };
         let m = Lwpr::new(stand_in, n_in, n_out).or_raise()?;
-        Self::wrap(m, pending, prior.as_deref(), prior_output)
+        Self::wrap(m, pending, &prior)
     }
 
     /// Learns one sample (`x` of shape `(n_in,)`, `y` of `(n_out,)`) or a batch
@@ -374,15 +407,19 @@ impl PyLwpr {
     }
 
     /// Attaches a Robot as prior (or removes the prior with `None`).
-    #[pyo3(signature = (prior, output = "torque"))]
+    #[pyo3(
+        signature = (prior, output = None),
+        text_signature = "(self, prior, output='torque')"
+    )]
     fn set_prior(
         &self,
         py: Python<'_>,
-        prior: Option<PyRef<'_, Robot>>,
-        output: &str,
+        prior: Option<&Bound<'_, PyAny>>,
+        output: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
+        let prior = PriorArgs::new(prior, output, "output")?;
         let (n_in, n_out) = self.with(py, |s| (s.model.n_in(), s.model.n_out()));
-        let p = make_prior(prior.as_deref(), output, n_in, n_out)?;
+        let p = prior.make(n_in, n_out)?;
         self.with(py, |s| s.attach(p));
         Ok(())
     }
@@ -438,7 +475,8 @@ impl PyLwpr {
     }
 
     /// Saves the model as JSON (the prior is not saved).
-    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+    fn save(&self, py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<()> {
+        let path = crate::convert::path("path", path, "a path (str or os.PathLike)")?;
         self.ready(py, "save", |m| m.save(&path))?.or_raise()
     }
 
@@ -449,27 +487,36 @@ impl PyLwpr {
 
     /// Loads a model saved by `save`; attach the prior again with `prior=`.
     #[staticmethod]
-    #[pyo3(signature = (path, *, prior = None, prior_output = "torque"))]
+    #[pyo3(
+        signature = (path, *, prior = None, prior_output = None),
+        text_signature = "(path, *, prior=None, prior_output='torque')"
+    )]
     fn load(
         py: Python<'_>,
-        path: PathBuf,
-        prior: Option<PyRef<'_, Robot>>,
-        prior_output: &str,
+        path: &Bound<'_, PyAny>,
+        prior: Option<&Bound<'_, PyAny>>,
+        prior_output: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let m = Lwpr::from_json(&read_text(py, "LWPR model", &path)?).or_raise()?;
-        Self::wrap(m, None, prior.as_deref(), prior_output)
+        let prior = PriorArgs::new(prior, prior_output, "prior_output")?;
+        let m = Lwpr::from_json(&model_text(py, "LWPR model", path)?).or_raise()?;
+        Self::wrap(m, None, &prior)
     }
 
     /// A model from `to_json` text.
     #[staticmethod]
-    #[pyo3(signature = (text, *, prior = None, prior_output = "torque"))]
+    #[pyo3(
+        signature = (text, *, prior = None, prior_output = None),
+        text_signature = "(text, *, prior=None, prior_output='torque')"
+    )]
     fn from_json(
-        text: &str,
-        prior: Option<PyRef<'_, Robot>>,
-        prior_output: &str,
+        text: &Bound<'_, PyAny>,
+        prior: Option<&Bound<'_, PyAny>>,
+        prior_output: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let m = Lwpr::from_json(text).or_raise()?;
-        Self::wrap(m, None, prior.as_deref(), prior_output)
+        let text = string("text", text, "a model's JSON text (str)")?;
+        let prior = PriorArgs::new(prior, prior_output, "prior_output")?;
+        let m = Lwpr::from_json(&text).or_raise()?;
+        Self::wrap(m, None, &prior)
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
@@ -493,7 +540,7 @@ impl PyLwpr {
 }
 
 fn gp_config(params: Map<String, Value>) -> PyResult<GpConfig> {
-    params::parse("GP", params::GP_KEYS, params).map_err(raise)
+    params::parse("GP", params::GP_KEYS, params)
 }
 
 /// One Python class per GP model of crates/sogp; they share the interface.
@@ -515,8 +562,8 @@ macro_rules! gp_class {
                 m.set_prior(prior.as_ref().map(gp_prior));
             }
 
-            fn wrap(mut m: $model, prior: Option<&Robot>, output: &str) -> PyResult<Self> {
-                let p = make_prior(prior, output, m.n_in(), m.n_out())?;
+            fn wrap(mut m: $model, prior: &PriorArgs<'_>) -> PyResult<Self> {
+                let p = prior.make(m.n_in(), m.n_out())?;
                 Self::attach(&mut m, p);
                 Ok(Self { inner: Mutex::new(m) })
             }
@@ -529,24 +576,31 @@ macro_rules! gp_class {
         #[pymethods]
         impl $wrapper {
             #[new]
-            #[pyo3(signature = (n_in, n_out, capacity = $default_capacity, *, prior = None,
-                                prior_output = "torque", **params),
+            #[pyo3(signature = (n_in, n_out, capacity = None, *, prior = None,
+                                prior_output = None, **params),
                    text_signature = $text_signature)]
             fn new(
-                n_in: i64,
-                n_out: i64,
-                capacity: Option<i64>,
-                prior: Option<PyRef<'_, Robot>>,
-                prior_output: &str,
+                n_in: &Bound<'_, PyAny>,
+                n_out: &Bound<'_, PyAny>,
+                capacity: Option<&Bound<'_, PyAny>>,
+                prior: Option<&Bound<'_, PyAny>>,
+                prior_output: Option<&Bound<'_, PyAny>>,
                 params: Option<&Bound<'_, PyDict>>,
             ) -> PyResult<Self> {
+                let (n_in, n_out) = (dim("n_in", n_in)?, dim("n_out", n_out)?);
+                let prior = PriorArgs::new(prior, prior_output, "prior_output")?;
                 let mut map = kwargs_json(params)?;
+                // `capacity=None` (or left out) is the model's default
+                let capacity: Option<usize> = match capacity.filter(|c| !c.is_none()) {
+                    Some(c) => Some(dim("capacity", c)?),
+                    None => $default_capacity,
+                };
                 if let Some(c) = capacity {
-                    map.insert("capacity".into(), Value::from(dim("capacity", c)?));
+                    map.insert("capacity".into(), Value::from(c));
                 }
                 let config = gp_config(map)?;
-                let m = $model::new(config, dim("n_in", n_in)?, dim("n_out", n_out)?).or_raise()?;
-                Self::wrap(m, prior.as_deref(), prior_output)
+                let m = $model::new(config, n_in, n_out).or_raise()?;
+                Self::wrap(m, &prior)
             }
 
             /// Learns one sample (`x` of shape `(n_in,)`, `y` of `(n_out,)`) or a batch
@@ -574,13 +628,15 @@ macro_rules! gp_class {
             /// Predictive mean and variance at one input or a batch: `(mean, var)`.
             /// The variance is the latent one; `include_noise=True` adds the noise
             /// variance (that of a new observation).
-            #[pyo3(signature = (x, include_noise = false))]
+            #[pyo3(signature = (x, include_noise = None),
+                   text_signature = "(self, x, include_noise=False)")]
             fn predict<'py>(
                 &self,
                 py: Python<'py>,
                 x: &Bound<'py, PyAny>,
-                include_noise: bool,
+                include_noise: Option<&Bound<'py, PyAny>>,
             ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+                let include_noise = include_noise.map(|f| flag("include_noise", f)).transpose()?.unwrap_or(false);
                 let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
                 let x = rows("x", x, n_in)?;
                 let [mean, var] = per_sample(py, &self.inner, &x, [n_out, n_out], |m, x, [y, v]| {
@@ -604,10 +660,12 @@ macro_rules! gp_class {
             }
 
             /// Attaches a Robot as prior mean (or removes it with `None`).
-            #[pyo3(signature = (prior, output = "torque"))]
-            fn set_prior(&self, py: Python<'_>, prior: Option<PyRef<'_, Robot>>, output: &str) -> PyResult<()> {
+            #[pyo3(signature = (prior, output = None),
+                   text_signature = "(self, prior, output='torque')")]
+            fn set_prior(&self, py: Python<'_>, prior: Option<&Bound<'_, PyAny>>, output: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+                let prior = PriorArgs::new(prior, output, "output")?;
                 let (n_in, n_out) = self.with(py, |m| (m.n_in(), m.n_out()));
-                let p = make_prior(prior.as_deref(), output, n_in, n_out)?;
+                let p = prior.make(n_in, n_out)?;
                 self.with(py, |m| Self::attach(m, p));
                 Ok(())
             }
@@ -638,7 +696,8 @@ macro_rules! gp_class {
             }
 
             /// Saves the model as JSON (the prior is not saved).
-            fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+            fn save(&self, py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<()> {
+                let path = crate::convert::path("path", path, "a path (str or os.PathLike)")?;
                 self.with(py, |m| m.save(&path)).or_raise()
             }
 
@@ -649,18 +708,23 @@ macro_rules! gp_class {
 
             /// Loads a model saved by `save`; attach the prior again with `prior=`.
             #[staticmethod]
-            #[pyo3(signature = (path, *, prior = None, prior_output = "torque"))]
-            fn load(py: Python<'_>, path: PathBuf, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
-                let m = $model::from_json(&read_text(py, concat!($py, " model"), &path)?).or_raise()?;
-                Self::wrap(m, prior.as_deref(), prior_output)
+            #[pyo3(signature = (path, *, prior = None, prior_output = None),
+                   text_signature = "(path, *, prior=None, prior_output='torque')")]
+            fn load(py: Python<'_>, path: &Bound<'_, PyAny>, prior: Option<&Bound<'_, PyAny>>, prior_output: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+                let prior = PriorArgs::new(prior, prior_output, "prior_output")?;
+                let m = $model::from_json(&model_text(py, concat!($py, " model"), path)?).or_raise()?;
+                Self::wrap(m, &prior)
             }
 
             /// A model from `to_json` text.
             #[staticmethod]
-            #[pyo3(signature = (text, *, prior = None, prior_output = "torque"))]
-            fn from_json(text: &str, prior: Option<PyRef<'_, Robot>>, prior_output: &str) -> PyResult<Self> {
-                let m = $model::from_json(text).or_raise()?;
-                Self::wrap(m, prior.as_deref(), prior_output)
+            #[pyo3(signature = (text, *, prior = None, prior_output = None),
+                   text_signature = "(text, *, prior=None, prior_output='torque')")]
+            fn from_json(text: &Bound<'_, PyAny>, prior: Option<&Bound<'_, PyAny>>, prior_output: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+                let text = string("text", text, "a model's JSON text (str)")?;
+                let prior = PriorArgs::new(prior, prior_output, "prior_output")?;
+                let m = $model::from_json(&text).or_raise()?;
+                Self::wrap(m, &prior)
             }
 
             $(
@@ -818,7 +882,7 @@ gp_class!(
     /// Exact GP regression (thesis 3.2.3), the reference for the sparse models: `fit`
     /// on a batch, or `update` point by point up to `capacity` points (default 1000,
     /// or the size of the `fit` batch). Parameters as for `Sogp`.
-    "Gpr", PyGpr, Gpr, None,
+    "Gpr", PyGpr, Gpr, Option::<usize>::None,
     "(n_in, n_out, capacity=None, *, prior=None, prior_output='torque', **params)",
     {
         /// Training points held.

@@ -12,10 +12,12 @@
 //! * [`experiments`]: the thesis' experiments (`invdyn.experiments()`, `invdyn.run(...)`
 //!   through `experiments::run_experiment`), run with the GIL released.
 //!
-//! Errors: every core error, and every bad argument (wrong shape, NaN, unknown
-//! parameter), raises `invdyn.InvdynError`, a subclass of `ValueError`, with the core's
-//! message; a robot file that does not exist raises `invdyn.InvdynFileNotFoundError`
-//! (a `FileNotFoundError` and an `InvdynError`). Batch loops run with the GIL released.
+//! Errors ([`error`], the one bridge): every core error and every bad value (wrong
+//! shape, NaN, unknown parameter) raises `invdyn.InvdynValueError` (a `ValueError`), an
+//! argument of the wrong type `invdyn.InvdynTypeError` (a `TypeError`), a file that does
+//! not exist `invdyn.InvdynFileNotFoundError` (a `FileNotFoundError`); all three are
+//! subclasses of `invdyn.InvdynError`, and their messages name the argument, what was
+//! given and what is allowed. Batch loops run with the GIL released.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -38,6 +40,8 @@ fn _invdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", invdyn::VERSION)?;
     m.add("__git_commit__", invdyn::GIT_COMMIT)?;
     m.add("InvdynError", py.get_type::<InvdynError>())?;
+    m.add("InvdynValueError", error::value_error_type(py)?)?;
+    m.add("InvdynTypeError", error::type_error_type(py)?)?;
     m.add("InvdynFileNotFoundError", error::file_not_found_type(py)?)?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<learners::PyLwpr>()?;

@@ -10,7 +10,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 use serde_json::{Map, Value};
 
 use crate::convert::out;
-use crate::error::raise;
+use crate::error::{file_not_found, raise};
 
 /// One field of a channel: `width` values per message (`None`: a plain number).
 struct Field {
@@ -236,7 +236,15 @@ fn decode(path: &Path) -> Result<Decoded, String> {
 /// as `{"name": "run", "label": str, "index": int, "start_s": float, **other entries}`.
 /// `invdyn.read_log` wraps the three in an `invdyn.Log`.
 #[pyfunction]
-pub fn read_log<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyTuple>> {
+pub fn read_log<'py>(py: Python<'py>, path: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyTuple>> {
+    let path: PathBuf = crate::convert::path("path", path, "a path (str or os.PathLike)")?;
+    if !path.exists() {
+        return Err(file_not_found(
+            py,
+            format!("no log file at {}", path.display()),
+            path.display().to_string(),
+        ));
+    }
     let decoded = py.detach(|| decode(&path)).map_err(raise)?;
     let topics = PyDict::new(py);
     for topic in decoded.topics {

@@ -13,7 +13,7 @@ use serde::de::DeserializeOwned;
 use serde_json::{Map, Value};
 
 use crate::convert::from_json;
-use crate::error::raise;
+use crate::error::{raise, type_error};
 
 /// One configuration key.
 pub(crate) struct Key {
@@ -339,6 +339,77 @@ pub(crate) const GP_KEYS: &[Key] = &[
     ),
 ];
 
+/// The options of `Robot.ik` (`invdyn_dynamics::ik::IkOptions`).
+pub(crate) const IK_KEYS: &[Key] = &[
+    key(
+        "max_iterations",
+        "a positive integer",
+        "",
+        "damped least-squares steps at most",
+    ),
+    key(
+        "position_tolerance",
+        "a positive number (m)",
+        "",
+        "convergence threshold on the position error",
+    ),
+    key(
+        "orientation_tolerance",
+        "a positive number (rad)",
+        "",
+        "convergence threshold on the rotation angle",
+    ),
+    key(
+        "damping",
+        "a positive number",
+        "",
+        "initial damping of the damped least squares (2.9)",
+    ),
+    key(
+        "max_step",
+        "a positive number (rad or m)",
+        "",
+        "largest joint change per step",
+    ),
+    key(
+        "respect_limits",
+        "a bool",
+        "",
+        "keep every iterate within the joint limits",
+    ),
+];
+
+/// Whether `v` is of a kind (number, bool, str, list, None) that `accepts` (a key's
+/// "must be" phrase) allows: a value of another kind is a wrong type, one of an allowed
+/// kind that does not parse a wrong value.
+fn kind_allowed(accepts: &str, v: &Value) -> bool {
+    match v {
+        Value::Null => accepts.contains("None"),
+        Value::Bool(_) => accepts.contains("bool"),
+        Value::Number(n) => {
+            accepts.contains("number")
+                || accepts.starts_with("0 or")
+                || (accepts.contains("integer") && (n.is_i64() || n.is_u64()))
+        }
+        Value::String(_) => accepts.contains('"'),
+        Value::Array(_) => accepts.contains("list") || accepts.contains("matrix"),
+        Value::Object(_) => false,
+    }
+}
+
+/// The Python type name of a JSON value (what the user passed), for messages.
+fn python_type(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "None",
+        Value::Bool(_) => "bool",
+        Value::Number(n) if n.is_f64() => "float",
+        Value::Number(_) => "int",
+        Value::String(_) => "str",
+        Value::Array(_) => "list",
+        Value::Object(_) => "dict",
+    }
+}
+
 /// A value as the user wrote it, for messages (JSON is close to Python's literals).
 fn shown(v: &Value) -> String {
     let s = v.to_string();
@@ -349,17 +420,18 @@ fn shown(v: &Value) -> String {
     }
 }
 
-/// Parses `params` into the configuration `T` of `what` ("LWPR", "GP"); an error names
-/// the key and what it accepts (never the struct's or serde's type names).
+/// Parses `params` into the configuration `T` of `what` ("LWPR", "GP", "IK"); an error
+/// names the key and what it accepts (never the struct's or serde's type names): an
+/// `InvdynTypeError` for a value of a kind the key does not take (a `str` for a number),
+/// an `InvdynValueError` for an unknown key or a value out of range.
 pub(crate) fn parse<T: DeserializeOwned>(
     what: &str,
     keys: &[Key],
     params: Map<String, Value>,
-) -> Result<T, String> {
-    let whole = match serde_json::from_value(Value::Object(params.clone())) {
-        Ok(c) => return Ok(c),
-        Err(e) => e,
-    };
+) -> PyResult<T> {
+    if let Ok(c) = serde_json::from_value(Value::Object(params.clone())) {
+        return Ok(c);
+    }
     for (k, v) in &params {
         let Some(entry) = keys.iter().find(|e| e.name == k) else {
             let near = keys
@@ -368,22 +440,32 @@ pub(crate) fn parse<T: DeserializeOwned>(
                 .map(|e| format!(" (did you mean `{}`?)", e.name))
                 .unwrap_or_default();
             let all: Vec<&str> = keys.iter().map(|e| e.name).collect();
-            return Err(format!(
+            return Err(raise(format!(
                 "unknown {what} parameter `{k}`{near}; the parameters are {}",
                 all.join(", ")
-            ));
+            )));
         };
         let mut one = Map::new();
         one.insert(k.clone(), v.clone());
         if serde_json::from_value::<T>(Value::Object(one)).is_err() {
-            return Err(format!(
+            let msg = format!(
                 "{what} parameter `{k}` must be {}, got {}",
                 entry.accepts,
                 shown(v)
-            ));
+            );
+            return Err(if kind_allowed(entry.accepts, v) {
+                raise(msg)
+            } else {
+                type_error(format!("{msg} ({})", python_type(v)))
+            });
         }
     }
-    Err(format!("invalid {what} parameters: {whole}"))
+    // Every key parses alone but not together (no configuration does this today).
+    let given: Vec<&str> = params.keys().map(|k| k.as_str()).collect();
+    Err(raise(format!(
+        "the {what} parameters {} are invalid together",
+        given.join(", ")
+    )))
 }
 
 /// The serialised defaults of a configuration.
@@ -403,13 +485,15 @@ type KeyRow<'py> = (String, String, Bound<'py, PyAny>, String, String);
 /// words.
 #[pyfunction]
 #[pyo3(name = "_config_keys")]
-pub fn config_keys<'py>(py: Python<'py>, kind: &str) -> PyResult<Vec<KeyRow<'py>>> {
-    let (keys, defaults) = match kind {
+pub fn config_keys<'py>(py: Python<'py>, kind: &Bound<'py, PyAny>) -> PyResult<Vec<KeyRow<'py>>> {
+    let kind = crate::convert::string("kind", kind, "\"lwpr\", \"gp\" or \"ik\"")?;
+    let (keys, defaults) = match kind.as_str() {
         "lwpr" => (LWPR_KEYS, defaults::<LwprConfig>()?),
         "gp" => (GP_KEYS, defaults::<GpConfig>()?),
+        "ik" => (IK_KEYS, defaults::<invdyn_dynamics::ik::IkOptions>()?),
         k => {
             return Err(raise(format!(
-                "`kind` must be \"lwpr\" or \"gp\", got {k:?}"
+                "`kind` must be \"lwpr\", \"gp\" or \"ik\", got {k:?}"
             )));
         }
     };

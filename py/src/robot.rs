@@ -17,10 +17,13 @@ use nalgebra::{DMatrix, Isometry3, Matrix3, Rotation3, Translation3, UnitQuatern
 use pyo3::exceptions::PyDeprecationWarning;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use serde_json::Value;
 
-use crate::convert::{Rows, array, at_row, kwargs_json, out, rows, same_layout, shape_str, vec1};
+use crate::convert::{
+    Rows, array, at_row, flag, kwargs_json, number, opt_string, out, path, rows, same_layout,
+    shape_str, string, vec1,
+};
 use crate::error::{OrRaise, dynamics_error, lock, raise};
+use crate::params;
 
 /// A robot model: dynamics, kinematics and IK on numpy arrays.
 ///
@@ -96,10 +99,15 @@ impl Which {
     fn parse(
         py: Python<'_>,
         method: &str,
-        model: Option<&str>,
-        full: Option<bool>,
+        model: Option<&Bound<'_, PyAny>>,
+        full: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        match (model, full) {
+        let model = opt_string("model", model, "\"full\" or \"rigid\"")?;
+        let full = full
+            .filter(|f| !f.is_none())
+            .map(|f| flag("full", f))
+            .transpose()?;
+        match (model.as_deref(), full) {
             (Some(_), Some(_)) => Err(raise(format!(
                 "Robot.{method}: pass `model=` alone (`full=` is deprecated)"
             ))),
@@ -188,7 +196,18 @@ impl Robot {
     /// `InvdynError`) with the path as `filename`.
     #[staticmethod]
     #[pyo3(signature = (name_or_path, tip = None))]
-    fn load(py: Python<'_>, name_or_path: PathBuf, tip: Option<&str>) -> PyResult<Self> {
+    fn load(
+        py: Python<'_>,
+        name_or_path: &Bound<'_, PyAny>,
+        tip: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let name_or_path: PathBuf = path(
+            "name_or_path",
+            name_or_path,
+            "a shipped robot's name (see `invdyn robots`) or a path (str or os.PathLike)",
+        )?;
+        let tip = opt_string("tip", tip, "the end-effector link's name (str) or None")?;
+        let tip = tip.as_deref();
         let s = name_or_path.to_str().ok_or_else(|| {
             raise(format!(
                 "path {} is not valid UTF-8",
@@ -218,8 +237,10 @@ impl Robot {
     /// last link of the single moving branch).
     #[staticmethod]
     #[pyo3(signature = (text, tip = None))]
-    fn from_urdf_string(text: &str, tip: Option<&str>) -> PyResult<Self> {
-        Ok(Self::new(from_urdf_str(text, tip).or_raise()?))
+    fn from_urdf_string(text: &Bound<'_, PyAny>, tip: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let text = string("text", text, "the URDF text (str)")?;
+        let tip = opt_string("tip", tip, "the end-effector link's name (str) or None")?;
+        Ok(Self::new(from_urdf_str(&text, tip.as_deref()).or_raise()?))
     }
 
     /// Number of joints.
@@ -269,7 +290,7 @@ impl Robot {
     /// `model="rigid"`: the rigid body alone (Pinocchio's `rnea`). `full=` is deprecated.
     #[pyo3(
         signature = (q, qd, qdd, *, model = None, full = None),
-        text_signature = "(self, q, qd, qdd, *, model='full')"
+        text_signature = "(self, q, qd, qdd, *, model='full', full=None)"
     )]
     fn rne<'py>(
         &self,
@@ -277,8 +298,8 @@ impl Robot {
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         qdd: &Bound<'py, PyAny>,
-        model: Option<&str>,
-        full: Option<bool>,
+        model: Option<&Bound<'py, PyAny>>,
+        full: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let which = Which::parse(py, "rne", model, full)?;
         let args = [
@@ -320,14 +341,14 @@ impl Robot {
     /// `full=` is deprecated.
     #[pyo3(
         signature = (q, *, model = None, full = None),
-        text_signature = "(self, q, *, model='full')"
+        text_signature = "(self, q, *, model='full', full=None)"
     )]
     fn mass_matrix<'py>(
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-        model: Option<&str>,
-        full: Option<bool>,
+        model: Option<&Bound<'py, PyAny>>,
+        full: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let which = Which::parse(py, "mass_matrix", model, full)?;
         let n = self.dof();
@@ -353,7 +374,7 @@ impl Robot {
         &self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
-        model: Option<&str>,
+        model: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         Which::parse(py, "gravity", model, None)?;
         self.eval(py, [self.rows("q", q)?], &[self.dof()], |m, ws, [q], o| {
@@ -374,7 +395,7 @@ impl Robot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
-        model: Option<&str>,
+        model: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         Which::parse(py, "coriolis", model, None)?;
         let n = self.dof();
@@ -399,7 +420,7 @@ impl Robot {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
-        model: Option<&str>,
+        model: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         Which::parse(py, "coriolis_vector", model, None)?;
         let args = [self.rows("q", q)?, self.rows("qd", qd)?];
@@ -430,7 +451,7 @@ impl Robot {
     /// (Pinocchio's `aba`). `full=` is deprecated.
     #[pyo3(
         signature = (q, qd, tau, *, model = None, full = None),
-        text_signature = "(self, q, qd, tau, *, model='full')"
+        text_signature = "(self, q, qd, tau, *, model='full', full=None)"
     )]
     fn forward_dynamics<'py>(
         &self,
@@ -438,8 +459,8 @@ impl Robot {
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
         tau: &Bound<'py, PyAny>,
-        model: Option<&str>,
-        full: Option<bool>,
+        model: Option<&Bound<'py, PyAny>>,
+        full: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let which = Which::parse(py, "forward_dynamics", model, full)?;
         let args = [
@@ -500,9 +521,12 @@ impl Robot {
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let n = self.dof();
-        let opts: IkOptions = serde_json::from_value(Value::Object(kwargs_json(options)?))
-            .map_err(|e| raise(format!("invalid IK option: {e}")))?;
-        let t = array("target", target)?;
+        let opts: IkOptions = params::parse("IK", params::IK_KEYS, kwargs_json(options)?)?;
+        let t = array(
+            "target",
+            target,
+            "a 4x4 pose, a 3-vector (position), or a batch of them (N, 4, 4) / (N, 3)",
+        )?;
         let (batch, targets): (Option<usize>, Vec<IkTarget>) = match t.shape.as_slice() {
             [4, 4] => (
                 None,
@@ -575,7 +599,8 @@ impl Robot {
 
     /// The robot with a point mass `mass` (kg) at `com` (m, tool frame) attached to the
     /// tool.
-    fn with_payload(&self, mass: f64, com: &Bound<'_, PyAny>) -> PyResult<Self> {
+    fn with_payload(&self, mass: &Bound<'_, PyAny>, com: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let mass = number("mass", mass, "a number (kg)")?;
         let c = rows("com", com, 3)?;
         if c.batch.is_some() {
             return Err(raise("`com` must have shape (3,)".to_string()));
@@ -589,7 +614,8 @@ impl Robot {
 
     /// The robot with every link's inertial parameters multiplied by `factor` (e.g. 1.1
     /// for a +10 % model error).
-    fn scaled(&self, factor: f64) -> PyResult<Self> {
+    fn scaled(&self, factor: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let factor = number("factor", factor, "a number (1.1 for +10 %)")?;
         Ok(Self::new(
             self.model.with_inertial_scale(factor).or_raise()?,
         ))

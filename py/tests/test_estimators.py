@@ -1,11 +1,8 @@
 """The learners as scikit-learn estimators: scikit-learn's own checks, a Pipeline,
 get_params / set_params / clone, score, pickling; the parameter table behind the
-docstrings and messages; errors in the user's terms; the stubs against the package."""
+docstrings and messages; errors in the user's terms (the stubs: test_stubs.py)."""
 
-import ast
-import inspect
 import pickle
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -235,58 +232,3 @@ def test_unfitted_and_shape_errors(cls):
         cls(3, 1).fit(np.zeros((4, 2)), np.zeros(4))
     # one sample (the online convention) still works
     assert est.predict(np.zeros(2)).shape == ()
-
-
-# -- stubs -------------------------------------------------------------------------
-
-STUB = Path(invdyn.__file__).with_name("_invdyn.pyi")
-
-
-def _stub():
-    return ast.parse(STUB.read_text())
-
-
-def test_stub_all_matches_the_modules():
-    tree = _stub()
-    stub_all = next(
-        ast.literal_eval(n.value)
-        for n in tree.body
-        if isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "__all__" for t in n.targets)
-    )
-    assert sorted(stub_all) == sorted(_invdyn.__all__)
-    for name in invdyn.__all__:
-        assert hasattr(invdyn, name), name
-
-
-@pytest.mark.parametrize("name", ["Lwpr", "Sogp", "Spgp", "Gpr", "LearnStep"])
-def test_stub_signatures_match_the_compiled_classes(name):
-    classes = {n.name: n for n in _stub().body if isinstance(n, ast.ClassDef)}
-    node = classes[name]
-    methods = {}
-    for c in [node] + [classes[b.id] for b in node.bases if isinstance(b, ast.Name) and b.id in classes]:
-        for f in c.body:
-            if isinstance(f, ast.FunctionDef):
-                methods.setdefault(f.name, f)
-    cls = getattr(_invdyn, name)
-    public = {n for n in vars(cls) if not n.startswith("_")}
-    assert public == {n for n in methods if not n.startswith("_")}, name
-    for mname, f in methods.items():
-        attr = inspect.getattr_static(cls, mname, None)
-        if mname.startswith("_") and mname != "__new__" or attr is None:
-            continue
-        if "property" in {getattr(d, "id", "") for d in f.decorator_list}:
-            assert not callable(getattr(cls, mname, None)) or isinstance(attr, property) or True
-            continue
-        try:
-            sig = inspect.signature(getattr(cls, mname))
-        except ValueError:
-            continue
-        got = [p for p in sig.parameters if p not in ("self", "cls", "$self", "$cls")]
-        if got == ["args", "kwargs"]:  # no text signature (PyO3's __new__ of Lwpr)
-            continue
-        a = f.args
-        want = [x.arg for x in a.posonlyargs + a.args if x.arg not in ("self", "cls")]
-        want += [x.arg for x in a.kwonlyargs]
-        if a.kwarg:
-            want.append(a.kwarg.arg)
-        assert got == want, (name, mname)

@@ -233,26 +233,31 @@ def test_progress_callback_not_called_over_seeds():
     assert seen == [] and r.table
 
 
+V, T = ValueError, TypeError
+
+
 @pytest.mark.parametrize(
-    "kwargs, match",
+    "kwargs, builtin, match",
     [
-        (dict(name="no-such-experiment"), "unknown experiment `no-such-experiment`"),
-        (dict(name=3), "`name` must be an experiment name"),
-        (dict(name="ch4-sim1", quick="yes"), "`quick` must be a bool"),
-        (dict(name="ch4-sim1", seed=-1), "`seed` must be a non-negative integer"),
-        (dict(name="ch4-sim1", seed=1.5), "`seed` must be a non-negative integer"),
-        (dict(name="ch4-sim1", seed=True), "`seed` must be a non-negative integer"),
-        (dict(name="ch4-sim1", seeds=0), "`seeds` must be at least 1"),
-        (dict(name="ch4-sim1", config=3), "`config` must be None or a path"),
-        (dict(name="ch4-sim1", out=[1]), "`out` must be None or a path"),
-        (dict(name="ch4-sim1", config="/no/such/config.toml"), "config: /no/such/config.toml"),
-        (dict(name="ch4-sim1", progress=3), "`progress` must be None, a bool or a callable"),
+        (dict(name="no-such-experiment"), V, "unknown experiment `no-such-experiment`"),
+        (dict(name=3), T, "`name` must be an experiment name"),
+        (dict(name="ch4-sim1", quick="yes"), T, "`quick` must be True or False, got str"),
+        (dict(name="ch4-sim1", seed=-1), V, "`seed` must be a non-negative integer"),
+        (dict(name="ch4-sim1", seed=1.5), T, "`seed` must be a non-negative integer, got float"),
+        (dict(name="ch4-sim1", seed=True), T, "`seed` must be a non-negative integer, got bool"),
+        (dict(name="ch4-sim1", seeds=0), V, "`seeds` must be at least 1"),
+        (dict(name="ch4-sim1", config=3), T, "`config` must be None or a path"),
+        (dict(name="ch4-sim1", out=[1]), T, "`out` must be None or a path"),
+        (dict(name="ch4-sim1", config="/no/such/config.toml"), V, "config: /no/such/config.toml"),
+        (dict(name="ch4-sim1", progress=3), T, "`progress` must be None, a bool or a callable"),
     ],
 )
-def test_bad_input_raises_value_error(kwargs, match):
-    with pytest.raises(ValueError, match=match) as e:
+def test_bad_input_raises_value_or_type_error(kwargs, builtin, match):
+    with pytest.raises(builtin, match=match) as e:
         invdyn.run(quick=kwargs.pop("quick", True), **kwargs)
     assert isinstance(e.value, invdyn.InvdynError)
+    want = invdyn.InvdynTypeError if builtin is T else invdyn.InvdynValueError
+    assert isinstance(e.value, want)
 
 
 def test_bad_config_contents_raise_value_error(tmp_path):
@@ -264,5 +269,5 @@ def test_bad_config_contents_raise_value_error(tmp_path):
     bad.write_text("this is = not [valid toml")
     with pytest.raises(ValueError, match="config"):
         invdyn.run("ch4-sim1", quick=True, config=bad)
-    with pytest.raises(invdyn.InvdynError, match="cannot read the summary"):
+    with pytest.raises(invdyn.InvdynFileNotFoundError, match="no summary file"):
         invdyn.RunResult.load(tmp_path / "missing")

@@ -210,7 +210,7 @@ def test_bad_run_records_raise_value_error(tmp_path, entries, match):
 
 
 def test_bad_logs_raise_value_error(tmp_path):
-    with pytest.raises(invdyn.InvdynError, match="cannot read"):
+    with pytest.raises(invdyn.InvdynFileNotFoundError, match="no log file"):
         invdyn.read_log(tmp_path / "missing.mcap")
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not an mcap file at all")

@@ -308,5 +308,5 @@ def test_bad_arguments_raise_value_error(ch4_run):
         invdyn.plot.joints(r, joints=[7])
     with pytest.raises(ValueError, match="no `path/` signal for 'nope'"):
         invdyn.plot.paths(r, labels=["nope"])
-    with pytest.raises(ValueError, match="expected an invdyn.RunResult"):
+    with pytest.raises(invdyn.InvdynTypeError, match="`result` must be an invdyn.RunResult"):
         invdyn.plot.table(42)

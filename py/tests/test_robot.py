@@ -123,7 +123,7 @@ def test_ik_failure_is_an_error(puma):
     q0 = np.array([0.4, 0.8, -2.3, 0.1, 0.8, -0.3])
     with pytest.raises(invdyn.InvdynError, match="did not converge"):
         puma.ik(np.array([5.0, 5.0, 5.0]), q0)  # out of reach
-    with pytest.raises(invdyn.InvdynError, match="unknown field"):
+    with pytest.raises(invdyn.InvdynValueError, match="unknown IK parameter `max_iter`"):
         puma.ik(puma.fkine(q0), q0, max_iter=3)
     bad = np.eye(4)
     bad[0, 0] = 2.0
@@ -182,16 +182,16 @@ def test_urdf(puma, puma_ref, data_dir):
 
 def test_bad_input_raises_value_error(puma):
     z = np.zeros(6)
-    assert issubclass(invdyn.InvdynError, ValueError)
+    assert issubclass(invdyn.InvdynValueError, ValueError)
     with pytest.raises(ValueError, match=r"`q` must have shape \(6,\) or \(N, 6\), got \(5,\)"):
         puma.rne(np.zeros(5), z, z)
     with pytest.raises(ValueError, match=r"\(N, 6\)"):
         puma.gravity(np.zeros((3, 5)))
     with pytest.raises(ValueError):
         puma.gravity(np.zeros((2, 3, 6)))
-    with pytest.raises(ValueError):
+    with pytest.raises(TypeError, match="a single number"):
         puma.gravity(3.0)
-    with pytest.raises(ValueError, match="not an array of numbers"):
+    with pytest.raises(invdyn.InvdynTypeError, match="`q` must be one sample .* got str"):
         puma.gravity("abc")
     with pytest.raises(ValueError, match="batch"):
         puma.rne(np.zeros((4, 6)), z, z)

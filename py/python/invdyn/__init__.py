@@ -21,9 +21,12 @@ algorithm lives in Python.
   arrays; :mod:`invdyn.plot` draws the thesis' figures from it (needs matplotlib).
 
 Every method takes one sample (shape ``(n,)``) or a batch (``(N, n)``, rows are samples).
-Every error raises :class:`InvdynError`, a subclass of ``ValueError``; a file that does
-not exist (a robot, a saved model) raises :class:`InvdynFileNotFoundError`, a
-``FileNotFoundError`` that is also an :class:`InvdynError`.
+Every error is an :class:`InvdynError` (an ``Exception``) and the builtin a Python user
+expects: :class:`InvdynValueError` (a ``ValueError``) for a bad value (shape, NaN, range,
+an unknown name or parameter, a failed run), :class:`InvdynTypeError` (a ``TypeError``)
+for an argument of the wrong type, :class:`InvdynFileNotFoundError` (a
+``FileNotFoundError``) for a file that does not exist. Messages name the argument, what
+was given and what is allowed.
 
 ``__version__`` is invdyn's version; ``__git_commit__`` the git commit the extension was
 built from, or ``None`` where the build had none. Every run's summary records both.
@@ -35,6 +38,8 @@ from ._estimators import Gpr, LearnStep, Lwpr, NotFittedError, Sogp, Spgp
 from ._invdyn import (
     InvdynError,
     InvdynFileNotFoundError,
+    InvdynTypeError,
+    InvdynValueError,
     Robot,
     __git_commit__,
     __version__,
@@ -50,6 +55,8 @@ __all__ = [
     "Gpr",
     "InvdynError",
     "InvdynFileNotFoundError",
+    "InvdynTypeError",
+    "InvdynValueError",
     "LearnStep",
     "Log",
     "Lwpr",

@@ -14,7 +14,7 @@ once). The compiled model is ``estimator.model_``.
 
 import sys
 import threading
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple, Union
 
 import numpy as np
 
@@ -25,8 +25,13 @@ __all__ = ["Gpr", "LearnStep", "Lwpr", "NotFittedError", "Sogp", "Spgp"]
 LearnStep = _invdyn.LearnStep
 
 
-class NotFittedError(_invdyn.InvdynError, AttributeError):
-    """The estimator has no model yet: call ``fit`` (or give ``n_in`` and ``n_out``)."""
+_ValueError = _invdyn.InvdynValueError
+_TypeError = _invdyn.InvdynTypeError
+
+
+class NotFittedError(_invdyn.InvdynValueError, AttributeError):
+    """The estimator has no model yet: call ``fit`` (or give ``n_in`` and ``n_out``).
+    An :class:`invdyn.InvdynValueError` and an ``AttributeError``, as scikit-learn's."""
 
 
 _SK_NOT_FITTED: Dict[Any, type] = {}
@@ -64,36 +69,72 @@ def _is_sparse(a: Any) -> bool:
     return hasattr(a, "toarray") and hasattr(a, "nnz")
 
 
+def _type_name(v: Any) -> str:
+    return type(v).__name__
+
+
+def _check_int(name: str, v: Any, who: str, optional: bool = True) -> None:
+    """``v`` is an integer (not a bool; ``None`` where ``optional``), at least 0."""
+    if v is None and optional:
+        return
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        allowed = "a non-negative integer or None" if optional else "a positive integer"
+        raise _TypeError(f"{who}: `{name}` must be {allowed}, got {_type_name(v)}")
+    if v < 0:
+        raise _ValueError(f"{who}: `{name}` must be non-negative, got {v}")
+
+
+def _check_flag(name: str, v: Any, who: str) -> None:
+    if not isinstance(v, (bool, np.bool_)):
+        raise _TypeError(f"{who}: `{name}` must be True or False, got {_type_name(v)}")
+
+
 def _check_array(a: Any, name: str, who: str, allow_1d: bool = False) -> np.ndarray:
     """``a`` as a finite float64 array of 2 dimensions (or 1 where allowed), with
-    scikit-learn's messages."""
+    scikit-learn's messages: a wrong type (a ``str``, a sparse matrix, elements that are
+    not numbers) raises :class:`invdyn.InvdynTypeError`, a wrong value
+    :class:`invdyn.InvdynValueError`."""
     if a is None:
-        raise ValueError(f"{who} requires {name} to be passed, but the target {name} is None")
+        raise _ValueError(f"{who} requires {name} to be passed, but the target {name} is None")
     if _is_sparse(a):
-        raise TypeError(
+        raise _TypeError(
             f"{who} does not support sparse input: pass a dense array ({name}.toarray())"
         )
-    arr = np.asarray(a)
+    if isinstance(a, (str, bytes, dict)):
+        raise _TypeError(f"{who}: `{name}` must be an array of numbers, got {_type_name(a)}")
+    try:
+        arr = np.asarray(a)
+    except ValueError as e:
+        raise _ValueError(f"{who}: `{name}` must be an array of numbers with rows of equal length: {e}") from e
     if np.iscomplexobj(arr):
-        raise ValueError(f"Complex data not supported: {name} has dtype {arr.dtype}")
-    arr = np.asarray(arr, dtype=np.float64)
+        raise _ValueError(f"Complex data not supported: {name} has dtype {arr.dtype}")
+    if arr.dtype.kind in "USM":
+        raise _TypeError(f"{who}: `{name}` must be an array of numbers, got an array of {arr.dtype}")
+    try:
+        arr = np.asarray(arr, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        bad = next(
+            (x for x in arr.ravel() if not isinstance(x, (int, float, np.number))), None
+        )
+        got = _type_name(bad) if bad is not None else "values that are not numbers"
+        raise _TypeError(f"{who}: `{name}` must be an array of numbers, got {got} in it ({e})") from e
     if arr.ndim == 0 or arr.ndim > 2 or (arr.ndim == 1 and not allow_1d):
-        raise ValueError(
+        raise _ValueError(
             f"Expected a 2D array for {name}, got {arr.ndim}D array of shape {arr.shape}. "
             "Reshape your data either using array.reshape(-1, 1) if your data has a single "
             "feature or array.reshape(1, -1) if it contains a single sample."
         )
     if arr.shape[0] == 0:
-        raise ValueError(
+        raise _ValueError(
             f"Found array with 0 sample(s) (shape={arr.shape}) while a minimum of 1 is required."
         )
     if arr.ndim == 2 and arr.shape[1] == 0:
-        raise ValueError(
+        raise _ValueError(
             f"Found array with 0 feature(s) (shape={arr.shape}) while a minimum of 1 is required."
         )
     if not np.all(np.isfinite(arr)):
         what = "NaN" if np.any(np.isnan(arr)) else "infinity or a value too large for dtype('float64')"
-        raise ValueError(f"Input {name} contains {what}.")
+        raise _ValueError(f"Input {name} contains {what}.")
     return arr
 
 
@@ -126,8 +167,29 @@ class _Learner:
         self._params = dict(params)
         self._lock = threading.Lock()
         self._model = None
+        self._check_own()
         if own.get("n_in") is not None and own.get("n_out") is not None:
             self._build(own["n_in"], own["n_out"])
+
+    def _check_own(self) -> None:
+        """The types of the constructor parameters other than the configuration keys
+        (those the Rust core checks when the model is built)."""
+        who = type(self).__name__
+        for k in ("n_in", "n_out", "capacity"):
+            if k in self._own:
+                _check_int(k, getattr(self, k), who)
+        if self.prior is not None and not isinstance(self.prior, _invdyn.Robot):
+            raise _TypeError(f"{who}: `prior` must be an invdyn.Robot or None, got {_type_name(self.prior)}")
+        if not isinstance(self.prior_output, str):
+            raise _TypeError(
+                f'{who}: `prior_output` must be "torque" or "voltage", got {_type_name(self.prior_output)}'
+            )
+        if "n_passes" in self._own:
+            n = self.n_passes
+            if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+                raise _TypeError(f"{who}: `n_passes` must be a positive integer, got {_type_name(n)}")
+            if n < 1:
+                raise _ValueError(f"{who}: `n_passes` must be a positive integer, got {n!r}")
 
     @classmethod
     def _config_keys(cls) -> Dict[str, Tuple[str, Any, str, str]]:
@@ -156,7 +218,7 @@ class _Learner:
             elif k in keys:
                 self._params[k] = v
             else:
-                raise ValueError(
+                raise _ValueError(
                     f"Invalid parameter {k!r} for estimator {type(self).__name__}. "
                     f"Valid parameters are: {self._get_param_names()!r}."
                 )
@@ -230,6 +292,7 @@ class _Learner:
         return {}
 
     def _build(self, n_in: int, n_out: int) -> Any:
+        self._check_own()
         m = self._native(
             n_in,
             n_out,
@@ -259,23 +322,24 @@ class _Learner:
         x = _check_array(X, "X", who, allow_1d=allow_1d)
         y = _check_array(Y, "y", who, allow_1d=True)
         if y.ndim == 2 and x.ndim == 2 and y.shape[0] != x.shape[0]:
-            raise ValueError(
+            raise _ValueError(
                 f"Found input variables with inconsistent numbers of samples: "
                 f"[{x.shape[0]}, {y.shape[0]}]"
             )
         if x.ndim == 2 and y.ndim == 1 and len(y) != x.shape[0]:
-            raise ValueError(
+            raise _ValueError(
                 f"Found input variables with inconsistent numbers of samples: [{x.shape[0]}, {len(y)}]"
             )
         if x.ndim == 2 and y.ndim == 1:
             y1d, y = True, y[:, None]
         else:
             y1d = False
+        self._check_own()
         n_in = x.shape[-1]
         n_out = y.shape[-1]
         for name, given, got in (("n_in", self.n_in, n_in), ("n_out", self.n_out, n_out)):
             if given is not None and given != got:
-                raise ValueError(f"{who} was constructed with {name}={given}, but the data has {got}")
+                raise _ValueError(f"{who} was constructed with {name}={given}, but the data has {got}")
         if not reset and self._model is not None:
             self._check_features(x)
         return x, y, y1d
@@ -283,12 +347,12 @@ class _Learner:
     def _check_features(self, x: np.ndarray) -> None:
         n = self.n_features_in_
         if x.ndim == 2 and x.shape[1] != n:
-            raise ValueError(
+            raise _ValueError(
                 f"X has {x.shape[1]} features, but {type(self).__name__} is expecting {n} "
                 "features as input."
             )
         if x.ndim == 1 and x.shape[0] != n:
-            raise ValueError(
+            raise _ValueError(
                 f"X has shape {x.shape}, a single sample of {x.shape[0]} values, but "
                 f"{type(self).__name__} is expecting {n} features. Reshape your data: "
                 "array.reshape(-1, 1) for a single feature, array.reshape(1, -1) for one sample."
@@ -330,8 +394,10 @@ class _Learner:
         """The coefficient of determination R^2 of ``predict(X)`` (scikit-learn's
         ``r2_score``, averaged uniformly over outputs)."""
         pred = self.predict(X)
-        yy = np.asarray(y, dtype=float)
-        return _r2(yy, np.asarray(pred), sample_weight)
+        who = type(self).__name__
+        yy = _check_array(y, "y", who, allow_1d=True)
+        w = None if sample_weight is None else _check_array(sample_weight, "sample_weight", who, allow_1d=True)
+        return _r2(yy, np.asarray(pred), w)
 
     # -- the model's own interface ------------------------------------------------
 
@@ -429,8 +495,6 @@ class Lwpr(_Learner):
         in ``n_passes`` passes over the rows in order (``norm_in`` / ``norm_out`` =
         ``"std"`` are resolved from this batch). Returns the estimator."""
         x, y, y1d = self._xy(X, Y, reset=True)
-        if not isinstance(self.n_passes, (int, np.integer)) or self.n_passes < 1:
-            raise ValueError(f"`n_passes` must be a positive integer, got {self.n_passes!r}")
         with self._lock:
             self._y_1d = y1d
             m = self._build(x.shape[1], y.shape[1])
@@ -438,10 +502,11 @@ class Lwpr(_Learner):
             m.fit(x, y)
         return self
 
-    def predict(self, X: Any, return_std: bool = False):
+    def predict(self, X: Any, return_std: bool = False) -> Union[np.ndarray, Tuple[np.ndarray, np.ndarray]]:
         """The mean at ``X`` ``(N, n_in)`` (or one sample ``(n_in,)``); with
         ``return_std=True`` also the confidence, a standard deviation (infinite where
         no trusted receptive field is active)."""
+        _check_flag("return_std", return_std, "Lwpr.predict")
         mean, conf = self._predict(X)
         mean, conf = self._out(mean), self._out(conf)
         return (mean, conf) if return_std else mean
@@ -482,10 +547,13 @@ class _Gp(_Learner):
         self.fit_report_ = m.fit(x, y)
         return self
 
-    def predict(self, X: Any, return_std: bool = False, include_noise: bool = False):
+    def predict(
+        self, X: Any, return_std: bool = False, include_noise: bool = False
+    ) -> Union[np.ndarray, Tuple[np.ndarray, np.ndarray]]:
         """The predictive mean at ``X`` ``(N, n_in)`` (or one sample ``(n_in,)``); with
         ``return_std=True`` also the standard deviation, of the latent function or,
         with ``include_noise=True``, of a new observation."""
+        _check_flag("return_std", return_std, f"{type(self).__name__}.predict")
         mean, var = self._predict(X, include_noise=include_noise)
         mean = self._out(mean)
         return (mean, self._out(np.sqrt(var))) if return_std else mean

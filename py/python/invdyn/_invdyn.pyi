@@ -11,6 +11,8 @@ __all__ = [
     "Gpr",
     "InvdynError",
     "InvdynFileNotFoundError",
+    "InvdynTypeError",
+    "InvdynValueError",
     "LearnStep",
     "Lwpr",
     "Robot",
@@ -31,12 +33,21 @@ _Array = npt.NDArray[np.float64]
 _PathLike = Union[str, "os.PathLike[str]"]
 _PriorOutput = Literal["torque", "voltage"]
 
-class InvdynError(ValueError):
-    """Every error of invdyn (bad shapes, NaN, invalid parameters, failed IK, ...)."""
+class InvdynError(Exception):
+    """The base of every error of invdyn: :class:`InvdynValueError`,
+    :class:`InvdynTypeError`, :class:`InvdynFileNotFoundError`."""
+
+class InvdynValueError(ValueError, InvdynError):
+    """A bad value (shape, NaN, range, an unknown name or parameter, an invalid model or
+    file, failed IK, a failed run); also an InvdynError."""
+
+class InvdynTypeError(TypeError, InvdynError):
+    """An argument of the wrong type (the message names it, what was given and what is
+    allowed); also an InvdynError."""
 
 class InvdynFileNotFoundError(FileNotFoundError, InvdynError):
-    """A file that does not exist (a robot, a saved model; ``filename`` is the path);
-    also an InvdynError."""
+    """A file that does not exist (a robot, a saved model, a log; ``filename`` is the
+    path); also an InvdynError."""
 
 _Model = Literal["full", "rigid"]
 """Which model a dynamics method evaluates: ``"full"`` (the default, as the Robotics
@@ -61,7 +72,7 @@ class LearnStep:
     def objective(self) -> Optional[float]:
         """Best objective so far (negative log evidence, normalised units)."""
 
-def _config_keys(kind: Literal["lwpr", "gp"]) -> List[Tuple[str, str, Any, str, str]]:
+def _config_keys(kind: Literal["lwpr", "gp", "ik"]) -> List[Tuple[str, str, Any, str, str]]:
     """Every configuration key as ``(name, accepts, default, default_text, meaning)``."""
 
 @final
@@ -75,7 +86,7 @@ class Robot:
         """A shipped robot (``"puma560"``, ``"crs_a460"``), the shipped URDF
         ``"puma560.urdf"`` (unless a file of that name exists) or a .toml/.json/.urdf
         file; ``tip`` names the end-effector link of a URDF. A missing file raises
-        :class:`InvdynFileNotFoundError`."""
+        :class:`InvdynFileNotFoundError`; a wrong type :class:`InvdynTypeError`."""
     @staticmethod
     def from_urdf_string(text: str, tip: Optional[str] = None) -> "Robot":
         """A robot from URDF text; ``tip`` names the end-effector link."""
@@ -152,7 +163,8 @@ class Robot:
         respect_limits: bool = ...,
     ) -> _Array:
         """Joint values reaching ``target`` (4x4 pose or 3-vector position, or batches
-        ``(N, 4, 4)`` / ``(N, 3)``) from ``q0``; raises InvdynError if not converged."""
+        ``(N, 4, 4)`` / ``(N, 3)``) from ``q0``; raises InvdynValueError if not converged.
+        The keyword options are ``_config_keys("ik")``."""
     def with_payload(self, mass: float, com: _ArrayLike) -> "Robot":
         """A point mass (kg) at ``com`` (m, tool frame) added to the tool."""
     def scaled(self, factor: float) -> "Robot":

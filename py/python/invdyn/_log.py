@@ -37,6 +37,15 @@ class Log(Dict[str, Dict[str, npt.NDArray[np.float64]]]):
         metadata: Sequence[Mapping[str, str]] = (),
         segments: Sequence[Mapping[str, Any]] = (),
     ):
+        if not isinstance(topics, Mapping):
+            raise _invdyn.InvdynTypeError(
+                f"Log: `topics` must be a dict {{topic: {{field: array}}}}, got {type(topics).__name__}"
+            )
+        for what, v in (("metadata", metadata), ("segments", segments)):
+            if isinstance(v, (str, bytes, Mapping)) or not isinstance(v, Sequence) or not all(
+                isinstance(x, Mapping) for x in v
+            ):
+                raise _invdyn.InvdynTypeError(f"Log: `{what}` must be a list of dicts, got {type(v).__name__}")
         super().__init__(topics)
         self.metadata: List[Dict[str, str]] = [dict(m) for m in metadata]
         self.segments: List[Dict[str, Any]] = [dict(s) for s in segments]
@@ -52,8 +61,10 @@ def read_log(path: _PathLike) -> Log:
     """Reads an MCAP log of JSON messages (as ``invdyn_sim::McapLog`` writes; chunks
     zstd-compressed or uncompressed) into a :class:`Log`: ``{topic: {"t": (N,), field:
     (N, k)}}`` with ``null`` as NaN and a field of plain numbers as ``(N,)``, plus its
-    ``metadata`` records and run ``segments``. Raises :class:`invdyn.InvdynError` (a
-    ``ValueError``) for an unreadable file, a message that is not a JSON object of
+    ``metadata`` records and run ``segments``. Raises
+    :class:`invdyn.InvdynFileNotFoundError` for a path that names no file,
+    :class:`invdyn.InvdynTypeError` for a ``path`` that is not a ``str`` or
+    ``os.PathLike``, :class:`invdyn.InvdynValueError` for an unreadable file, a message that is not a JSON object of
     numbers, a Metadata record with an entry called ``name``, or a ``run`` record without
     a ``label``, an integer ``index`` and a ``start_s`` in seconds."""
     topics, metadata, segments = _invdyn.read_log(path)

@@ -22,6 +22,10 @@ Row = Dict[str, Any]
 _Progress = Union[None, bool, Callable[[int, int, str], Any]]
 
 
+def _is_path(p: Any) -> bool:
+    return isinstance(p, (str, os.PathLike))
+
+
 def _cell(v: Optional[float], sd: Optional[float] = None) -> str:
     if v is None:
         return "/"
@@ -48,6 +52,21 @@ class Table(Sequence[Row]):
         notes: Sequence[str] = (),
         not_reproduced: Sequence[str] = (),
     ):
+        if not isinstance(caption, str):
+            raise _invdyn.InvdynTypeError(f"Table: `caption` must be a str, got {type(caption).__name__}")
+        for what, v in (("columns", columns), ("rows", rows), ("notes", notes), ("not_reproduced", not_reproduced)):
+            if isinstance(v, (str, bytes, Mapping)) or not isinstance(v, (Sequence, np.ndarray)):
+                raise _invdyn.InvdynTypeError(
+                    f"Table: `{what}` must be a sequence (a list or tuple), got {type(v).__name__}"
+                )
+        for k, r in enumerate(rows):
+            if not isinstance(r, Mapping):
+                raise _invdyn.InvdynTypeError(
+                    f'Table: `rows[{k}]` must be a dict {{"label", "ours", "thesis"}}, got {type(r).__name__}'
+                )
+            missing = [x for x in ("label", "ours", "thesis") if x not in r]
+            if missing:
+                raise _invdyn.InvdynValueError(f"Table: `rows[{k}]` has no {', '.join(map(repr, missing))}")
         self.caption: str = caption
         self.columns: List[str] = list(columns)
         self.notes: List[str] = [str(n) for n in notes]
@@ -151,6 +170,18 @@ class RunResult:
         signals: Dict[str, npt.NDArray[np.float64]],
         log_path: Optional[str] = None,
     ):
+        for what, v, want, kinds in (
+            ("name", name, "a str", (str,)),
+            ("table", table, "an invdyn.Table", (Table,)),
+            ("summary", summary, "a dict", (Mapping,)),
+            ("signals", signals, "a dict {name: array}", (Mapping,)),
+        ):
+            if not isinstance(v, kinds):
+                raise _invdyn.InvdynTypeError(f"RunResult: `{what}` must be {want}, got {type(v).__name__}")
+        if log_path is not None and not _is_path(log_path):
+            raise _invdyn.InvdynTypeError(
+                f"RunResult: `log_path` must be None or a path (str), got {type(log_path).__name__}"
+            )
         self.name = name
         self.table = table
         self.summary = summary
@@ -160,6 +191,12 @@ class RunResult:
     @classmethod
     def from_summary(cls, summary: Mapping[str, Any], log_path: Optional[str] = None) -> "RunResult":
         """From a summary dict (e.g. a ``summary.json`` written by ``invdyn run --out``)."""
+        if not isinstance(summary, Mapping):
+            raise _invdyn.InvdynTypeError(
+                f"RunResult.from_summary: `summary` must be a dict, got {type(summary).__name__}"
+            )
+        if "table" not in summary:
+            raise _invdyn.InvdynValueError("RunResult.from_summary: `summary` is not an experiment summary (no `table`)")
         signals: Dict[str, npt.NDArray[np.float64]] = {}
         for group in (summary.get("signals"), (summary.get("timing") or {}).get("signals")):
             for k, v in (group or {}).items():
@@ -174,22 +211,33 @@ class RunResult:
 
     @classmethod
     def load(cls, path: _PathLike) -> "RunResult":
-        """From ``summary.json`` (or the folder holding it) written by ``invdyn run --out``."""
+        """From ``summary.json`` (or the folder holding it) written by ``invdyn run --out``.
+        A path that does not exist raises :class:`invdyn.InvdynFileNotFoundError`."""
+        if not _is_path(path):
+            raise _invdyn.InvdynTypeError(
+                f"RunResult.load: `path` must be a path (str or os.PathLike), got {type(path).__name__}"
+            )
         p = Path(path)
         if p.is_dir():
             p = p / "summary.json"
+        if not p.exists():
+            raise _invdyn.InvdynFileNotFoundError(2, f"no summary file at {p}", str(p))
         try:
             with open(p) as f:
                 summary = json.load(f)
         except (OSError, ValueError) as e:
-            raise _invdyn.InvdynError(f"cannot read the summary {p}: {e}") from e
+            raise _invdyn.InvdynValueError(f"cannot read the summary {p}: {e}") from e
         if not isinstance(summary, dict) or "table" not in summary:
-            raise _invdyn.InvdynError(f"{p} is not an experiment summary (no `table`)")
+            raise _invdyn.InvdynValueError(f"{p} is not an experiment summary (no `table`)")
         return cls.from_summary(summary)
 
     def group(self, kind: str) -> Dict[str, npt.NDArray[np.float64]]:
         """The signals ``<kind>/<label>`` as ``{label: array}``, in the table's row order
         (``desired`` excluded), e.g. ``group("joints")``."""
+        if not isinstance(kind, str):
+            raise _invdyn.InvdynTypeError(
+                f"RunResult.group: `kind` must be a signal kind (str) such as 'joints', got {type(kind).__name__}"
+            )
         prefix = kind.rstrip("/") + "/"
         found = {k[len(prefix):]: v for k, v in self.signals.items() if k.startswith(prefix)}
         found.pop("desired", None)
@@ -220,8 +268,9 @@ def run(
     random part; ``config`` is an edited copy of the experiment's TOML definition; with
     ``out`` the run writes ``summary.json``, ``table.md`` and (chapter 4) ``run.mcap``
     into that folder; ``seeds > 1`` repeats over consecutive seeds in parallel and
-    reports mean +- sd. Raises :class:`invdyn.InvdynError` (a ``ValueError``) for an
-    unknown name, a bad argument or a failed run.
+    reports mean +- sd. Raises :class:`invdyn.InvdynValueError` for an unknown name, a
+    bad value or a failed run, :class:`invdyn.InvdynTypeError` for an argument of the
+    wrong type.
 
     ``progress=True`` draws a progress bar on stderr (as ``invdyn run`` does);
     ``progress=f`` calls ``f(done, total, message)`` as the run advances: ``done`` of
@@ -230,7 +279,7 @@ def run(
     total``; ``message`` says what runs now. ``f`` is called from the run's threads with
     the GIL held, one call at a time; it should return quickly. If ``f`` raises, it is not
     called again, the run completes, and then ``run`` raises that exception (if the run
-    failed as well, its :class:`invdyn.InvdynError` is raised, caused by ``f``'s
+    failed as well, its :class:`invdyn.InvdynValueError` is raised, caused by ``f``'s
     exception). Only experiments that count their work report progress (chapters 5 and
     6, ``thesis-claims``); with ``seeds > 1`` the repeated runs report none.
     """

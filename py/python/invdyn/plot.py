@@ -5,7 +5,8 @@ summary dict, or the path of a ``summary.json`` (or of the folder holding it) wr
 ``invdyn run --out`` -- draws from its ``signals`` and returns the matplotlib
 :class:`~matplotlib.figure.Figure`; ``save=path`` also writes it (PNG, or PDF for a
 ``.pdf`` path). A result without the signals a figure needs raises
-:class:`invdyn.InvdynError` (a ``ValueError``).
+:class:`invdyn.InvdynValueError`, an argument of the wrong type
+:class:`invdyn.InvdynTypeError`.
 
 * :func:`cycles` -- per-cycle RMS joint error (deg), one subplot per joint, one line per
   run (thesis Figures 6.4, 6.5, 6.8-6.15; signals ``cycles/<label>``); with
@@ -31,6 +32,7 @@ figure registry); without a display the Agg backend is selected. Nothing here co
 a result: every number comes from the Rust run.
 """
 
+import builtins
 import functools
 import math
 import os
@@ -55,7 +57,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from ._invdyn import InvdynError
+from ._invdyn import InvdynTypeError, InvdynValueError
 from ._run import RunResult, _cell
 
 __all__ = [
@@ -84,10 +86,22 @@ def _result(result: ResultLike) -> RunResult:
         return RunResult.from_summary(result)
     if isinstance(result, (str, os.PathLike)):
         return RunResult.load(result)
-    raise InvdynError(
-        "expected an invdyn.RunResult, a summary dict or the path of a summary.json, "
+    raise InvdynTypeError(
+        "`result` must be an invdyn.RunResult, a summary dict or the path of a summary.json, "
         f"got {type(result).__name__}"
     )
+
+
+def _check_flag(name: str, v: Any, figure: str) -> None:
+    if not isinstance(v, (bool, np.bool_)):
+        raise InvdynTypeError(f"{figure}: `{name}` must be True or False, got {type(v).__name__}")
+
+
+def _check_save(save: Any, figure: str, name: str = "save") -> None:
+    if save is not None and not isinstance(save, (str, os.PathLike)):
+        raise InvdynTypeError(
+            f"{figure}: `{name}` must be None or a path (str or os.PathLike), got {type(save).__name__}"
+        )
 
 
 def _kinds(r: RunResult) -> str:
@@ -98,8 +112,14 @@ def _kinds(r: RunResult) -> str:
 def _group(r: RunResult, kind: str, labels: Optional[Sequence[str]], figure: str) -> Dict[str, _Array]:
     """The signals `<kind>/<label>` (optionally only `labels`), or a clear error."""
     found = r.group(kind)
+    if labels is not None and not isinstance(labels, str):
+        if not isinstance(labels, (Sequence, np.ndarray)) or not builtins.all(isinstance(x, str) for x in labels):
+            raise InvdynTypeError(
+                f"{figure}: `labels` must be None, a run's label (str) or a list of them, "
+                f"got {type(labels).__name__}"
+            )
     if not found:
-        raise InvdynError(
+        raise InvdynValueError(
             f"{figure} needs `{kind}/<label>` signals; {r.name or 'this result'} has none "
             f"(its signals: {_kinds(r)})"
         )
@@ -109,7 +129,7 @@ def _group(r: RunResult, kind: str, labels: Optional[Sequence[str]], figure: str
         labels = [labels]
     missing = [x for x in labels if x not in found]
     if missing:
-        raise InvdynError(
+        raise InvdynValueError(
             f"no `{kind}/` signal for {', '.join(map(repr, missing))} "
             f"(available: {', '.join(map(repr, found))})"
         )
@@ -122,13 +142,21 @@ def _joint_list(joints: Optional[Sequence[int]], n: int) -> List[int]:
         return list(range(1, n + 1))
     if isinstance(joints, (int, np.integer)):
         joints = [int(joints)]
+    if not isinstance(joints, (Sequence, np.ndarray)) or isinstance(joints, str):
+        raise InvdynTypeError(
+            f"`joints` must be None, a joint number (int, from 1) or a list of them, got {type(joints).__name__}"
+        )
     out = []
     for j in joints:
-        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 1 <= j <= n:
-            raise InvdynError(f"joints are numbered 1..{n}, got {j!r}")
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)):
+            raise InvdynTypeError(
+                f"`joints` must hold joint numbers (int, from 1), got {type(j).__name__} {j!r}"
+            )
+        if not 1 <= j <= n:
+            raise InvdynValueError(f"joints are numbered 1..{n}, got {j!r}")
         out.append(int(j))
     if not out:
-        raise InvdynError("`joints` is empty")
+        raise InvdynValueError("`joints` is empty")
     return out
 
 
@@ -277,8 +305,11 @@ def cycles(
     (``labels``: a selection). ``kind="task_cycles"`` plots the task-space error (mm) of
     the ``task_cycles/<label>`` signals instead, one subplot per axis x, y, z
     (``joints`` then selects among 1, 2, 3 = x, y, z)."""
+    if not isinstance(kind, str):
+        raise InvdynTypeError(f"plot.cycles: `kind` must be 'cycles' or 'task_cycles', got {type(kind).__name__}")
     if kind not in ("cycles", "task_cycles"):
-        raise InvdynError(f"kind must be 'cycles' or 'task_cycles', got {kind!r}")
+        raise InvdynValueError(f"kind must be 'cycles' or 'task_cycles', got {kind!r}")
+    _check_save(save, "plot.cycles")
     r = _result(result)
     task = kind == "task_cycles"
     found = _group(r, kind, labels, "plot.cycles")
@@ -323,6 +354,8 @@ def joints(
     """Joint angles against time, each ``joints/<label>`` with ``joints/desired`` (black,
     dashed, on top): one subplot per joint (``joints``: 1-based numbers, default all; the
     thesis' Figures 5.4-5.7 show joint 2). See :func:`joint_errors` for the difference."""
+    _check_flag("degrees", degrees, "plot.joints")
+    _check_save(save, "plot.joints")
     r = _result(result)
     found, desired, js = _joint_signals(r, joints, labels, "plot.joints")
     t, xlabel = _time(r, len(next(iter(found.values()))))
@@ -351,10 +384,12 @@ def joint_errors(
 ) -> Figure:
     """Tracking error ``joints/desired - joints/<label>`` against time: one subplot per
     joint (``joints``: 1-based numbers, default all), one line per run."""
+    _check_flag("degrees", degrees, "plot.joint_errors")
+    _check_save(save, "plot.joint_errors")
     r = _result(result)
     found, desired, js = _joint_signals(r, joints, labels, "plot.joint_errors")
     if desired is None:
-        raise InvdynError(
+        raise InvdynValueError(
             f"plot.joint_errors needs `joints/desired` of the shape of `joints/<label>`; "
             f"{r.name or 'this result'} has {'none' if 'joints/desired' not in r.signals else 'another shape'}"
         )
@@ -373,12 +408,19 @@ def joint_errors(
 
 
 def _planes(plane: Union[str, Sequence[str]]) -> List[str]:
+    if not isinstance(plane, (str, Sequence)):
+        raise InvdynTypeError(
+            f"plot.paths: `plane` must be a plane such as 'xy' or 'zy' (str) or a list of them, "
+            f"got {type(plane).__name__}"
+        )
     planes = [plane] if isinstance(plane, str) else list(plane)
     for p in planes:
+        if not isinstance(p, str):
+            raise InvdynTypeError(f"plot.paths: `plane` must hold planes such as 'xy' (str), got {type(p).__name__}")
         if not (isinstance(p, str) and len(p) == 2 and p[0] in _AXES and p[1] in _AXES and p[0] != p[1]):
-            raise InvdynError(f"plane must be two of x, y, z such as 'xy' or 'zy', got {p!r}")
+            raise InvdynValueError(f"plane must be two of x, y, z such as 'xy' or 'zy', got {p!r}")
     if not planes:
-        raise InvdynError("`plane` is empty")
+        raise InvdynValueError("`plane` is empty")
     return planes
 
 
@@ -394,6 +436,7 @@ def paths(
     dashed, on top), projected on ``plane``: ``"xy"`` (horizontal x, vertical y),
     ``"zy"``, ... or several, e.g. ``["xy", "zy"]`` as the thesis' Figures 6.6, 6.7.
     See :func:`path_errors` for the distance between them."""
+    _check_save(save, "plot.paths")
     r = _result(result)
     found = _group(r, "path", labels, "plot.paths")
     planes = _planes(plane)
@@ -425,14 +468,15 @@ def path_errors(
 ) -> Figure:
     """Path error ``|path/desired - path/<label>|`` (mm) against time, one line per run
     (runs whose path has another length than the desired one are left out)."""
+    _check_save(save, "plot.path_errors")
     r = _result(result)
     found = _group(r, "path", labels, "plot.path_errors")
     desired = r.signals.get("path/desired")
     if desired is None:
-        raise InvdynError(f"plot.path_errors needs `path/desired`; {r.name or 'this result'} has none")
+        raise InvdynValueError(f"plot.path_errors needs `path/desired`; {r.name or 'this result'} has none")
     same = {k: v for k, v in found.items() if v.shape == desired.shape}
     if not same:
-        raise InvdynError(
+        raise InvdynValueError(
             f"plot.path_errors needs `path/<label>` signals as long as `path/desired` "
             f"({len(desired)} samples); {r.name or 'this result'} has none"
         )
@@ -459,12 +503,14 @@ def prediction_time(
     """Microseconds per prediction against training points processed, one line per
     learner (``prediction_time/<learner>`` over ``prediction_time/points``; Figure 5.8),
     each with its own marker and line style so coinciding lines stay visible."""
+    _check_flag("log", log, "plot.prediction_time")
+    _check_save(save, "plot.prediction_time")
     r = _result(result)
     points = r.signals.get("prediction_time/points")
     found = r.group("prediction_time")
     found.pop("points", None)
     if points is None or not found:
-        raise InvdynError(
+        raise InvdynValueError(
             "plot.prediction_time needs `prediction_time/points` and "
             f"`prediction_time/<learner>` signals; {r.name or 'this result'} has "
             f"{'none' if points is None else 'no learner'} (its signals: {_kinds(r)})"
@@ -497,10 +543,11 @@ def prediction_time(
 @_styled
 def table(result: ResultLike, *, save: Optional[_PathLike] = None) -> Figure:
     """The result's table as a figure: every cell ``ours (thesis)``."""
+    _check_save(save, "plot.table")
     r = _result(result)
     t = r.table
     if not t.rows or not t.columns:
-        raise InvdynError(f"{r.name or 'this result'} has an empty table")
+        raise InvdynValueError(f"{r.name or 'this result'} has an empty table")
     cells = [
         [f"{_cell(row['ours'][c], row['sd'][c])} ({_cell(row['thesis'][c])})" for c in t.columns]
         for row in t.rows
@@ -525,6 +572,8 @@ def all(result: ResultLike, folder: _PathLike) -> Dict[str, Tuple[Path, Path]]:
     ``<name>.png`` and ``<name>.pdf``: ``table``, ``cycles``, ``task_cycles``,
     ``joints`` and ``joint_errors``, ``paths_xy``, ``paths_zy`` and ``path_errors``,
     ``prediction_time``. Returns ``{figure name: (png path, pdf path)}``."""
+    if not isinstance(folder, (str, os.PathLike)):
+        raise InvdynTypeError(f"plot.all: `folder` must be a path (str or os.PathLike), got {type(folder).__name__}")
     r = _result(result)
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
