@@ -545,12 +545,35 @@ fn robots_lists_the_shipped_robots_with_their_dof() {
         .lines()
         .map(|l| l.split_whitespace().collect())
         .collect();
-    assert_eq!(lines[0], ["name", "dof"]);
-    for name in dy::robot_file::shipped_names() {
+    assert_eq!(lines[0], ["name", "dof", "source"]);
+    let urdfs = dy::robot_file::SHIPPED_URDF.iter().map(|(n, _)| *n);
+    let names: Vec<&str> = dy::robot_file::shipped_names()
+        .into_iter()
+        .chain(urdfs)
+        .collect();
+    assert_eq!(lines.len(), 1 + names.len(), "{out}");
+    for name in &names {
+        // every listed name loads, with the dof shown
         let dof = Model::load(name).unwrap().dof().to_string();
         assert!(
-            lines.contains(&vec![name, dof.as_str()]),
+            lines.iter().any(|l| l[..2] == [*name, dof.as_str()]),
             "{name} {dof} missing from:\n{out}"
+        );
+    }
+    assert!(names.contains(&"puma560.urdf"));
+    // the columns are aligned: dof and source start at the same place on every line
+    let at = |l: &str, w: &str| l.find(w).unwrap();
+    let first = out.lines().next().unwrap();
+    for l in out.lines().skip(1) {
+        let dof_end = at(first, "dof") + 3;
+        assert!(
+            l[..dof_end].ends_with(|c: char| c.is_ascii_digit()),
+            "{out}"
+        );
+        let source = &l[at(first, "source")..];
+        assert!(
+            source.starts_with("robot file") || source.starts_with("URDF"),
+            "{out}"
         );
     }
 }

@@ -23,7 +23,8 @@ pub enum Command {
     /// of a CSV of joint states.
     #[command(after_long_help = AFTER_DYNAMICS_HELP)]
     Dynamics(DynamicsArgs),
-    /// List the robots shipped with invdyn and their degrees of freedom.
+    /// List the robots shipped with invdyn (each name `--robot` accepts, the shipped URDF
+    /// included) and their degrees of freedom.
     Robots,
     /// Train a learner on a CSV file and report its nMSE on another.
     Fit(FitArgs),
