@@ -291,3 +291,61 @@ fn tempdir(what: &str) -> std::path::PathBuf {
     assert!(!Path::new(&d).exists());
     d
 }
+
+#[test]
+fn the_cli_runs_a_sweep_file_and_refuses_bad_ones() {
+    let dir = tempdir("cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("s.toml");
+    std::fs::write(
+        &file,
+        ch4_sweep(
+            "controllers = [\"PD\", \"CT\"]\nsamples = 2",
+            "[[axis]]\nname = \"payload\"\ntarget = \"payload.mass\"\nuniform = [0.0, 1.0]\n",
+        ),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let bin = env!("CARGO_BIN_EXE_invdyn");
+    let r = std::process::Command::new(bin)
+        .args(["sweep", file.to_str().unwrap(), "--quick", "--csv", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(
+        stdout.contains("| all |") && stdout.contains("| PD | CT |"),
+        "{stdout}"
+    );
+    for f in [
+        "rows.parquet",
+        "rows.csv",
+        "summary.md",
+        "summary.json",
+        "sweep.toml",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["rows"], 4);
+    assert_eq!(summary["failed"], 0);
+    // A bad definition: exit status 1, the key named, nothing written.
+    std::fs::write(&file, ch4_sweep("controllers = [\"PD\"]\nsamples = 0", "")).unwrap();
+    let bad_out = dir.join("bad");
+    let r = std::process::Command::new(bin)
+        .args(["sweep", file.to_str().unwrap(), "--out"])
+        .arg(&bad_out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("`samples` = 0"), "{stderr}");
+    assert!(!bad_out.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -374,7 +374,63 @@ pub fn run(plan: &SweepPlan, opts: &SweepOptions) -> Result<SweepOutcome, Experi
     })
 }
 
-/// The summary as markdown: the main metrics per controller, then per axis bin.
+/// `mean ± sd` of `metric` per controller (columns) and bin (rows; one row without
+/// bins), from a summary; `/` where there is no value.
+pub fn pivot(t: &SummaryTable, metric: &str, controllers: &[String]) -> String {
+    let mut bins: Vec<Option<String>> = Vec::new();
+    for r in t.rows.iter().filter(|r| r.metric == metric) {
+        if !bins.contains(&r.bin) {
+            bins.push(r.bin.clone());
+        }
+    }
+    let first = t.axis.clone().unwrap_or_default();
+    let mut s = format!("| {first} | {} |\n|---|", controllers.join(" | "));
+    s.push_str(&"---|".repeat(controllers.len()));
+    s.push('\n');
+    for b in &bins {
+        s.push_str(&format!("| {} |", b.as_deref().unwrap_or("all")));
+        for c in controllers {
+            let cell = t
+                .rows
+                .iter()
+                .find(|r| r.metric == metric && &r.group == c && &r.bin == b)
+                .and_then(|r| match (r.stats.mean, r.stats.sd) {
+                    (Some(m), Some(sd)) => Some(format!("{} ± {}", sig(m), sig(sd))),
+                    (Some(m), None) => Some(sig(m)),
+                    _ => None,
+                })
+                .unwrap_or_else(|| "/".into());
+            let failed = t
+                .rows
+                .iter()
+                .find(|r| r.metric == metric && &r.group == c && &r.bin == b)
+                .map_or(0, |r| r.stats.failed);
+            if failed > 0 {
+                s.push_str(&format!(" {cell} ({failed} failed) |"));
+            } else {
+                s.push_str(&format!(" {cell} |"));
+            }
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Three significant digits (plain notation between 1e-3 and 1e5).
+fn sig(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    let a = x.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{x:.2e}");
+    }
+    let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
+/// The summary as markdown: `task_mm` and `joint_deg` (mean ± sd) per controller,
+/// overall and per axis bin, then every statistic of every metric.
 fn markdown(
     plan: &SweepPlan,
     overall: &SummaryTable,
@@ -383,14 +439,19 @@ fn markdown(
     rows: usize,
 ) -> String {
     let f = &plan.sweep.file;
+    let c = &f.controllers;
     let mut s = format!(
-        "# Sweep `{}`{}\n\n{}\n\nBase `{}`, {} samples ({:?} sampler, seed {}{}), {} rows, {} failed.\n\n## Per controller\n\n{}\n",
+        "# Sweep `{}`{}\n\n{}\n\nBase `{}`, {} samples ({} sampler, seed {}{}), {} rows, {} failed.\n\n",
         f.name,
         if plan.quick { " (quick)" } else { "" },
         f.description,
         plan.base.origin,
         plan.samples.len(),
-        f.sampler,
+        match f.sampler {
+            super::definition::Sampler::Random => "random",
+            super::definition::Sampler::LatinHypercube => "Latin hypercube",
+            super::definition::Sampler::Grid => "grid",
+        },
         f.seed,
         if plan.quick {
             ", the base's --quick durations"
@@ -399,10 +460,26 @@ fn markdown(
         },
         rows,
         failed,
-        overall.to_markdown()
     );
-    for (axis, t) in by_axis {
-        s.push_str(&format!("\n## By `{axis}`\n\n{}\n", t.to_markdown()));
+    for (metric, what) in [
+        (
+            "task_mm",
+            "RMS tool position error over the measured cycle, mm",
+        ),
+        (
+            "joint_deg",
+            "RMS joint error over the last cycle (mean over joints), deg",
+        ),
+    ] {
+        s.push_str(&format!(
+            "## `{metric}`: {what} (mean ± sd)\n\n{}",
+            pivot(overall, metric, c)
+        ));
+        for (axis, t) in by_axis {
+            s.push_str(&format!("\nBy `{axis}`:\n\n{}", pivot(t, metric, c)));
+        }
+        s.push('\n');
     }
+    s.push_str(&format!("## Every metric\n\n{}\n", overall.to_markdown()));
     s
 }
