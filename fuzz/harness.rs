@@ -40,6 +40,7 @@ pub const TARGETS: &[(&str, Harness)] = &[
     ("learner_config", learner_config),
     ("saved_model", saved_model),
     ("experiment", experiment),
+    ("sweep", sweep),
 ];
 
 fn text(data: &[u8]) -> Option<&str> {
@@ -296,4 +297,19 @@ pub fn experiment(data: &[u8]) {
         ..Default::default()
     };
     let _ = invdyn::experiments::check(text, &opts);
+}
+
+/// A sweep definition (`invdyn sweep FILE`): checked whole as `invdyn sweep` checks it
+/// (its keys, its base with `[set]`, the base at every axis' extremes, the plant with
+/// the largest errors); an accepted sweep's samples must all be finite. Nothing is
+/// simulated.
+pub fn sweep(data: &[u8]) {
+    let Some(text) = text(data) else {
+        return;
+    };
+    if let Ok(plan) = invdyn::experiments::sweep::SweepPlan::prepare(text, None, true) {
+        for s in &plan.samples {
+            assert_finite("sweep sample", &s.values);
+        }
+    }
 }

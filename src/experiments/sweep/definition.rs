@@ -367,6 +367,12 @@ impl AxisSpec {
             }
         }
         let (lo, hi) = distribution.range();
+        if !(lo.is_finite() && hi.is_finite() && (hi - lo).is_finite()) {
+            return Err(bad(format!(
+                "`{at}` ({}) spans [{lo}, {hi}]: its values and their range must be finite numbers",
+                self.name
+            )));
+        }
         let need = |ok: bool, what: &str| {
             if ok {
                 Ok(())
