@@ -11,6 +11,8 @@
 //!   its Metadata records and run segments.
 //! * [`experiments`]: the thesis' experiments (`invdyn.experiments()`, `invdyn.run(...)`
 //!   through `experiments::run_experiment`), run with the GIL released.
+//! * [`sweep`]: Monte Carlo sweeps (`invdyn.sweep(...)`): a checked definition
+//!   (`sweep_prepare`) whose samples run with the GIL released, whole or in chunks.
 //!
 //! Errors ([`error`], the one bridge): every core error and every bad value (wrong
 //! shape, NaN, unknown parameter) raises `invdyn.InvdynValueError` (a `ValueError`), an
@@ -28,6 +30,7 @@ pub mod learners;
 pub mod log;
 mod params;
 pub mod robot;
+pub mod sweep;
 
 use pyo3::prelude::*;
 
@@ -53,5 +56,10 @@ fn _invdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(log::read_log, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::experiments, m)?)?;
     m.add_function(wrap_pyfunction!(experiments::run_experiment, m)?)?;
+    m.add_class::<sweep::PySweepPlan>()?;
+    m.add_function(wrap_pyfunction!(sweep::sweeps, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_definition, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_toml_from_json, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_prepare, m)?)?;
     Ok(())
 }

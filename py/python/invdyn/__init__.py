@@ -19,6 +19,9 @@ algorithm lives in Python.
 * :func:`experiments`, :func:`run` -- the thesis' experiments: ``run(name, quick=True)``
   returns a :class:`RunResult` with the table, the JSON summary and the signals as numpy
   arrays; :mod:`invdyn.plot` draws the thesis' figures from it (needs matplotlib).
+* :func:`sweeps`, :func:`sweep` -- Monte Carlo sweeps: ``sweep(spec, backend="local" |
+  "ray", address=None)`` returns a pandas DataFrame, one row per (sample, controller);
+  :func:`invdyn.plot.sweep_box` and :func:`invdyn.plot.sweep_band` draw it.
 
 Every method takes one sample (shape ``(n,)``) or a batch (``(N, n)``, rows are samples).
 Every error is an :class:`InvdynError` (an ``Exception``) and the builtin a Python user
@@ -47,6 +50,7 @@ from ._invdyn import (
 )
 from ._log import Log, read_log
 from ._run import RunResult, Table, run
+from ._sweep import sweep, sweeps
 
 if TYPE_CHECKING:
     from . import plot as plot
@@ -71,6 +75,8 @@ __all__ = [
     "experiments",
     "read_log",
     "run",
+    "sweep",
+    "sweeps",
 ]
 
 

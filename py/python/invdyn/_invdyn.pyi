@@ -18,12 +18,17 @@ __all__ = [
     "Robot",
     "Sogp",
     "Spgp",
+    "SweepPlan",
     "__git_commit__",
     "__version__",
     "_config_keys",
     "experiments",
     "read_log",
     "run_experiment",
+    "sweep_definition",
+    "sweep_prepare",
+    "sweep_toml_from_json",
+    "sweeps",
 ]
 __version__: str
 __git_commit__: Optional[str]
@@ -391,3 +396,73 @@ def run_experiment(
     ``True`` for a bar on stderr, or ``f(done, total, message)`` called as the run
     advances (its first exception is raised after the run). Use :func:`invdyn.run`,
     which wraps the result in a :class:`invdyn.RunResult`."""
+
+def sweeps() -> Dict[str, str]:
+    """``{name: description}`` of every shipped sweep (``experiments/sweeps/*.toml``)."""
+
+def sweep_definition(source: str) -> Tuple[str, Optional[str]]:
+    """``(toml_text, base_dir)`` of a shipped sweep (by name) or a sweep file (by path);
+    ``base_dir`` is the file's folder (``None`` for a shipped sweep)."""
+
+def sweep_toml_from_json(json: str) -> str:
+    """TOML text of a sweep definition given as JSON (``json.dumps(dict)``); ``null`` is
+    refused."""
+
+def sweep_prepare(spec: str, base_dir: Optional[str] = None, quick: bool = False) -> "SweepPlan":
+    """Parses and checks a sweep definition (TOML text) as ``invdyn sweep`` does, before
+    any sample runs. Use :func:`invdyn.sweep`."""
+
+_SweepColumns = Dict[str, Union[npt.NDArray[np.int64], _Array, List[str]]]
+"""``{column: values}``: int64 arrays (``sample``, ``seed``), lists of ``str``
+(``controller``, ``status``), float64 arrays with NaN for null (values, metrics)."""
+
+@final
+class SweepPlan:
+    """A checked sweep definition (immutable; pickled as its definition)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def description(self) -> str: ...
+    @property
+    def base(self) -> str:
+        """The base experiment (a shipped name or the path it was read from)."""
+    @property
+    def text(self) -> str:
+        """The definition's TOML text."""
+    @property
+    def base_dir(self) -> Optional[str]: ...
+    @property
+    def quick(self) -> bool: ...
+    @property
+    def n_samples(self) -> int: ...
+    @property
+    def controllers(self) -> List[str]: ...
+    @property
+    def axes(self) -> List[Tuple[str, List[str]]]:
+        """``(axis, [value columns])`` in order (a per-joint axis: one column per joint)."""
+    @property
+    def grid_axes(self) -> List[str]:
+        """The axes drawn from a grid."""
+    @property
+    def value_columns(self) -> List[str]: ...
+    @property
+    def columns(self) -> List[Tuple[str, Literal["int", "float", "text"]]]:
+        """Every column of the rows, in order, with its type."""
+    @property
+    def metrics(self) -> Dict[str, str]:
+        """``{metric column: meaning}``."""
+    def run_samples(self, indices: List[int], workers: Optional[int] = None) -> _SweepColumns:
+        """The rows of the samples ``indices`` (pool of ``workers`` threads, 0: every core;
+        GIL released), in sample and controller order."""
+    def run(
+        self,
+        workers: Optional[int] = None,
+        out: Optional[_PathLike] = None,
+        csv: bool = False,
+        fresh: bool = False,
+        progress: Union[None, bool, Callable[[int, int, str], Any]] = None,
+    ) -> Dict[str, Any]:
+        """The whole sweep on this machine's pool (``out``: outputs and resume, as
+        ``invdyn sweep --out``): ``{"rows": columns, "curves": columns, "markdown": str,
+        "ran": int, "failed": int}``."""

@@ -21,6 +21,10 @@ summary dict, or the path of a ``summary.json`` (or of the folder holding it) wr
 * :func:`prediction_time` -- time of one prediction (µs) against training points
   processed (Figure 5.8; ``prediction_time/points``, ``prediction_time/<learner>``).
 * :func:`table` -- the table, ours beside the thesis' numbers.
+* :func:`sweep_box` -- a sweep's error distributions per controller (box or violin
+  plots), overall or per bin of an axis (the DataFrame of :func:`invdyn.sweep` or its
+  ``rows.parquet``).
+* :func:`sweep_band` -- a sweep's mean +- sd of a metric per controller against an axis.
 * :func:`all` -- every figure the result's signals support, written into a folder as
   PNG and PDF.
 
@@ -69,6 +73,8 @@ __all__ = [
     "paths",
     "prediction_time",
     "style",
+    "sweep_band",
+    "sweep_box",
     "table",
 ]
 
@@ -604,3 +610,302 @@ def all(result: ResultLike, folder: _PathLike) -> Dict[str, Tuple[Path, Path]]:
             fig.savefig(pdf)
         written[name] = (png, pdf)
     return written
+
+
+# -- sweeps -------------------------------------------------------------------------
+
+#: The labels of a sweep's metric columns (``docs/sweeps.md``): what and unit.
+SWEEP_METRICS: Dict[str, str] = {
+    "task_mm": "RMS position error [mm]",
+    "task_deg": "RMS orientation error [deg]",
+    "joint_deg": "RMS joint error [deg]",
+    "joint_max_deg": "largest RMS joint error [deg]",
+    "initial_joint_deg": "first-cycle RMS joint error [deg]",
+    "tick_mean_us": "mean tick [µs]",
+    "tick_p99_us": "99th percentile tick [µs]",
+    "tick_max_us": "longest tick [µs]",
+    "overruns": "overruns [ticks]",
+    "fallbacks": "fallbacks [ticks]",
+    "updates": "learner updates [samples]",
+}
+# Units of other columns by the end of their name (a value column `payload_kg`).
+_SUFFIX_UNITS = {"mm": "mm", "deg": "deg", "us": "µs", "kg": "kg", "s": "s", "m": "m", "hz": "Hz", "rad": "rad"}
+_SWEEP_FIXED = ("sample", "controller", "seed", "status")
+
+
+def _column_label(name: str) -> str:
+    """`payload_kg` -> `payload [kg]`, `mass_2` -> `mass 2`, a metric its label."""
+    if name in SWEEP_METRICS:
+        return SWEEP_METRICS[name]
+    words = name.split("_")
+    if len(words) > 1 and words[-1].lower() in _SUFFIX_UNITS:
+        return f"{' '.join(words[:-1])} [{_SUFFIX_UNITS[words[-1].lower()]}]"
+    return " ".join(words)
+
+
+def _sweep_rows(rows: Any, figure: str) -> Any:
+    """A sweep's rows: a DataFrame from :func:`invdyn.sweep`, or the path of a
+    ``rows.parquet`` (or of the ``out`` folder holding it)."""
+    import pandas as pd
+
+    if isinstance(rows, (str, os.PathLike)):
+        p = Path(rows)
+        if p.is_dir():
+            p = p / "rows.parquet"
+        try:
+            df = pd.read_parquet(p)
+        except (OSError, ValueError, ImportError) as e:
+            raise InvdynValueError(f"cannot read the sweep's rows {p}: {e}") from e
+        df.attrs.setdefault("sweep", p.parent.name)
+        rows = df
+    if not isinstance(rows, pd.DataFrame):
+        raise InvdynTypeError(
+            f"{figure} needs the DataFrame of invdyn.sweep or the path of a rows.parquet, "
+            f"got {type(rows).__name__}"
+        )
+    if "controller" not in rows.columns:
+        raise InvdynValueError(f"{figure} needs a `controller` column (the rows of invdyn.sweep)")
+    return rows
+
+
+def _metric_column(df: Any, metric: str, figure: str) -> None:
+    if metric not in df.columns or metric in _SWEEP_FIXED:
+        known = [c for c in SWEEP_METRICS if c in df.columns]
+        raise InvdynValueError(f"{figure}: no metric column {metric!r} (metrics: {', '.join(known)})")
+
+
+def _axis_column(df: Any, axis: str, figure: str) -> str:
+    """The value column of `axis` (a per-joint axis needs its joint: `mass_2`)."""
+    if isinstance(axis, str) and axis in df.columns and axis not in ("controller", "status"):
+        return axis
+    values = [c for c in df.columns if c not in _SWEEP_FIXED and c not in SWEEP_METRICS]
+    joints = [c for c in values if isinstance(axis, str) and c.startswith(f"{axis}_")]
+    hint = f" (a per-joint axis: one of {', '.join(joints)})" if joints else ""
+    raise InvdynValueError(f"{figure}: no value column {axis!r}{hint}; columns: {', '.join(values)}")
+
+
+def _controllers(df: Any, controllers: Optional[Sequence[str]]) -> List[str]:
+    """The controllers in the rows' order (`controllers`: a selection)."""
+    present = list(dict.fromkeys(df["controller"]))
+    if controllers is None:
+        return present
+    if isinstance(controllers, str):
+        controllers = [controllers]
+    missing = [c for c in controllers if c not in present]
+    if missing:
+        raise InvdynValueError(f"no rows of {', '.join(map(repr, missing))} (controllers: {', '.join(map(repr, present))})")
+    return list(controllers)
+
+
+def _format_edge(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def _bins(df: Any, column: str, bins: int) -> Tuple[_Array, List[str], _Array, bool]:
+    """`(bin of each row, bin labels, bin centres, grid)`: one bin per value of a grid axis
+    (the sweep's `grid_axes`, or a column with at most `bins` distinct values), else
+    `bins` equal-width bins over the values' range."""
+    if isinstance(bins, bool) or not isinstance(bins, (int, np.integer)) or bins < 1:
+        raise InvdynValueError(f"`bins` must be an integer >= 1, got {bins!r}")
+    x = df[column].to_numpy(dtype=float)
+    finite = x[np.isfinite(x)]
+    if finite.size == 0:
+        raise InvdynValueError(f"the column {column!r} has no values")
+    distinct = np.unique(finite)
+    grid_axes = df.attrs.get("grid_axes")
+    is_grid = column in grid_axes if grid_axes is not None else len(distinct) <= bins
+    if is_grid:
+        index = np.searchsorted(distinct, x)
+        index[~np.isfinite(x)] = -1
+        return index, [_format_edge(v) for v in distinct], distinct, True
+    lo, hi = float(finite.min()), float(finite.max())
+    if hi <= lo:
+        hi = lo + 1.0
+    edges = np.linspace(lo, hi, int(bins) + 1)
+    index = np.clip(np.floor((x - lo) / (hi - lo) * bins), 0, bins - 1).astype(int)
+    index[~np.isfinite(x)] = -1
+    labels = [f"{_format_edge(a)}-{_format_edge(b)}" for a, b in zip(edges[:-1], edges[1:])]
+    return index, labels, 0.5 * (edges[:-1] + edges[1:]), False
+
+
+def _sweep_title(fig: Figure, df: Any, what: str) -> None:
+    name = df.attrs.get("sweep") or ""
+    text = f"{name}: {what}" if name else what
+    if name and 0.068 * len(text) > fig.get_figwidth():
+        text = f"{name}:\n{what}"
+    fig.suptitle(text)
+
+
+def _failed_note(ax: Axes, failed: int, total: int) -> None:
+    """Says under the x label how many runs had no value (failed, not drawn)."""
+    if failed:
+        ax.set_xlabel(f"{ax.get_xlabel()}\n({failed} of {total} runs failed, not shown)")
+
+
+def _distribution(
+    ax: Axes, data: List[_Array], positions: List[float], width: float, colour: str, kind: str, label: Optional[str]
+) -> None:
+    """Box or violin plots of `data` at `positions` in `colour`, the mean a white diamond."""
+    keep = [(d, p) for d, p in zip(data, positions) if len(d)]
+    if not keep:
+        return
+    ds, ps = [d for d, _ in keep], [p for _, p in keep]
+    if kind == "violin":
+        parts = ax.violinplot(ds, positions=ps, widths=width, showextrema=False, showmedians=True)
+        for k, body in enumerate(parts["bodies"]):
+            body.set_facecolor(colour)
+            body.set_edgecolor(colour)
+            body.set_alpha(0.45)
+            if k == 0 and label is not None:
+                body.set_label(label)
+        parts["cmedians"].set_color(colour)
+        parts["cmedians"].set_linewidth(1.2)
+    else:
+        b = ax.boxplot(
+            ds, positions=ps, widths=width, patch_artist=True, manage_ticks=False,
+            medianprops=dict(color="black", linewidth=1.0),
+            flierprops=dict(marker="o", markersize=2.0, markerfacecolor=colour, markeredgecolor=colour, alpha=0.6),
+            whiskerprops=dict(color=colour), capprops=dict(color=colour),
+        )
+        for k, box in enumerate(b["boxes"]):
+            box.set_facecolor(colour)
+            box.set_alpha(0.55)
+            box.set_edgecolor(colour)
+            if k == 0 and label is not None:
+                box.set_label(label)
+    ax.plot(ps, [float(np.mean(d)) for d in ds], linestyle="none", marker="D", markersize=3.0,
+            markerfacecolor="white", markeredgecolor="black", markeredgewidth=0.6, zorder=5)
+
+
+@_styled
+def sweep_box(
+    rows: Any,
+    metric: str = "task_mm",
+    axis: Optional[str] = None,
+    *,
+    kind: str = "box",
+    bins: int = 4,
+    controllers: Optional[Sequence[str]] = None,
+    log: bool = False,
+    save: Optional[_PathLike] = None,
+) -> Figure:
+    """The distribution of ``metric`` (default ``task_mm``) over a sweep's samples, per
+    controller, as box plots (``kind="violin"``: violins), the mean a white diamond.
+    ``rows``: the DataFrame of :func:`invdyn.sweep`, or a ``rows.parquet`` (or its
+    folder). With ``axis`` (a value column, e.g. ``"error_set"``, ``"payload_kg"``;
+    a per-joint axis by joint, ``"mass_2"``), one group of boxes per bin of that axis:
+    one bin per value of a grid axis, else ``bins`` equal-width bins. Runs that failed
+    (NaN) are left out, and counted on the figure. ``log`` puts the metric on a log
+    scale (controllers whose errors differ by orders of magnitude)."""
+    if kind not in ("box", "violin"):
+        raise InvdynValueError(f"kind must be 'box' or 'violin', got {kind!r}")
+    df = _sweep_rows(rows, "plot.sweep_box")
+    _metric_column(df, metric, "plot.sweep_box")
+    ctls = _controllers(df, controllers)
+    y = df[metric].to_numpy(dtype=float)
+    ok = np.isfinite(y)
+    by_ctl = df["controller"].to_numpy()
+    total = int(np.isin(by_ctl, ctls).sum())
+    failed = int((~ok & np.isin(by_ctl, ctls)).sum())
+    what = "violins" if kind == "violin" else "boxes"
+    if axis is None:
+        fig = Figure(figsize=(COLUMN, 2.6 + 0.6), layout="constrained")
+        ax = fig.subplots()
+        ax.grid(False, axis="x")
+        for k, c in enumerate(ctls):
+            _distribution(ax, [y[(by_ctl == c) & ok]], [float(k)], 0.6, _COLOURS[k % len(_COLOURS)], kind, None)
+        ax.set_xticks(range(len(ctls)))
+        ax.set_xticklabels(ctls, rotation=30 if sum(len(c) for c in ctls) > 28 else 0,
+                           ha="right" if sum(len(c) for c in ctls) > 28 else "center")
+        ax.set_xlim(-0.6, len(ctls) - 0.4)
+        ax.set_xlabel("controller")
+        title = f"{_column_label(metric).split(' [')[0]} per controller"
+        axes = [ax]
+    else:
+        column = _axis_column(df, axis, "plot.sweep_box")
+        index, labels, _, grid = _bins(df, column, bins)
+        nb = len(labels)
+        fig = Figure(figsize=(PAGE if nb * len(ctls) > 8 else COLUMN * 1.3, 2.6 + 0.9), layout="constrained")
+        ax = fig.subplots()
+        ax.grid(False, axis="x")
+        width = 0.8 / len(ctls)
+        for k, c in enumerate(ctls):
+            sel = (by_ctl == c) & ok
+            data = [y[sel & (index == b)] for b in range(nb)]
+            positions = [b - 0.4 + width * (k + 0.5) for b in range(nb)]
+            _distribution(ax, data, positions, 0.85 * width, _COLOURS[k % len(_COLOURS)], kind, c)
+        for b in range(1, nb):
+            ax.axvline(b - 0.5, color="#cccccc", linewidth=0.5, zorder=0)
+        ax.set_xticks(range(nb))
+        ax.set_xticklabels(labels)
+        ax.set_xlim(-0.5, nb - 0.5)
+        ax.set_xlabel(_column_label(column) + ("" if grid else f" ({nb} equal-width bins)"))
+        title = f"{_column_label(metric).split(' [')[0]} against {_column_label(column).split(' [')[0]}"
+        axes = [ax]
+        _legend(fig, axes)
+    ax.set_ylabel(_column_label(metric))
+    if log:
+        ax.set_yscale("log")
+    else:
+        ax.set_ylim(bottom=min(0.0, float(np.min(y[ok]))) if ok.any() else 0.0)
+    _failed_note(ax, failed, total)
+    _sweep_title(fig, df, f"{title} ({what})")
+    return _finish(fig, save)
+
+
+@_styled
+def sweep_band(
+    rows: Any,
+    metric: str = "task_mm",
+    axis: Optional[str] = None,
+    *,
+    bins: int = 6,
+    controllers: Optional[Sequence[str]] = None,
+    log: bool = False,
+    save: Optional[_PathLike] = None,
+) -> Figure:
+    """Mean +- one standard deviation of ``metric`` over a sweep's samples against
+    ``axis`` (a value column; a per-joint axis by joint, ``"mass_2"``), one line with its
+    shaded band per controller: at each value of a grid axis, else at the centres of
+    ``bins`` equal-width bins (a bin holding a single run has no band). ``rows``: the
+    DataFrame of :func:`invdyn.sweep`, or a ``rows.parquet`` (or its folder). Failed runs
+    (NaN) are left out and counted on the figure."""
+    df = _sweep_rows(rows, "plot.sweep_band")
+    _metric_column(df, metric, "plot.sweep_band")
+    if axis is None:
+        raise InvdynValueError("plot.sweep_band needs `axis`, the value column to plot against")
+    column = _axis_column(df, axis, "plot.sweep_band")
+    ctls = _controllers(df, controllers)
+    index, labels, centres, grid = _bins(df, column, bins)
+    y = df[metric].to_numpy(dtype=float)
+    ok = np.isfinite(y)
+    by_ctl = df["controller"].to_numpy()
+    fig = Figure(figsize=(COLUMN, 2.6 + 0.9), layout="constrained")
+    ax = fig.subplots()
+    for k, c in enumerate(ctls):
+        sel = (by_ctl == c) & ok
+        xs, mean, sd = [], [], []
+        for b in range(len(labels)):
+            v = y[sel & (index == b)]
+            if len(v):
+                xs.append(centres[b])
+                mean.append(float(np.mean(v)))
+                sd.append(float(np.std(v, ddof=1)) if len(v) > 1 else 0.0)
+        if not xs:
+            continue
+        xa, m, s = np.asarray(xs), np.asarray(mean), np.asarray(sd)
+        colour = _COLOURS[k % len(_COLOURS)]
+        ax.plot(xa, m, color=colour, label=c, **_line(k, len(xa)))
+        lower = np.maximum(m - s, np.nextafter(0, 1)) if log else m - s
+        ax.fill_between(xa, lower, m + s, color=colour, alpha=0.18, linewidth=0)
+    if grid:
+        ax.set_xticks(centres)
+        ax.set_xticklabels(labels)
+    ax.set_xlabel(_column_label(column) + ("" if grid else f" (centres of {len(labels)} bins)"))
+    _failed_note(ax, int((~ok & np.isin(by_ctl, ctls)).sum()), int(np.isin(by_ctl, ctls).sum()))
+    ax.set_ylabel(_column_label(metric) + ", mean ± sd")
+    if log:
+        ax.set_yscale("log")
+    _legend(fig, [ax])
+    _sweep_title(fig, df, f"{_column_label(metric).split(' [')[0]} against {_column_label(column).split(' [')[0]}")
+    return _finish(fig, save)
