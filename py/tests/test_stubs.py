@@ -116,8 +116,17 @@ CLASSES = [
 
 
 def test_the_tables_cover_the_module():
-    assert set(FUNCTIONS) == {"_config_keys", "experiments", "read_log", "run_experiment"}
-    assert set(CLASSES) == {"Robot", "Lwpr", "Sogp", "Spgp", "Gpr", "LearnStep"}
+    assert set(FUNCTIONS) == {
+        "_config_keys",
+        "experiments",
+        "read_log",
+        "run_experiment",
+        "sweeps",
+        "sweep_definition",
+        "sweep_prepare",
+        "sweep_toml_from_json",
+    }
+    assert set(CLASSES) == {"Robot", "Lwpr", "Sogp", "Spgp", "Gpr", "LearnStep", "SweepPlan"}
 
 
 @pytest.mark.parametrize("name", FUNCTIONS)
