@@ -4,18 +4,18 @@
 //! A run's progress goes to stderr as a bar or to a Python callable (see [`Reporter`]).
 
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
 
 use numpy::IntoPyArray;
 use numpy::ndarray::{Array1, Array2};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyString};
+use pyo3::types::{PyDict, PyString};
 use serde_json::Value;
 
-use invdyn::experiments::{EXPERIMENTS, ProgressEvent, ProgressHook, RunOptions};
+use invdyn::experiments::{EXPERIMENTS, RunOptions};
 
 use crate::convert::{from_json, integer, to_py, type_name};
-use crate::error::{OrRaise, lock, raise, type_error};
+use crate::error::{OrRaise, raise, type_error};
+use crate::progress::{Reporter, progress_option};
 
 /// `{name: description}` of every shipped experiment, in the order `invdyn list` shows.
 #[pyfunction]
@@ -96,60 +96,6 @@ fn signals<'py>(py: Python<'py>, summary: &Value) -> PyResult<Bound<'py, PyDict>
     Ok(d)
 }
 
-/// A Python callable `f(done, total, message)` receiving a run's progress, and the
-/// first exception it raised.
-///
-/// The run calls it from its own threads with the GIL released; each call re-acquires
-/// the GIL. Once it has raised, it is not called again; the run goes on to its end and
-/// [`run_experiment`] then raises that exception.
-struct Reporter {
-    callback: Py<PyAny>,
-    error: Mutex<Option<PyErr>>,
-}
-
-impl Reporter {
-    /// The hook of `RunOptions::on_progress` that calls the callback.
-    fn hook(self: &Arc<Self>) -> ProgressHook {
-        let me = Arc::clone(self);
-        Arc::new(move |e: &ProgressEvent<'_>| {
-            // The lock is taken before the GIL, and no lock is taken while holding the
-            // GIL, so that a callback releasing the GIL cannot deadlock another thread.
-            let mut error = lock(&me.error);
-            if error.is_some() {
-                return;
-            }
-            Python::attach(|py| {
-                if let Err(err) = me.callback.call1(py, (e.done, e.total, e.message)) {
-                    *error = Some(err);
-                }
-            });
-        })
-    }
-}
-
-/// `progress`: `None` or `False` (nothing), `True` (a bar on stderr) or a callable.
-fn progress_option(obj: &Bound<'_, PyAny>) -> PyResult<(bool, Option<Arc<Reporter>>)> {
-    if obj.is_none() {
-        return Ok((false, None));
-    }
-    if let Ok(b) = obj.cast::<PyBool>() {
-        return Ok((b.is_true(), None));
-    }
-    if obj.is_callable() {
-        return Ok((
-            false,
-            Some(Arc::new(Reporter {
-                callback: obj.clone().unbind(),
-                error: Mutex::new(None),
-            })),
-        ));
-    }
-    Err(type_error(format!(
-        "`progress` must be None, a bool or a callable f(done, total, message), got {}",
-        type_name(obj)
-    )))
-}
-
 /// Runs a shipped experiment (`invdyn run NAME`) with the GIL released and returns
 /// `{"table": {caption, columns, rows}, "summary": dict, "signals": {name: array},
 /// "log_path": str | None}`. Every argument is checked here: a wrong type raises
@@ -206,7 +152,7 @@ pub fn run_experiment<'py>(
         on_progress: reporter.as_ref().filter(|_| seeds == 1).map(Reporter::hook),
     };
     let outcome = py.detach(move || invdyn::experiments::run(&name, &opts));
-    let callback_error = reporter.and_then(|r| lock(&r.error).take());
+    let callback_error = reporter.and_then(|r| r.take_error());
     let outcome = match (outcome.or_raise(), callback_error) {
         (Ok(o), None) => o,
         (Ok(_), Some(e)) => return Err(e),

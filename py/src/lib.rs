@@ -29,6 +29,7 @@ pub mod experiments;
 pub mod learners;
 pub mod log;
 mod params;
+mod progress;
 pub mod robot;
 pub mod sweep;
 

@@ -11,7 +11,7 @@
 //! there, and `status` says why the run failed).
 
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use numpy::IntoPyArray;
 use numpy::ndarray::Array1;
@@ -22,9 +22,9 @@ use invdyn::experiments::sweep::run::{SweepOptions, definition, rows_table, run}
 use invdyn::experiments::sweep::sample_run::METRICS;
 use invdyn::experiments::sweep::table::{ColumnData, ResultTable};
 use invdyn::experiments::sweep::{SWEEPS, SweepPlan};
-use invdyn::experiments::{ProgressEvent, ProgressHook};
 
-use crate::error::{OrRaise, lock, raise, type_error};
+use crate::error::{OrRaise, raise, type_error};
+use crate::progress::{Reporter, progress_option};
 
 /// `{name: description}` of every shipped sweep (`experiments/sweeps/*.toml`).
 #[pyfunction]
@@ -121,32 +121,6 @@ fn columns<'py>(py: Python<'py>, table: &ResultTable) -> PyResult<Bound<'py, PyD
         }
     }
     Ok(d)
-}
-
-/// A Python callable `f(done, total, message)` receiving a sweep's progress in samples,
-/// and the first exception it raised (then it is not called again; the sweep goes on to
-/// its end and [`PySweepPlan::run`] raises that exception).
-struct Reporter {
-    callback: Py<PyAny>,
-    error: Mutex<Option<PyErr>>,
-}
-
-impl Reporter {
-    fn hook(self: &Arc<Self>) -> ProgressHook {
-        let me = Arc::clone(self);
-        Arc::new(move |e: &ProgressEvent<'_>| {
-            // The lock before the GIL, never the other way round (as `invdyn.run`).
-            let mut error = lock(&me.error);
-            if error.is_some() {
-                return;
-            }
-            Python::attach(|py| {
-                if let Err(err) = me.callback.call1(py, (e.done, e.total, e.message)) {
-                    *error = Some(err);
-                }
-            });
-        })
-    }
 }
 
 /// A checked sweep definition, ready to run (`invdyn._invdyn.sweep_prepare`). Immutable;
@@ -335,25 +309,8 @@ impl PySweepPlan {
     ) -> PyResult<Bound<'py, PyDict>> {
         let workers = workers.map(self::workers).transpose()?.unwrap_or(0);
         let (bar, reporter) = match progress {
+            Some(p) => progress_option(p)?,
             None => (false, None),
-            Some(p) if p.is_none() => (false, None),
-            Some(p) => {
-                if let Ok(b) = p.cast::<PyBool>() {
-                    (b.is_true(), None)
-                } else if p.is_callable() {
-                    (
-                        false,
-                        Some(Arc::new(Reporter {
-                            callback: p.clone().unbind(),
-                            error: Mutex::new(None),
-                        })),
-                    )
-                } else {
-                    return Err(type_error(
-                        "`progress` must be None, a bool or a callable f(done, total, message)",
-                    ));
-                }
-            }
         };
         let opts = SweepOptions {
             quick: self.plan.quick,
@@ -366,7 +323,7 @@ impl PySweepPlan {
         };
         let plan = Arc::clone(&self.plan);
         let outcome = py.detach(move || run(&plan, &opts));
-        let callback_error = reporter.and_then(|r| lock(&r.error).take());
+        let callback_error = reporter.and_then(|r| r.take_error());
         let outcome = match (outcome.or_raise(), callback_error) {
             (Ok(o), None) => o,
             (Ok(_), Some(e)) => return Err(e),
