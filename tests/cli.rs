@@ -582,17 +582,32 @@ fn robots_lists_the_shipped_robots_with_their_dof() {
 fn list_aligns_the_descriptions_after_the_longest_name() {
     let out = ok(&invdyn(&["list"]));
     let names = invdyn::experiments::EXPERIMENTS;
-    let width = names.iter().map(|e| e.name.len()).max().unwrap();
+    let sweeps = invdyn::experiments::sweep::SWEEPS;
+    let width = names
+        .iter()
+        .map(|e| e.name.len())
+        .chain(sweeps.iter().map(|s| s.name.len()))
+        .max()
+        .unwrap();
     assert!(
         width > 10,
         "no name longer than the old 10 columns: the test cannot fail"
     );
     let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(lines.len(), names.len(), "{out}");
-    for (line, e) in lines.iter().zip(names) {
-        assert_eq!(*line, format!("{:<width$}  {}", e.name, e.description));
-        assert_eq!(&line[width..width + 2], "  ", "{line}");
-        assert_ne!(&line[width + 2..width + 3], " ", "{line}");
+    assert_eq!(lines.len(), names.len() + sweeps.len() + 2, "{out}");
+    assert_eq!(lines[0], "experiments (invdyn run NAME):");
+    assert_eq!(lines[names.len() + 1], "sweeps (invdyn sweep NAME):");
+    let entries = names
+        .iter()
+        .map(|e| (e.name, e.description))
+        .chain(sweeps.iter().map(|s| (s.name, s.description)));
+    let listed = lines[1..=names.len()]
+        .iter()
+        .chain(&lines[names.len() + 2..]);
+    for (line, (name, description)) in listed.zip(entries) {
+        assert_eq!(*line, format!("  {name:<width$}  {description}"));
+        assert_eq!(&line[width + 2..width + 4], "  ", "{line}");
+        assert_ne!(&line[width + 4..width + 5], " ", "{line}");
     }
 }
 
