@@ -310,3 +310,182 @@ def test_bad_arguments_raise_value_error(ch4_run):
         invdyn.plot.paths(r, labels=["nope"])
     with pytest.raises(invdyn.InvdynTypeError, match="`result` must be an invdyn.RunResult"):
         invdyn.plot.table(42)
+
+
+# ---------------------------------------------------------------------------------------
+# Every figure of `plot.all` on real quick results, checked against the signals' units
+# (src/experiments/mod.rs, "Signals"): one quick run per experiment, shared by its tests.
+
+QUICK = ["ch4-sim1", "ch4-generalisation", "ch5-full-prior", "ch5-prediction-time", "ch6-pd", "ch6-payload", "ch6-init"]
+
+
+@pytest.fixture(scope="module")
+def quick_runs(ch4_run, ch5_run):
+    """Quick results by name, each run once for the module (ch4-sim1, ch5-full-prior
+    from the session's fixtures)."""
+    cache = {"ch4-sim1": ch4_run[0], "ch5-full-prior": ch5_run}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = invdyn.run(name, quick=True)
+        return cache[name]
+
+    return get
+
+
+def check_cycles(r, fig):
+    found = r.group("cycles")
+    n = max(v.shape[1] for v in found.values())
+    assert suptitle(fig) == f"{r.name}: joint space per-cycle RMS error"
+    assert titles(fig) == [f"Joint {j}" for j in range(1, n + 1)]
+    assert ylabels(fig) == {"RMS error [deg]"}  # cycles/<label>: (C, n) deg
+    assert xlabels(fig) == {"cycle"}
+    assert set(legend_labels(fig)) == set(found)
+    for ax, j in zip(visible_axes(fig), range(n)):
+        for ln in ax.get_lines():
+            v = found[ln.get_label()]
+            np.testing.assert_array_equal(ln.get_ydata(), v[:, j])
+            np.testing.assert_array_equal(ln.get_xdata(), np.arange(1, len(v) + 1))
+
+
+def check_task_cycles(r, fig):
+    found = r.group("task_cycles")
+    assert suptitle(fig) == f"{r.name}: task space per-cycle RMS error"
+    assert titles(fig) == ["x", "y", "z"]
+    assert ylabels(fig) == {"RMS error [mm]"}  # task_cycles/<label>: (C, 3) mm
+    assert xlabels(fig) == {"cycle"}
+    assert set(legend_labels(fig)) == set(found)
+    for ax, i in zip(visible_axes(fig), range(3)):
+        for ln in ax.get_lines():
+            np.testing.assert_array_equal(ln.get_ydata(), found[ln.get_label()][:, i])
+
+
+def time_label(r, length):
+    """What the x axis of a trace must say: seconds when the result has `time`."""
+    t = r.signals.get("time")
+    assert t is not None and len(t) == length, f"{r.name}: no `time` for its {length} samples"
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0.0)
+    return "time [s]"
+
+
+def check_joints(r, fig):
+    found = r.group("joints")
+    n = r.signals["joints/desired"].shape[1]
+    assert suptitle(fig) == f"{r.name}: joint space tracking"
+    assert titles(fig) == [f"Joint {j}" for j in range(1, n + 1)]
+    assert ylabels(fig) == {"angle [deg]"}  # joints/<label>: (N, n) rad, drawn in deg
+    assert xlabels(fig) == {time_label(r, len(r.signals["joints/desired"]))}
+    assert set(legend_labels(fig)) == set(found) | {"desired"}
+    for ax, j in zip(visible_axes(fig), range(n)):
+        d = [ln for ln in ax.get_lines() if ln.get_label() == "desired"][0]
+        np.testing.assert_allclose(d.get_ydata(), np.degrees(r.signals["joints/desired"][:, j]))
+        np.testing.assert_array_equal(d.get_xdata(), r.signals["time"])
+
+
+def check_joint_errors(r, fig):
+    found = r.group("joints")
+    desired = r.signals["joints/desired"]
+    assert suptitle(fig) == f"{r.name}: joint tracking error (desired - measured)"
+    assert titles(fig) == [f"Joint {j}" for j in range(1, desired.shape[1] + 1)]
+    assert ylabels(fig) == {"error [deg]"}
+    assert xlabels(fig) == {time_label(r, len(desired))}
+    assert set(legend_labels(fig)) == set(found)
+    for ax, j in zip(visible_axes(fig), range(desired.shape[1])):
+        for ln in ax.get_lines():
+            if ln.get_label() in found:
+                np.testing.assert_allclose(ln.get_ydata(), np.degrees(desired[:, j] - found[ln.get_label()][:, j]))
+
+
+def check_paths(r, fig, plane):
+    found = r.group("path")
+    assert suptitle(fig) == f"{r.name}: end-effector path"
+    assert titles(fig) == [f"{plane.upper()} plane"]
+    assert [a.get_xlabel() for a in fig.axes] == [f"{plane[0]} [m]"]  # path/<label>: (N, 3) m
+    assert [a.get_ylabel() for a in fig.axes] == [f"{plane[1]} [m]"]
+    assert set(legend_labels(fig)) == set(found) | {"desired"}
+    a, b = "xyz".index(plane[0]), "xyz".index(plane[1])
+    for ln in fig.axes[0].get_lines():
+        v = r.signals[f"path/{ln.get_label()}"]
+        np.testing.assert_array_equal(ln.get_xdata(), v[:, a])
+        np.testing.assert_array_equal(ln.get_ydata(), v[:, b])
+
+
+def check_path_errors(r, fig):
+    desired = r.signals["path/desired"]
+    same = {k: v for k, v in r.group("path").items() if v.shape == desired.shape}
+    assert suptitle(fig) == f"{r.name}: end-effector path error"
+    assert ylabels(fig) == {"path error [mm]"}
+    assert xlabels(fig) == {time_label(r, len(desired))}
+    assert set(legend_labels(fig)) == set(same)
+    ax = fig.axes[0]
+    for ln in ax.get_lines():
+        v = same[ln.get_label()]
+        np.testing.assert_allclose(ln.get_ydata(), 1000.0 * np.linalg.norm(desired - v, axis=1))
+        np.testing.assert_array_equal(ln.get_xdata(), r.signals["time"])
+    # a curve of zero error stays above the axis line
+    assert ax.get_ylim()[0] < 0.0
+
+
+def check_prediction_time(r, fig):
+    learners = set(r.group("prediction_time")) - {"points"}
+    assert suptitle(fig) == f"{r.name}: computation time of a single prediction"
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "training points processed"
+    assert ax.get_ylabel() == "time of one prediction [µs]"  # prediction_time/<learner>: µs
+    assert set(legend_labels(fig)) == learners
+    for ln in ax.get_lines():
+        np.testing.assert_array_equal(ln.get_xdata(), r.signals["prediction_time/points"])
+        np.testing.assert_array_equal(ln.get_ydata(), r.signals[f"prediction_time/{ln.get_label()}"])
+
+
+def check_table(r, fig):
+    assert fig.axes[0].get_title() == f"{r.table.caption}\nours (thesis)"
+    texts = {t.get_text() for t in fig.axes[0].tables[0].get_celld().values() for t in [t.get_text()]}
+    assert set(r.table.columns) <= texts and set(r.table.labels) <= texts
+
+
+CHECKS = {
+    "table": (invdyn.plot.table, check_table),
+    "cycles": (invdyn.plot.cycles, check_cycles),
+    "task_cycles": (lambda r: invdyn.plot.cycles(r, kind="task_cycles"), check_task_cycles),
+    "joints": (invdyn.plot.joints, check_joints),
+    "joint_errors": (invdyn.plot.joint_errors, check_joint_errors),
+    "paths_xy": (lambda r: invdyn.plot.paths(r, "xy"), lambda r, f: check_paths(r, f, "xy")),
+    "paths_zy": (lambda r: invdyn.plot.paths(r, "zy"), lambda r, f: check_paths(r, f, "zy")),
+    "path_errors": (invdyn.plot.path_errors, check_path_errors),
+    "prediction_time": (invdyn.plot.prediction_time, check_prediction_time),
+}
+
+# What `plot.all` writes for each experiment's quick result.
+EXPECTED = {
+    "ch4-sim1": {"table", "joints", "joint_errors", "paths_xy", "paths_zy", "path_errors"},
+    "ch4-generalisation": {"table", "joints", "joint_errors", "paths_xy", "paths_zy", "path_errors"},
+    "ch5-full-prior": {"table", "cycles", "joints", "joint_errors"},
+    "ch5-prediction-time": {"table", "prediction_time"},
+    "ch6-pd": {"table", "cycles", "task_cycles", "paths_xy", "paths_zy", "path_errors"},
+    "ch6-payload": {"table", "cycles", "task_cycles"},
+    "ch6-init": {"table", "cycles", "task_cycles"},
+}
+
+
+@pytest.mark.parametrize("name", QUICK)
+def test_every_figure_of_a_quick_result_has_its_signals_units(quick_runs, name, tmp_path):
+    r = quick_runs(name)
+    written = invdyn.plot.all(r, tmp_path)
+    assert set(written) == EXPECTED[name]
+    for figure, (png, pdf) in written.items():
+        assert_png(png)
+        assert_pdf(pdf)
+        draw, check = CHECKS[figure]
+        check(r, draw(r))
+
+
+def test_chapter_6_paths_have_their_sample_times(quick_runs):
+    """ch6-pd's paths are every 10th sample (1 ms ticks) of one slow figure-8 cycle
+    (T_c = 8 s): `time` is 0, 0.01, ... s, one per path sample."""
+    r = quick_runs("ch6-pd")
+    t = r.signals["time"]
+    assert len(t) == len(r.signals["path/desired"])
+    np.testing.assert_allclose(np.diff(t), 0.01, rtol=1e-12)
+    assert t[0] == 0.0 and t[-1] == pytest.approx(8.0 - 0.01)
+    assert xlabels(invdyn.plot.path_errors(r)) == {"time [s]"}

@@ -24,13 +24,16 @@ pub enum Command {
     #[command(after_long_help = AFTER_DYNAMICS_HELP)]
     Dynamics(DynamicsArgs),
     /// List the robots shipped with invdyn (each name `--robot` accepts, the shipped URDF
-    /// included) and their degrees of freedom.
+    /// included) with their degrees of freedom and source.
     Robots,
-    /// Train a learner on a CSV file and report its nMSE on another.
+    /// Train a learner on a CSV file and report its nMSE on another (per target: the mean
+    /// squared error over the variance of the test column), with its timings and size.
     Fit(FitArgs),
-    /// List the experiments (thesis tables) that `run` regenerates.
+    /// List the experiments `invdyn run` regenerates (the thesis' tables and figures)
+    /// and the sweeps `invdyn sweep` runs, each with what it does.
     List,
-    /// Run an experiment headless and print its table beside the thesis' numbers.
+    /// Run an experiment headless and print its table beside the thesis' numbers, its
+    /// notes and the thesis' orderings it does not reproduce.
     Run(RunArgs),
     /// Run a Monte Carlo sweep (a shipped sweep, see `invdyn list`, or a sweep TOML
     /// file) on the local cores and print its summary per controller.
@@ -43,22 +46,27 @@ pub struct SweepArgs {
     /// A shipped sweep's name (see `invdyn list`) or a sweep definition file.
     pub sweep: String,
     /// Write rows.parquet, summary.md and summary.json (rows.csv with --csv,
-    /// curves.parquet when the sweep asks for curves) into this folder. A journal of
-    /// finished samples is kept there: running the same sweep into the same folder
-    /// again resumes it (finished samples are not run again).
+    /// curves.parquet when the sweep asks for curves) into this folder, with the
+    /// definition run (sweep.toml) and a journal of finished samples (journal.jsonl):
+    /// running the same sweep with the same --quick setting into the same folder again
+    /// resumes it (finished samples are not run again); a folder holding another sweep
+    /// is refused unless --fresh. Without --out only the summary is printed.
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,
-    /// Worker threads (default: every core).
+    /// Worker threads (0: every core; more than the cores is capped to them). Results do
+    /// not depend on it.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub workers: usize,
-    /// The sweep's `quick_samples` and the base's --quick durations (for tests and a
+    /// Run the sweep's `quick_samples` samples (its `samples` if it has none; a grid:
+    /// its product once) with the base experiment's --quick durations (for tests and a
     /// first look).
     #[arg(long)]
     pub quick: bool,
     /// Also write rows.csv.
     #[arg(long)]
     pub csv: bool,
-    /// Start over: ignore the journal of an earlier run in --out.
+    /// Start over: discard the journal of an earlier run in --out (of this sweep or
+    /// another) and run every sample.
     #[arg(long)]
     pub fresh: bool,
 }
@@ -70,22 +78,26 @@ pub struct RunArgs {
     /// the file's `name` says which experiment it defines (and must match a name given).
     #[arg(required_unless_present = "config")]
     pub name: Option<String>,
-    /// Shorten every duration (for tests and a first look).
+    /// Shorten the run: every duration divided by the definition's `quick_divisor` (for
+    /// tests and a first look; the numbers then differ from the thesis').
     #[arg(long)]
     pub quick: bool,
     /// Seed of the random parts.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Write summary.json, table.md (and run.mcap for chapters 4 and 6) into this folder,
-    /// each under a temporary name renamed when complete: a failing run leaves none.
+    /// Write summary.json (table, settings, seed, tick statistics and the signals that
+    /// invdyn.plot draws), table.md and, for the chapter 4, 5 and 6 tables, the MCAP log
+    /// run.mcap into this folder (thesis-claims: each experiment's into DIR/<name>; with
+    /// --seeds: the first seed's summary and log). Each file is written under a
+    /// temporary name renamed when complete: a failing run leaves none.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Run this TOML definition (e.g. an edited copy of a shipped one) instead of the
     /// shipped definition of the experiment.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Repeat over K seeds (1 to 100) in parallel, on at most as many threads as the
-    /// machine has cores, and report mean +- sd.
+    /// Repeat over K seeds (--seed, --seed + 1, ...; K from 1 to 100) in parallel, on at
+    /// most as many threads as the machine has cores, and report every cell's mean +- sd.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = parse_seeds)]
     pub seeds: usize,
 }
@@ -110,20 +122,22 @@ pub struct FitArgs {
     /// Training CSV (header; target columns start with `y` unless --targets names them).
     #[arg(long, value_name = "FILE")]
     pub train: PathBuf,
-    /// Test CSV with the same columns.
+    /// Test CSV holding the training file's input and target columns (found by name).
     #[arg(long, value_name = "FILE")]
     pub test: PathBuf,
     /// Comma-separated target columns (default: those whose names start with `y`).
     #[arg(long, value_delimiter = ',', value_name = "COLS")]
     pub targets: Option<Vec<String>>,
-    /// Learner configuration (TOML; LWPR takes the reference library's parameter names).
+    /// Learner configuration (TOML; LWPR takes the reference library's parameter names;
+    /// the linear model takes none).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Passes over the training rows (the first in order, later ones reshuffled); rows x
-    /// epochs is at most 100,000,000 (MAX_UPDATES).
+    /// Passes over the training rows for the online learners (the first in order, later
+    /// ones reshuffled; the batch learners fit once); rows x epochs is at most
+    /// 100,000,000 (MAX_UPDATES).
     #[arg(long, default_value_t = 1)]
     pub epochs: usize,
-    /// Seed of the reshuffling.
+    /// Seed of the reshuffling of the later epochs.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Save the trained model (JSON), atomically; a model holding a NaN or an infinity is
@@ -139,7 +153,7 @@ pub struct FitArgs {
 #[derive(Debug, Args)]
 pub struct DynamicsArgs {
     /// Shipped robot name (see `invdyn robots`) or path to a .toml/.json robot file or a
-    /// .urdf file.
+    /// URDF file (.urdf or .xml).
     #[arg(long, value_name = "NAME|PATH")]
     pub robot: String,
     /// End-effector link of a URDF robot (default: the child of the last moving joint,

@@ -59,7 +59,7 @@ use super::definition::{Gains as GainsSection, Kind, ModelSection, Rates, gp_sec
 use super::hyper_init::HyperInit;
 use super::progress::Progress;
 use super::run_log::LogSettings;
-use super::runner::RunRecord;
+use super::runner::{PATH_EVERY, RunRecord};
 use super::setup::{check_lwpr, resolve_lwpr_norm, voltage_gains};
 use super::summary::Summary;
 use super::{ExperimentError, Outcome, Row, RunOptions, Table, limits, thesis};
@@ -878,12 +878,18 @@ pub fn run(text: &str, opts: &RunOptions) -> Result<Outcome, ExperimentError> {
         }
     }
     if runs.iter().any(|r| r.paths.is_some()) {
+        // The paths are of the slow figure-8, every PATH_EVERY-th sample of a cycle; `time`
+        // is their sample time from the cycle's start, s (as chapter 4's traces).
         let desired: Vec<[f64; 3]> = bench
             .slow_path
             .iter()
-            .step_by(10)
+            .step_by(PATH_EVERY)
             .map(|p| [p.x, p.y, p.z])
             .collect();
+        let time: Vec<f64> = (0..desired.len())
+            .map(|i| (i * PATH_EVERY) as f64 * bench.slow.dt())
+            .collect();
+        signals.insert("time".into(), json!(time));
         signals.insert("path/desired".into(), json!(desired));
     }
     let updates: serde_json::Map<String, Value> = runs

@@ -30,7 +30,8 @@
 //! Besides the table, a summary may carry `signals`: a JSON object of named arrays for
 //! plotting (Python's `invdyn.run(...).signals` turns each into a numpy array). Names:
 //!
-//! * `time`: `(N,)` seconds, the sample times of the traces below (one evaluated window).
+//! * `time`: `(N,)` seconds, the sample times of the traces below (one evaluated window;
+//!   in chapter 6, of the paths' samples from the start of their cycle).
 //! * `joints/desired`, `joints/<label>`: `(N, n)` desired and measured joint angles, rad.
 //! * `path/desired`, `path/<label>`: `(N, 3)` desired and actual end-effector (or wrist
 //!   centre) positions in the base frame, m.

@@ -32,8 +32,11 @@ use super::plan::{Length, PlantChange, Record, RunSpec, Start};
 use super::rig::{Rig, Samples};
 use super::run_log::RunTrace;
 
-/// A tool path, m (every 10th sample of a cycle).
+/// A tool path, m (every [`PATH_EVERY`]-th sample of a cycle).
 pub type Path3 = Vec<[f64; 3]>;
+
+/// A recorded tool path ([`RunSpec::paths`]) keeps every this-many-th sample of its cycle.
+pub(crate) const PATH_EVERY: usize = 10;
 
 /// What one phase measured.
 #[derive(Debug, Clone, Default)]
@@ -341,7 +344,7 @@ pub fn run(rig: &Rig, spec: &RunSpec, seed: u64) -> Result<RunRecord, Experiment
                 // The tool path of the run's first and last cycle.
                 if spec.paths && (cycle_no == 0 || cycle_no + 1 == total_cycles) {
                     let k = t.index % len;
-                    if k.is_multiple_of(10) {
+                    if k.is_multiple_of(PATH_EVERY) {
                         match forward_kinematics(kin, &mut st.fk_ws, t.q) {
                             Ok(p) => {
                                 let p = p.translation.vector;

@@ -164,12 +164,14 @@ def _joint_list(joints: Optional[Sequence[int]], n: int) -> List[int]:
 COLUMN = 3.5
 PAGE = 7.0
 
-# Okabe-Ito's colour-blind safe palette without black: black is the desired trajectory.
-_COLOURS = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#999999"]
+# Okabe-Ito's colour-blind safe palette without black (black is the desired trajectory)
+# and with its yellow, too faint on white paper, replaced by a dark wine.
+_COLOURS = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#882255", "#999999"]
 # Markers and line styles cycled with the colours, so that coinciding lines stay
-# visible and the figures read in grey-scale print.
-_MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*"]
-_LINESTYLES = ["-", "--", "-.", ":", (0, (5, 1, 1, 1)), (0, (3, 1, 1, 1, 1, 1)), "-", "--"]
+# visible and the figures read in grey-scale print; the cycles have different lengths
+# (8 colours, 10 markers, 6 line styles), so runs beyond the eighth differ too.
+_MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*", "h", "<"]
+_LINESTYLES = ["-", "--", "-.", ":", (0, (5, 1, 1, 1)), (0, (3, 1, 1, 1, 1, 1))]
 
 #: The rcParams of every figure here (applied with :func:`style`, never globally).
 STYLE: Dict[str, Any] = {
@@ -251,8 +253,19 @@ def _legend(fig: Figure, axes: Sequence[Axes]) -> None:
     width = fig.get_figwidth()
     longest = max(len(x) for x in handles)
     ncol = max(1, min(len(handles), int(width / (0.35 + 0.065 * longest))))
+    # at most 8 rows: a long legend in one column would be taller than the data; the
+    # columns are then packed closer (shorter handles, less spacing)
+    needed = math.ceil(len(handles) / 8)
+    tight = needed > ncol
+    ncol = max(ncol, needed)
     if _OUTSIDE:
-        fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=ncol)
+        fig.legend(
+            list(handles.values()),
+            list(handles),
+            loc="outside lower center",
+            ncol=ncol,
+            **({"handlelength": 2.0, "columnspacing": 1.0} if tight else {}),
+        )
     else:  # pragma: no cover - matplotlib < 3.7
         axes[0].legend(list(handles.values()), list(handles), loc="best", ncol=1)
 
@@ -273,9 +286,15 @@ def _suptitle(fig: Figure, r: RunResult, what: str) -> None:
 
 
 def _line(k: int, length: int) -> Dict[str, Any]:
-    """The k-th run's line: colour (from the cycle), line style and, for short series,
-    a marker (every few points for longer ones), open for every second run."""
-    out: Dict[str, Any] = {"linestyle": _LINESTYLES[k % len(_LINESTYLES)]}
+    """The k-th run's line: colour (from the cycle), line style, a width that shrinks
+    with k (a later run drawn over an earlier, equal one leaves it visible around it)
+    and, for short series, a marker (every few points for longer ones), open for every
+    second run."""
+    out: Dict[str, Any] = {
+        "color": _COLOURS[k % len(_COLOURS)],
+        "linestyle": _LINESTYLES[k % len(_LINESTYLES)],
+        "linewidth": max(0.7, 1.6 - 0.2 * k),
+    }
     if length <= 60:
         out["marker"] = _MARKERS[k % len(_MARKERS)]
         out["markevery"] = max(1, length // 12)
@@ -453,7 +472,12 @@ def paths(
         ax.set_xlabel(f"{p[0]} [m]")
         ax.set_ylabel(f"{p[1]} [m]")
         ax.set_title(f"{p.upper()} plane")
-        ax.set_aspect("equal", adjustable="datalim")
+        # true proportions unless one direction spans 5 times less than the other (a
+        # planar figure-8 seen edge-on): then both are stretched to show the deviations
+        values = [np.concatenate([v[:, i] for v in found.values()]) for i in (a, b)]
+        spans = [float(np.nanmax(x) - np.nanmin(x)) for x in values]
+        if min(spans) * 5.0 >= max(spans):
+            ax.set_aspect("equal", adjustable="datalim")
     _legend(fig, axes)
     _suptitle(fig, r, "end-effector path")
     return _finish(fig, save)
@@ -487,7 +511,8 @@ def path_errors(
         ax.plot(t, 1000.0 * np.linalg.norm(desired - v, axis=1), label=label, **_line(k, len(t)))
     ax.set_xlabel(xlabel)
     ax.set_ylabel("path error [mm]")
-    ax.set_ylim(bottom=0.0)
+    # a little below zero: a run without error stays visible above the axis line
+    ax.set_ylim(bottom=-0.03 * ax.get_ylim()[1])
     _legend(fig, [ax])
     _suptitle(fig, r, "end-effector path error")
     return _finish(fig, save)
