@@ -349,3 +349,23 @@ fn the_cli_runs_a_sweep_file_and_refuses_bad_ones() {
     assert!(!bad_out.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_faster_chapter_6_figure_8_still_closes_every_cycle() {
+    // T_c = 8 s / 1.3 is not a whole number of ticks: the period is rounded to whole
+    // milliseconds, or the tabulated figure-8 would jump at every wrap and FF's error
+    // (steady from cycle to cycle without learning) would leap after the first cycle.
+    let text = "kind = \"sweep\"\nname = \"t\"\nbase = \"ch6-payload\"\ncontrollers = [\"FF\"]\nsampler = \"grid\"\n[[axis]]\nname = \"speed\"\ntarget = \"trajectory.speed\"\ngrid = [1.3]\n[metrics]\ncurves = true\n";
+    let plan = SweepPlan::prepare(text, None, true).unwrap();
+    let (rows, curves) = plan.run_samples(&[0], 1, &|_, _| {}).unwrap();
+    assert_eq!(rows[0].status, "ok");
+    assert!(curves.len() >= 2, "{curves:?}");
+    let first = curves[0].joint_deg;
+    for c in &curves[1..] {
+        assert!(c.joint_deg < 1.5 * first, "{curves:?}");
+    }
+    // The cycles end on whole ticks of the rounded period.
+    let period = curves[0].end_s.unwrap();
+    assert!(((period / 1e-3).round() * 1e-3 - period).abs() < 1e-9, "{period}");
+    assert!((period - 8.0 / 1.3).abs() < 1e-3, "{period}");
+}

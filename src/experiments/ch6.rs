@@ -443,8 +443,11 @@ pub fn check(text: &str, opts: &RunOptions) -> Result<(), ExperimentError> {
 }
 
 /// Runs a chapter-6 experiment from its TOML text.
-/// The figure-8 of (6.1) with period `t_c`, in `t`'s shape and size.
+/// The figure-8 of (6.1) with period `t_c` rounded to whole control periods (so that
+/// every cycle ends where the next begins: a period between two ticks would make the
+/// tabulated trajectory jump at every wrap), in `t`'s shape and size.
 fn figure8(t: &Ch6Trajectory, t_c: f64) -> Figure8 {
+    let t_c = (t_c / DT).round().max(1.0) * DT;
     let mut f = Figure8::thesis_ch6(t_c).with_shape(t.shape);
     f.width *= t.amplitude;
     f.length *= t.amplitude;
