@@ -366,6 +366,9 @@ fn a_faster_chapter_6_figure_8_still_closes_every_cycle() {
     }
     // The cycles end on whole ticks of the rounded period.
     let period = curves[0].end_s.unwrap();
-    assert!(((period / 1e-3).round() * 1e-3 - period).abs() < 1e-9, "{period}");
+    assert!(
+        ((period / 1e-3).round() * 1e-3 - period).abs() < 1e-9,
+        "{period}"
+    );
     assert!((period - 8.0 / 1.3).abs() < 1e-3, "{period}");
 }
