@@ -36,7 +36,7 @@ use super::run_log::RunTrace;
 pub type Path3 = Vec<[f64; 3]>;
 
 /// A recorded tool path ([`RunSpec::paths`]) keeps every this-many-th sample of its cycle.
-pub(crate) const PATH_EVERY: usize = 10;
+pub const PATH_EVERY: usize = 10;
 
 /// What one phase measured.
 #[derive(Debug, Clone, Default)]
