@@ -919,8 +919,9 @@ def sweep_band(
         if not xs:
             continue
         xa, m, s = np.asarray(xs), np.asarray(mean), np.asarray(sd)
-        colour = _COLOURS[k % len(_COLOURS)]
-        ax.plot(xa, m, color=colour, label=c, **_line(k, len(xa)))
+        line = _line(k, len(xa))
+        colour = line["color"]
+        ax.plot(xa, m, label=c, **line)
         lower = np.maximum(m - s, np.nextafter(0, 1)) if log else m - s
         ax.fill_between(xa, lower, m + s, color=colour, alpha=0.18, linewidth=0)
     if grid:
